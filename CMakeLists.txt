@@ -1,0 +1,40 @@
+cmake_minimum_required(VERSION 3.25)
+project(stiffscope VERSION 0.1.0 LANGUAGES CXX)
+
+# stiffscope: measure, model and explain the compliance of the HIPHAD haptic device.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+add_compile_options(-Wall -Wextra -Wno-deprecated-declarations)
+
+# All dependencies are Debian 12 packages (see scripts/install-deps.sh); nothing is downloaded.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+
+set(STIFFSCOPE_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+set(STIFFSCOPE_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared CACHE PATH "shared/ data folder (real images, thesis tables)")
+
+# Modules, in dependency order (each depends only on modules above it).
+add_subdirectory(recordings)   # none of ours
+add_subdirectory(analysis)     # none of ours
+add_subdirectory(vision)       # none of ours
+add_subdirectory(calibration)  # vision
+add_subdirectory(acquisition)  # recordings, vision, calibration, analysis
+add_subdirectory(apps)         # all
+add_subdirectory(bench)
+
+enable_testing()
+add_subdirectory(tests)

@@ -1,0 +1,2 @@
+// acquisition: cameras (GigE via Aravis, simulated camera rendering the twin) and capture sessions.
+#pragma once

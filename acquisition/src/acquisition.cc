@@ -1,0 +1,1 @@
+#include "stiffscope/acquisition/acquisition.hpp"

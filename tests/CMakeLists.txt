@@ -1,0 +1,25 @@
+# Tests for module X live in tests/X/ and build one GoogleTest executable test_X.
+include(GoogleTest)
+function(stiffscope_module_test module)
+  file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cc)
+  if(NOT SRC)
+    return()
+  endif()
+  add_executable(test_${module} ${SRC})
+  target_link_libraries(test_${module} PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
+  target_compile_definitions(test_${module} PRIVATE
+    STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}"
+    STIFFSCOPE_SHARED_DIR="${STIFFSCOPE_SHARED_DIR}"
+    STIFFSCOPE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
+endfunction()
+stiffscope_module_test(recordings stiffscope_recordings)
+stiffscope_module_test(analysis stiffscope_analysis)
+stiffscope_module_test(vision stiffscope_vision)
+stiffscope_module_test(calibration stiffscope_calibration)
+stiffscope_module_test(acquisition stiffscope_acquisition)
+# CLI tests run the built binary.
+stiffscope_module_test(apps nlohmann_json::nlohmann_json)
+if(TARGET test_apps)
+  add_dependencies(test_apps stiffscope)
+endif()

@@ -1,0 +1,1 @@
+#include "stiffscope/vision/vision.hpp"
