@@ -1,2 +1,3 @@
 // acquisition: cameras (GigE via Aravis, simulated camera rendering the twin) and capture sessions.
 #pragma once
+#include "stiffscope/acquisition/sim_camera.hpp"

@@ -1,1 +1,0 @@
-#include "stiffscope/acquisition/acquisition.hpp"

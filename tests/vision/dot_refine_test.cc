@@ -1,0 +1,105 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "stiffscope/vision/blobs.hpp"
+#include "stiffscope/vision/dot_refine.hpp"
+
+using namespace stiffscope::vision;
+
+namespace {
+// An independent renderer (not the simulator): a dark ellipse drawn on a 16x finer grid by point sampling,
+// blurred there by OpenCV's Gaussian, then averaged down to pixels (exact pixel area).
+cv::Mat draw_ellipse(int size, Eigen::Vector2d c, double a, double b, double ang, double sigma, double noise, unsigned seed) {
+  const int f = 16, S = size * f;
+  cv::Mat big(S, S, CV_32F);
+  const double ca = std::cos(ang), sa = std::sin(ang);
+  for (int y = 0; y < S; ++y)
+    for (int x = 0; x < S; ++x) {
+      // fine sample centre in pixel coordinates (pixel i covers [i-0.5, i+0.5])
+      const double px = (x + 0.5) / f - 0.5 - c.x(), py = (y + 0.5) / f - 0.5 - c.y();
+      const double u = ca * px + sa * py, v = -sa * px + ca * py;
+      big.at<float>(y, x) = (u * u / (a * a) + v * v / (b * b) <= 1) ? 30.f : 220.f;
+    }
+  if (sigma > 0) cv::GaussianBlur(big, big, cv::Size(0, 0), sigma * f);
+  cv::Mat small;
+  cv::resize(big, small, cv::Size(size, size), 0, 0, cv::INTER_AREA);
+  std::mt19937 g(seed);
+  std::normal_distribution<float> n(0, static_cast<float>(noise));
+  cv::Mat out(size, size, CV_8U);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x)
+      out.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(std::round(small.at<float>(y, x) + (noise > 0 ? n(g) : 0.f)));
+  return out;
+}
+}  // namespace
+
+TEST(DotRefine, RecoversSubPixelEllipseFromIndependentRendering) {
+  const Eigen::Vector2d c(40.37, 39.81);
+  const cv::Mat img = draw_ellipse(80, c, 16.0, 14.5, 0.4, 1.0, 0, 1);
+  Ellipse seed;
+  seed.center_px = c + Eigen::Vector2d(0.6, -0.5);  // a rough start, as from blob moments
+  seed.a_px = seed.b_px = 15;
+  const DotFit f = refine_dot(img, seed);
+  ASSERT_TRUE(f.ok) << f.error;
+  // noise-free: only quantisation to 8 bits and the reference renderer's 1/16 px sampling remain
+  EXPECT_LT((f.ellipse.center_px - c).norm(), 0.004);
+  EXPECT_NEAR(f.ellipse.a_px, 16.0, 0.02);
+  EXPECT_NEAR(f.ellipse.b_px, 14.5, 0.02);
+  EXPECT_NEAR(f.ellipse.angle_rad, 0.4, 0.01);
+  EXPECT_NEAR(f.blur_px, std::sqrt(1.0 + 1.0 / 12), 0.05);  // optics + pixel box
+  EXPECT_NEAR(f.contrast, 190, 3);
+  EXPECT_LT(f.blur_anisotropy, 1.05);
+}
+
+TEST(DotRefine, CovarianceMatchesScatterOverNoiseDraws) {
+  // Same dot, 40 noise draws (sigma 4 DN): the scatter of the centre must match the reported covariance.
+  const Eigen::Vector2d c(30.25, 30.6);
+  double chi2 = 0, se = 0, var_rep = 0;
+  const int n = 40;
+  for (int k = 0; k < n; ++k) {
+    const cv::Mat img = draw_ellipse(60, c, 12, 12, 0, 1.2, 4.0, 100 + k);
+    Ellipse seed;
+    seed.center_px = {30, 30};
+    seed.a_px = seed.b_px = 11;
+    const DotFit f = refine_dot(img, seed);
+    ASSERT_TRUE(f.ok) << f.error;
+    const Eigen::Vector2d e = f.ellipse.center_px - c;
+    chi2 += e.dot(f.center_cov_px2.inverse() * e);
+    se += e.squaredNorm();
+    var_rep += f.center_cov_px2.trace();
+  }
+  // chi2 with 2n degrees of freedom: mean 1 per dof, sd sqrt(2/(2n)) = 0.11
+  EXPECT_GT(chi2 / (2 * n), 0.6);
+  EXPECT_LT(chi2 / (2 * n), 1.5);
+  EXPECT_NEAR(std::sqrt(se / n), std::sqrt(var_rep / n), 0.4 * std::sqrt(var_rep / n));
+}
+
+TEST(DotRefine, RefusesDotAtTheBorderAndFlatPatches) {
+  const cv::Mat img = draw_ellipse(60, {8, 30}, 12, 12, 0, 1, 0, 1);
+  Ellipse seed;
+  seed.center_px = {8, 30};
+  seed.a_px = seed.b_px = 12;
+  DotFit f = refine_dot(img, seed);
+  EXPECT_FALSE(f.ok);
+  EXPECT_NE(f.error.find("border"), std::string::npos) << f.error;
+  cv::Mat flat(60, 60, CV_8U, cv::Scalar(200));
+  seed.center_px = {30, 30};
+  f = refine_dot(flat, seed);
+  EXPECT_FALSE(f.ok);
+  EXPECT_NE(f.error.find("contrast"), std::string::npos) << f.error;
+}
+
+TEST(Blobs, FindsDotsWithRoughCentresAndSizes) {
+  const Eigen::Vector2d c(40.3, 38.7);
+  const cv::Mat img = draw_ellipse(80, c, 15, 15, 0, 1, 2, 3);
+  const auto blobs = find_dark_blobs(img, 255);
+  ASSERT_EQ(blobs.size(), 1u);
+  EXPECT_LT((blobs[0].ellipse.center_px - c).norm(), 1.0);
+  EXPECT_NEAR(blobs[0].diameter_px, 30, 3);
+  EXPECT_FALSE(blobs[0].touches_border);
+  EXPECT_GT(blobs[0].roundness, 0.85);
+}

@@ -1,0 +1,55 @@
+// vision/dot_refine.hpp - sub-pixel refinement of one dark elliptical dot by an intensity-model fit.
+//
+// Works for any dark-on-light dot (the four-circle plate, calibration dot grids). Pixel coordinates follow
+// OpenCV: pixel (i, j) has its centre at x = i, y = j and covers [i-1/2, i+1/2] x [j-1/2, j+1/2].
+#pragma once
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <string>
+
+namespace stiffscope::vision {
+
+// An ellipse in the image: centre, semi-axes a >= b and the angle of the a axis from +x towards +y.
+struct Ellipse {
+  Eigen::Vector2d center_px{0, 0};
+  double a_px = 0;
+  double b_px = 0;
+  double angle_rad = 0;
+};
+
+struct RefineOptions {
+  double initial_blur_px = 1.0;    // starting value of the fitted edge blur (Gaussian sigma incl. pixel)
+  double band_min_px = 3.0;        // the fit uses pixels within max(band_min, band_sigmas * blur + 1) of the edge
+  double band_sigmas = 3.0;
+  int max_iterations = 40;
+  int sectors = 16;                // angular sectors for the edge-offset residual and blur anisotropy
+  double full_scale = 255;         // pixel value at which the sensor clips
+};
+
+struct DotFit {
+  bool ok = false;
+  std::string error;               // why not ok: one phrase ("touches the image border", ...)
+  Ellipse ellipse;
+  Eigen::Matrix2d center_cov_px2 = Eigen::Matrix2d::Zero();  // from the fit (heteroscedasticity-robust)
+  double diameter_px = 0;          // 2 sqrt(a b): the diameter of the circle of equal area
+  double diameter_sigma_px = 0;
+  double residual_px = 0;          // RMS over sectors of the edge's radial offset from the fitted ellipse
+  double residual_noise_px = 0;    // what residual_px would be from image noise alone (robust noise level)
+  double blur_px = 0;              // fitted edge sigma (optics + pixel)
+  double blur_anisotropy = 1;      // sigma_max / sigma_min over edge directions (motion blur -> > 1)
+  double blur_direction_rad = 0;   // edge-normal direction of sigma_max
+  double background = 0;           // grey level around the dot (at the seed centre)
+  double contrast = 0;             // background - dot grey level
+  double noise = 0;                // RMS fit residual, grey levels
+  double clipped_fraction = 0;     // fraction of the window's pixels at full scale
+  int pixels = 0;
+  int iterations = 0;
+};
+
+// Refines a dot whose rough position and size are known (e.g. from blob moments: within ~1 px, ~10 %).
+// Model: I = B(x) (1 - k Phi(-(d + s^2/2R)/s)), B linear in x (illumination), d the signed distance to the
+// ellipse, s the blur, R = sqrt(ab) (curvature correction of a blurred disc), fitted by Levenberg-Marquardt
+// on a band of pixels around the edge.
+DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& opt = {});
+
+}  // namespace stiffscope::vision

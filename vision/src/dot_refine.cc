@@ -1,0 +1,347 @@
+#include "stiffscope/vision/dot_refine.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace stiffscope::vision {
+namespace {
+
+constexpr int NP = 10;  // cx, cy, m11, m12, m22, sigma, b0, bx, by, k
+using Vec = Eigen::Matrix<double, NP, 1>;
+using Mat = Eigen::Matrix<double, NP, NP>;
+constexpr double kInvSqrt2 = 0.70710678118654752440;
+constexpr double kInvSqrt2Pi = 0.39894228040143267794;
+constexpr double kGradScale = 0.05;  // illumination-gradient parameters are per 20 px (keeps H well scaled)
+
+struct Pixel {
+  double x, y, v;
+};
+
+// The model at one pixel; J (if given) receives dI/dp. Returns false where the distance is undefined.
+struct Model {
+  const Vec& p;
+  double x0, y0;
+  double R, D, cR, s;
+  explicit Model(const Vec& pp, double x0_, double y0_) : p(pp), x0(x0_), y0(y0_) {
+    D = p[2] * p[4] - p[3] * p[3];
+    R = std::pow(D, -0.25);
+    s = p[5];
+    cR = -s * s / (2 * R * R);
+  }
+  // signed distance with curvature correction; also the edge normal (g1, g2)
+  bool distance(double x, double y, double& de, double& g1, double& g2) const {
+    const double dx = x - p[0], dy = y - p[1];
+    g1 = p[2] * dx + p[3] * dy;
+    g2 = p[3] * dx + p[4] * dy;
+    const double F = dx * g1 + dy * g2;
+    const double N2 = g1 * g1 + g2 * g2;
+    if (F <= 1e-8 || N2 <= 1e-16) return false;
+    de = (F - std::sqrt(F)) / std::sqrt(N2) + s * s / (2 * R);
+    return true;
+  }
+  bool eval(double x, double y, double& I, double* J, double* dI_dde_out = nullptr, double* g = nullptr) const {
+    const double dx = x - p[0], dy = y - p[1];
+    const double m11 = p[2], m12 = p[3], m22 = p[4];
+    const double g1 = m11 * dx + m12 * dy, g2 = m12 * dx + m22 * dy;
+    const double F = dx * g1 + dy * g2;
+    const double N2 = g1 * g1 + g2 * g2;
+    if (F <= 1e-8 || N2 <= 1e-16) return false;
+    const double rho = std::sqrt(F), N = std::sqrt(N2);
+    const double d = (F - rho) / N;
+    const double de = d + s * s / (2 * R);
+    const double t = de / s;
+    const double Phic = 0.5 * std::erfc(t * kInvSqrt2);
+    const double bxr = (x - x0) * kGradScale, byr = (y - y0) * kGradScale;
+    const double Bg = p[6] + p[7] * bxr + p[8] * byr;
+    const double k = p[9];
+    const double refl = 1 - k * Phic;
+    I = Bg * refl;
+    if (g) g[0] = g1, g[1] = g2;
+    if (!J) return true;
+    const double phi = kInvSqrt2Pi * std::exp(-0.5 * t * t);
+    const double dI_dde = Bg * k * phi / s;
+    if (dI_dde_out) *dI_dde_out = dI_dde;
+    auto dd = [&](double dF, double dg1, double dg2) {
+      const double dN = (g1 * dg1 + g2 * dg2) / N;
+      return (dF - dF / (2 * rho)) / N - d * dN / N;
+    };
+    J[0] = dI_dde * dd(-2 * g1, -m11, -m12);
+    J[1] = dI_dde * dd(-2 * g2, -m12, -m22);
+    J[2] = dI_dde * (dd(dx * dx, dx, 0) + cR * (-R * m22 / (4 * D)));
+    J[3] = dI_dde * (dd(2 * dx * dy, dy, dx) + cR * (R * m12 / (2 * D)));
+    J[4] = dI_dde * (dd(dy * dy, 0, dy) + cR * (-R * m11 / (4 * D)));
+    J[5] = -Bg * k * phi * de / (s * s) + dI_dde * (s / R);
+    J[6] = refl;
+    J[7] = refl * bxr;
+    J[8] = refl * byr;
+    J[9] = -Bg * Phic;
+    return true;
+  }
+};
+
+bool params_valid(const Vec& p) {
+  return p.allFinite() && p[2] > 0 && p[4] > 0 && p[2] * p[4] - p[3] * p[3] > 0 && p[5] > 0.05 && p[5] < 50 &&
+         p[6] > 0;
+}
+
+Ellipse ellipse_of(const Vec& p) {
+  Eigen::Matrix2d M;
+  M << p[2], p[3], p[3], p[4];
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(M);
+  Ellipse e;
+  e.center_px = {p[0], p[1]};
+  e.a_px = 1 / std::sqrt(es.eigenvalues()[0]);  // smallest eigenvalue -> major axis
+  e.b_px = 1 / std::sqrt(es.eigenvalues()[1]);
+  Eigen::Vector2d v = es.eigenvectors().col(0);
+  double ang = std::atan2(v.y(), v.x());
+  if (ang > M_PI / 2) ang -= M_PI;
+  if (ang <= -M_PI / 2) ang += M_PI;
+  e.angle_rad = ang;
+  return e;
+}
+
+}  // namespace
+
+DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& opt) {
+  DotFit out;
+  if (grey.empty() || grey.channels() != 1) {
+    out.error = "needs a non-empty grey image";
+    return out;
+  }
+  if (!(seed.a_px > 1) || !(seed.b_px > 1) || !seed.center_px.allFinite()) {
+    out.error = "seed ellipse is too small or invalid";
+    return out;
+  }
+  const double band0 = std::max(opt.band_min_px, opt.band_sigmas * opt.initial_blur_px + 1.0);
+  const double reach = std::max(seed.a_px, seed.b_px) * 1.15 + band0 + 3.0;
+  const int x_lo = static_cast<int>(std::floor(seed.center_px.x() - reach));
+  const int x_hi = static_cast<int>(std::ceil(seed.center_px.x() + reach));
+  const int y_lo = static_cast<int>(std::floor(seed.center_px.y() - reach));
+  const int y_hi = static_cast<int>(std::ceil(seed.center_px.y() + reach));
+  if (x_lo < 0 || y_lo < 0 || x_hi >= grey.cols || y_hi >= grey.rows) {
+    out.error = "is too close to the image border for a complete edge";
+    return out;
+  }
+  // Window pixels.
+  std::vector<Pixel> win;
+  win.reserve(static_cast<size_t>(x_hi - x_lo + 1) * (y_hi - y_lo + 1));
+  int clipped = 0;
+  for (int y = y_lo; y <= y_hi; ++y) {
+    for (int x = x_lo; x <= x_hi; ++x) {
+      const double v = grey.depth() == CV_8U ? grey.at<uint8_t>(y, x) : grey.at<uint16_t>(y, x);
+      if (v >= opt.full_scale - 0.5) ++clipped;
+      win.push_back({static_cast<double>(x), static_cast<double>(y), v});
+    }
+  }
+  out.clipped_fraction = static_cast<double>(clipped) / win.size();
+
+  const double x0 = seed.center_px.x(), y0 = seed.center_px.y();
+  Vec p;
+  {
+    const double c = std::cos(seed.angle_rad), s = std::sin(seed.angle_rad);
+    const double ia = 1 / (seed.a_px * seed.a_px), ib = 1 / (seed.b_px * seed.b_px);
+    p << x0, y0, c * c * ia + s * s * ib, c * s * (ia - ib), s * s * ia + c * c * ib, opt.initial_blur_px, 0, 0, 0, 0;
+    // grey levels outside and inside
+    double so = 0, si = 0;
+    int no = 0, ni = 0;
+    for (const auto& px : win) {
+      const double dx = px.x - x0, dy = px.y - y0;
+      const double F = p[2] * dx * dx + 2 * p[3] * dx * dy + p[4] * dy * dy;
+      if (F > 1.45 * 1.45) so += px.v, ++no;
+      else if (F < 0.6 * 0.6) si += px.v, ++ni;
+    }
+    if (no < 10 || ni < 3) {
+      out.error = "is too small to refine";
+      return out;
+    }
+    p[6] = so / no;
+    p[9] = 1 - (si / ni) / std::max(p[6], 1e-9);
+    if (!(p[6] > 0) || p[9] < 0.02) {
+      out.error = "has no contrast against its surroundings";
+      return out;
+    }
+  }
+
+  std::vector<Pixel> band;
+  auto select_band = [&](const Vec& q) {
+    band.clear();
+    Model m(q, x0, y0);
+    const double W = std::max(opt.band_min_px, opt.band_sigmas * q[5] + 1.0);
+    double de, g1, g2;
+    for (const auto& px : win)
+      if (m.distance(px.x, px.y, de, g1, g2) && std::abs(de) <= W) band.push_back(px);
+  };
+  // One pass: cost and (optionally) normal equations.
+  auto pass = [&](const Vec& q, Mat* H, Vec* g) {
+    Model m(q, x0, y0);
+    double cost = 0;
+    double J[NP];
+    if (H) H->setZero(), g->setZero();
+    for (const auto& px : band) {
+      double I;
+      if (!m.eval(px.x, px.y, I, H ? J : nullptr)) return std::numeric_limits<double>::infinity();
+      const double r = px.v - I;
+      cost += r * r;
+      if (H) {
+        Eigen::Map<const Vec> j(J);
+        H->selfadjointView<Eigen::Upper>().rankUpdate(j);
+        *g += j * r;
+      }
+    }
+    if (H) *H = H->selfadjointView<Eigen::Upper>();
+    return cost;
+  };
+
+  int total_it = 0;
+  Vec prev = p;
+  bool converged = false;
+  for (int outer = 0; outer < 6 && !converged; ++outer) {
+    select_band(p);
+    if (band.size() < 30) {
+      out.error = "has too few edge pixels to refine";
+      return out;
+    }
+    double lambda = 1e-3;
+    Mat H;
+    Vec g;
+    double cost = pass(p, &H, &g);
+    for (int it = 0; it < opt.max_iterations; ++it) {
+      ++total_it;
+      bool accepted = false;
+      Vec step;
+      for (int tries = 0; tries < 12; ++tries) {
+        Mat A = H;
+        A.diagonal() += lambda * H.diagonal().cwiseMax(1e-12);
+        step = A.ldlt().solve(g);
+        Vec q = p + step;
+        if (!params_valid(q)) {
+          lambda *= 10;
+          continue;
+        }
+        Mat Hn;
+        Vec gn;
+        const double cn = pass(q, &Hn, &gn);
+        if (cn <= cost) {
+          p = q, H = Hn, g = gn;
+          const double rel = (cost - cn) / std::max(cn, 1e-30);
+          cost = cn;
+          lambda = std::max(lambda * 0.2, 1e-9);
+          accepted = true;
+          if (step.head<2>().norm() < 1e-6 && rel < 1e-10) it = opt.max_iterations;  // converged
+          break;
+        }
+        lambda *= 10;
+      }
+      if (!accepted) break;  // no downhill step: at the minimum (to numerical precision)
+    }
+    const double moved = (p.head<2>() - prev.head<2>()).norm();
+    const double shape = std::abs(p[2] - prev[2]) / p[2] + std::abs(p[4] - prev[4]) / p[4];
+    converged = outer > 0 && moved < 1e-4 && shape < 1e-4;
+    prev = p;
+  }
+  out.iterations = total_it;
+  if (!params_valid(p) || p[9] <= 0.02) {
+    out.error = "fit did not converge to a dark dot";
+    return out;
+  }
+  out.ellipse = ellipse_of(p);
+  if ((out.ellipse.center_px - seed.center_px).norm() > 0.5 * seed.a_px + 2 ||
+      std::abs(std::sqrt(out.ellipse.a_px * out.ellipse.b_px) / std::sqrt(seed.a_px * seed.b_px) - 1) > 0.5) {
+    out.error = "fit moved far from the coarse blob";
+    return out;
+  }
+
+  // Final pass on the converged band: covariance (HC1 sandwich), noise, sector offsets and blurs.
+  Model m(p, x0, y0);
+  Mat H = Mat::Zero(), meat = Mat::Zero();
+  const int S = std::max(opt.sectors, 4);
+  std::vector<Eigen::Matrix2d> sA(S, Eigen::Matrix2d::Zero());
+  std::vector<Eigen::Vector2d> sb(S, Eigen::Vector2d::Zero());
+  std::vector<double> sphi(S, 0.0);
+  std::vector<int> sn(S, 0);
+  double rss = 0;
+  std::vector<double> absres;
+  absres.reserve(band.size());
+  for (const auto& px : band) {
+    double I, J[NP], dIde, gg[2];
+    if (!m.eval(px.x, px.y, I, J, &dIde, gg)) continue;
+    const double r = px.v - I;
+    rss += r * r;
+    absres.push_back(std::abs(r));
+    Eigen::Map<const Vec> j(J);
+    H.selfadjointView<Eigen::Upper>().rankUpdate(j);
+    meat.selfadjointView<Eigen::Upper>().rankUpdate(j, r * r);
+    const double ang = std::atan2(gg[1], gg[0]);
+    int k = static_cast<int>(std::floor((ang + M_PI) / (2 * M_PI) * S));
+    k = std::clamp(k, 0, S - 1);
+    const Eigen::Vector2d js(-dIde, J[5]);  // d I / d(edge offset outward), d I / d sigma
+    sA[k] += js * js.transpose();
+    sb[k] += js * r;
+    ++sn[k];
+  }
+  H = H.selfadjointView<Eigen::Upper>();
+  meat = meat.selfadjointView<Eigen::Upper>();
+  const int N = static_cast<int>(band.size());
+  out.pixels = N;
+  out.noise = std::sqrt(rss / std::max(N - NP, 1));
+  // Robust noise level (median absolute residual), so a local defect does not hide itself by raising it.
+  std::nth_element(absres.begin(), absres.begin() + absres.size() / 2, absres.end());
+  const double robust_noise = std::min(out.noise, 1.4826 * absres[absres.size() / 2] * std::sqrt(double(N) / std::max(N - NP, 1)));
+  // Invert with Jacobi scaling (the parameters differ by many orders of magnitude).
+  const Vec dsc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Mat Hs = dsc.asDiagonal() * H * dsc.asDiagonal();
+  Eigen::LDLT<Mat> ldlt(Hs);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() < 1e-12) {
+    out.error = "fit is degenerate";
+    return out;
+  }
+  const Mat Hi = dsc.asDiagonal() * ldlt.solve(Mat::Identity()) * dsc.asDiagonal();
+  const Mat cov = Hi * meat * Hi * (static_cast<double>(N) / std::max(N - NP, 1));
+  out.center_cov_px2 = cov.topLeftCorner<2, 2>();
+  {
+    // diameter 2 R = 2 D^(-1/4)
+    Vec gd = Vec::Zero();
+    const double D = m.D, R = m.R;
+    gd[2] = 2 * (-R * p[4] / (4 * D));
+    gd[3] = 2 * (R * p[3] / (2 * D));
+    gd[4] = 2 * (-R * p[2] / (4 * D));
+    out.diameter_px = 2 * R;
+    out.diameter_sigma_px = std::sqrt(std::max(0.0, gd.dot(cov * gd)));
+  }
+  out.blur_px = p[5];
+  out.background = p[6];
+  out.contrast = p[6] * p[9];
+  // Per sector: edge offset and blur from a linear least-squares step on the residuals.
+  double sum_d2 = 0, sum_var = 0;
+  int used = 0;
+  Eigen::Matrix3d An = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d bn = Eigen::Vector3d::Zero();
+  for (int k = 0; k < S; ++k) {
+    if (sn[k] < 8 || std::abs(sA[k].determinant()) < 1e-12 * sA[k].trace() * sA[k].trace()) continue;
+    const Eigen::Matrix2d Ai = sA[k].inverse();
+    const Eigen::Vector2d x = Ai * sb[k];
+    sum_d2 += x[0] * x[0];
+    sum_var += robust_noise * robust_noise * Ai(0, 0);
+    ++used;
+    const double phi = -M_PI + (k + 0.5) * 2 * M_PI / S;
+    const double sig = p[5] + x[1];
+    const Eigen::Vector3d row(1, std::cos(2 * phi), std::sin(2 * phi));
+    An += row * row.transpose();
+    bn += row * sig * sig;
+  }
+  if (used >= 4) {
+    out.residual_px = std::sqrt(sum_d2 / used);
+    out.residual_noise_px = std::sqrt(sum_var / used);
+    const Eigen::Vector3d c = An.ldlt().solve(bn);
+    const double amp = std::hypot(c[1], c[2]);
+    const double smax = std::sqrt(std::max(c[0] + amp, 1e-6)), smin = std::sqrt(std::max(c[0] - amp, 1e-6));
+    out.blur_anisotropy = smax / smin;
+    out.blur_direction_rad = 0.5 * std::atan2(c[2], c[1]);
+  }
+  out.ok = true;
+  return out;
+}
+
+}  // namespace stiffscope::vision

@@ -1,1 +1,0 @@
-#include "stiffscope/vision/vision.hpp"
