@@ -1,0 +1,136 @@
+// VJM and SMA: each against an independent computation (direct solution of the whole structure), against each
+// other, and for the properties a stiffness matrix must have.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+
+#include "stiffscope/analysis/hiphad.hpp"
+
+using namespace stiffscope::analysis;
+
+namespace {
+
+const DeviceModel& model() {
+  static const DeviceModel m = load_device(default_device_path());
+  return m;
+}
+
+double rel_norm(const Mat6& a, const Mat6& b) { return (a - b).norm() / b.norm(); }
+
+Vec6 force(int axis, double f) {
+  Vec6 w = Vec6::Zero();
+  w[axis] = f;
+  return w;
+}
+
+JointSet all_rigid() {
+  JointSet j;
+  for (auto& k : j) k = JointStiffness::Constant(kRigid);
+  return j;
+}
+
+// Direct static equilibrium of the whole structure under a finite (6.867 N) and a tiny (1e-6 N) load along each
+// axis: displacement / load must equal K^-1 for both.
+void expect_same_slope(const DeviceStructure& d, const Mat6& k) {
+  const double loads[2] = {6.867, 1e-6};
+  std::vector<NodalWrenches> cases;
+  for (double f : loads)
+    for (int axis = 0; axis < 3; ++axis) cases.push_back({{d.wrist_node, force(axis, f)}});
+  const auto x = solve_static(d.structure, cases);
+  for (int c = 0; c < 6; ++c) {
+    const Vec6 x_direct = x[c].segment<6>(6 * d.wrist_node) / loads[c / 3];
+    const Vec6 x_k = compliant_displacement(k, force(c % 3, 1.0));
+    EXPECT_LT((x_direct - x_k).norm() / x_k.norm(), 1e-6) << "axis " << c % 3 << " load " << loads[c / 3];
+  }
+}
+
+class EveryNode : public ::testing::TestWithParam<std::tuple<int, std::string>> {};
+
+}  // namespace
+
+TEST_P(EveryNode, FastSmaEqualsTheCondensedFullSystem) {
+  const auto [node, set] = GetParam();
+  const Vec3 w = thesis_grid(model())[node];
+  const DevicePose p = inverse_kinematics(model(), w);
+  const Mat6 fast = sma_stiffness(model(), p, model().joint_set(set));
+  const DeviceStructure full = build_sma_structure(model(), p, model().joint_set(set));
+  EXPECT_LT(rel_norm(fast, condensed_stiffness(full.structure, full.wrist_node)), 1e-8);
+  expect_same_slope(full, fast);
+}
+
+TEST_P(EveryNode, VjmEqualsItsSpringNetworkSolvedDirectly) {
+  const auto [node, set] = GetParam();
+  const DevicePose p = inverse_kinematics(model(), thesis_grid(model())[node]);
+  const Mat6 k = vjm_stiffness(model(), p, model().joint_set(set));
+  expect_same_slope(build_vjm_network(model(), p, model().joint_set(set)), k);
+}
+
+TEST_P(EveryNode, BothModelsAreSymmetricPositiveDefiniteAndAgree) {
+  const auto [node, set] = GetParam();
+  const DevicePose p = inverse_kinematics(model(), thesis_grid(model())[node]);
+  const Mat6 kv = vjm_stiffness(model(), p, model().joint_set(set));
+  const Mat6 ks = sma_stiffness(model(), p, model().joint_set(set));
+  for (const Mat6& k : {kv, ks}) {
+    EXPECT_LT((k - k.transpose()).norm() / k.norm(), 1e-12);
+    // translational block of the compliance (what a camera sees) and the whole matrix are PD
+    const Mat6 c = k.inverse();
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c.topLeftCorner<3, 3>()).eigenvalues().minCoeff(), 0);
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat6>(k).eigenvalues().minCoeff(), 0);
+  }
+  // Both are exact for Euler-Bernoulli links and ideal joints, so they must coincide.
+  EXPECT_LT(rel_norm(kv, ks), 1e-6);
+}
+
+INSTANTIATE_TEST_SUITE_P(Grid27, EveryNode,
+                         ::testing::Combine(::testing::Range(0, 27), ::testing::Values("thesis", "rigid")));
+
+TEST(SerialChain, RigidJointedLegSmaEqualsVjm) {
+  // Every joint rigid: each leg is a rigid-jointed frame of 12 beams (with the parallelogram loop).
+  for (const Vec3& w : {Vec3(0.16, 0.22, 0.28), Vec3(0.25, 0.19, 0.17)}) {
+    const DevicePose p = inverse_kinematics(model(), w);
+    const auto ks = leg_stiffness(ModelKind::Sma, model(), p, all_rigid());
+    const auto kv = leg_stiffness(ModelKind::Vjm, model(), p, all_rigid());
+    for (int leg = 0; leg < 3; ++leg) EXPECT_LT(rel_norm(kv[leg], ks[leg]), 1e-6) << leg;
+  }
+}
+
+TEST(Gravity, CondensedGravityWrenchReproducesTheDirectSolution) {
+  const DevicePose p = inverse_kinematics(model(), Vec3(0.24, 0.18, 0.26));
+  const JointSet& j = model().joint_set("thesis");
+  const Vec6 x = compliant_displacement(sma_stiffness(model(), p, j), sma_gravity_wrench(model(), p, j));
+  const DeviceStructure full = build_sma_structure(model(), p, j);
+  const Vec6 x_direct = solve_static(full.structure, full.gravity).segment<6>(6 * full.wrist_node);
+  EXPECT_LT((x - x_direct).norm() / x_direct.norm(), 1e-6);
+  EXPECT_LT(x[2], 0);  // the device sags under its own weight
+}
+
+TEST(ThesisComparison, MagnitudeAndTrendUnderTheThesisLoad) {
+  const double f = model().default_force_n;
+  auto disp = [&](const Vec3& w, const std::string& set, int axis, double sign) {
+    const DevicePose p = inverse_kinematics(model(), w);
+    return sign * compliant_displacement(sma_stiffness(model(), p, model().joint_set(set)), force(axis, sign * f))[axis];
+  };
+  const Vec3 folded(0.16, 0.16, 0.16), extended(0.28, 0.28, 0.28);
+  const double sign[3] = {+1, +1, -1};
+  for (int axis = 0; axis < 3; ++axis) {
+    // thesis joints: millimetres (measured 0.5-3.5 mm, thesis VJM 0.37-2.8 mm), growing towards the extended corner
+    const double a = disp(folded, "thesis", axis, sign[axis]), b = disp(extended, "thesis", axis, sign[axis]);
+    EXPECT_GT(a, 0.3e-3);
+    EXPECT_LT(b, 10e-3);
+    EXPECT_GT(b, a);
+    // links only: tenths of a millimetre, not the thesis's 1e-7 mm
+    const double c = disp(folded, "rigid", axis, sign[axis]), d = disp(extended, "rigid", axis, sign[axis]);
+    EXPECT_GT(c, 0.005e-3);
+    EXPECT_LT(d, 1.0e-3);
+    EXPECT_GT(d, c);
+  }
+}
+
+TEST(ThesisReducedVjm, RunsAndDiffersFromTheFullModel) {
+  const DevicePose p = inverse_kinematics(model(), Vec3(0.22, 0.22, 0.22));
+  const Mat6 kt = vjm_thesis_stiffness(model(), p, model().joint_set("thesis"));
+  EXPECT_LT((kt - kt.transpose()).norm(), 1e-9 * kt.norm());
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat6>(kt).eigenvalues().minCoeff(), 0);
+  EXPECT_GT(rel_norm(kt, vjm_stiffness(model(), p, model().joint_set("thesis"))), 0.05);
+  EXPECT_THROW(vjm_thesis_stiffness(model(), p, model().joint_set("rigid")), std::runtime_error);
+}
