@@ -27,30 +27,28 @@ std::vector<Blob> find_dark_blobs(const cv::Mat& grey, double full_scale, const 
   cv::blur(bg_tiny, bg_tiny, cv::Size(ksize, ksize));
   cv::resize(bg_tiny, bg, med.size(), 0, 0, cv::INTER_LINEAR);
   // mask: dark relative to background
-  cv::Mat mask(med.size(), CV_8U);
-  const int min_c = static_cast<int>(opt.min_contrast_fraction * 255);
-  for (int y = 0; y < med.rows; ++y) {
-    const uint8_t* m = med.ptr<uint8_t>(y);
-    const uint8_t* b = bg.ptr<uint8_t>(y);
-    uint8_t* o = mask.ptr<uint8_t>(y);
-    for (int x = 0; x < med.cols; ++x) o[x] = (m[x] < opt.threshold_fraction * b[x] && b[x] - m[x] > min_c) ? 255 : 0;
-  }
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  cv::Mat thr, diff, mask, mask2;
+  bg.convertTo(thr, CV_8U, opt.threshold_fraction);
+  cv::compare(med, thr, mask, cv::CMP_LT);
+  cv::subtract(bg, med, diff);  // saturates at 0
+  cv::compare(diff, static_cast<int>(opt.min_contrast_fraction * 255), mask2, cv::CMP_GT);
+  cv::bitwise_and(mask, mask2, mask);
+  // Outer contours are cheap to find on a sparse mask; the moments are then taken over the blob's pixels.
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
   const double min_area = M_PI / 4 * std::pow(opt.min_diameter_px / f, 2);
   const double max_area = M_PI / 4 * std::pow(opt.max_diameter_px / f, 2);
-  for (int i = 1; i < n; ++i) {
-    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+  for (const auto& contour : contours) {
+    const cv::Rect r = cv::boundingRect(contour);
+    if (r.width * r.height < min_area || r.area() > 4 * max_area) continue;
+    const int bx = r.x, by = r.y, bw = r.width, bh = r.height;
+    const cv::Moments mo = cv::moments(mask(r), true);
+    const double area = mo.m00;
     if (area < min_area || area > max_area) continue;
-    const int bx = stats.at<int>(i, cv::CC_STAT_LEFT), by = stats.at<int>(i, cv::CC_STAT_TOP);
-    const int bw = stats.at<int>(i, cv::CC_STAT_WIDTH), bh = stats.at<int>(i, cv::CC_STAT_HEIGHT);
-    // moments of this label
-    double m00 = 0, m10 = 0, m01 = 0, m20 = 0, m11 = 0, m02 = 0;
-    for (int y = by; y < by + bh; ++y) {
-      const int* l = labels.ptr<int>(y);
-      for (int x = bx; x < bx + bw; ++x)
-        if (l[x] == i) m00 += 1, m10 += x, m01 += y, m20 += double(x) * x, m11 += double(x) * y, m02 += double(y) * y;
-    }
+    const double m00 = mo.m00, m10 = mo.m10 + bx * m00, m01 = mo.m01 + by * m00;
+    const double m20 = mo.m20 + 2 * bx * mo.m10 + double(bx) * bx * m00;
+    const double m02 = mo.m02 + 2 * by * mo.m01 + double(by) * by * m00;
+    const double m11 = mo.m11 + bx * mo.m01 + by * mo.m10 + double(bx) * by * m00;
     const double cx = m10 / m00, cy = m01 / m00;
     // +1/12: each pixel is a unit square, not a point
     const double mu20 = m20 / m00 - cx * cx + 1.0 / 12, mu02 = m02 / m00 - cy * cy + 1.0 / 12,

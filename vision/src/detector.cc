@@ -72,15 +72,7 @@ std::string check_image_usable(const cv::Mat& grey, double full_scale) {
     return 255;
   };
   const int p01 = pct(0.001), p999 = pct(0.999);
-  int sat = 0;
-  {
-    // exact count at full scale on the full image
-    cv::Mat m;
-    if (grey.depth() == CV_8U) m = grey >= 255;
-    else cv::compare(grey, full_scale - 0.5, m, cv::CMP_GE);
-    sat = cv::countNonZero(m);
-  }
-  const double sat_frac = static_cast<double>(sat) / grey.total();
+  const double sat_frac = hist[255] / n;  // (every 4th pixel in each direction)
   if (p999 < 0.08 * 255)
     return "the image is black (its brightest pixels are at " + fmt("%.0f", p999 * 100.0 / 255) +
            " % of full scale): no light reaches the sensor";
