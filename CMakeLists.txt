@@ -11,6 +11,13 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 add_compile_options(-Wall -Wextra -Wno-deprecated-declarations)
+# Built for this machine's CPU (the per-node stiffness models are a 1 kHz hot path, see BM_VjmNode). Eigen objects
+# keep the 16-byte alignment that Debian's Ceres was built with, so that its types have one layout everywhere.
+option(STIFFSCOPE_NATIVE "Build for this machine's CPU (-march=native)" ON)
+if(STIFFSCOPE_NATIVE)
+  add_compile_options(-march=native)
+  add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+endif()
 
 # All dependencies are Debian 12 packages (see scripts/install-deps.sh); nothing is downloaded.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -7,6 +7,13 @@ namespace stiffscope::analysis {
 
 namespace {
 
+std::string deg(double rad) {
+  std::ostringstream s;
+  s.precision(3);
+  s << rad * 180 / M_PI << " deg";
+  return s.str();
+}
+
 std::string mm(double v) {
   std::ostringstream s;
   s.precision(4);
@@ -14,10 +21,9 @@ std::string mm(double v) {
   return s.str();
 }
 
-// Frame with x along `x_dir` and z along `z_axis` (orthogonalised), y = z cross x.
-Mat3 frame_xz(const Vec3& x_dir, const Vec3& z_axis) {
-  Vec3 x = x_dir.normalized();
-  Vec3 z = (z_axis - z_axis.dot(x) * x).normalized();
+// Frame with x along `x` and z along `z`, y = z cross x. Every caller passes orthogonal unit vectors (made of
+// the leg frame's axes and sines/cosines), so no normalisation is needed in this hot path.
+Mat3 frame_xz(const Vec3& x, const Vec3& z) {
   Mat3 r;
   r.col(0) = x;
   r.col(1) = z.cross(x);
@@ -124,8 +130,7 @@ DevicePose inverse_kinematics(const DeviceModel& m, const Vec3& wrist) {
     const double s1 = (q.x() + g.platform_offset_e_m - g.s_m[leg]) / l;
     if (std::abs(s1) > std::sin(g.crank_limit_rad))
       throw KinematicsError(who + " cannot reach u" + std::to_string(leg + 1) + " = " + mm(wrist[leg]) +
-                            ": the crank would pass its limit of " +
-                            std::to_string(g.crank_limit_rad * 180 / M_PI) + " deg");
+                            ": the crank would pass its limit of " + deg(g.crank_limit_rad));
     const double th1 = std::atan2(s1, std::sqrt(1 - s1 * s1));
     // Planar 2R chain from W_p to T_i (eqs 3.14-3.22), in (u2, u3) of the leg frame.
     const double wp_z = l * std::cos(th1) + g.coupler_extension_m;
@@ -138,10 +143,9 @@ DevicePose inverse_kinematics(const DeviceModel& m, const Vec3& wrist) {
     const double th4 = g.elbow_sign * std::acos(c4);  // eqs 3.19-3.20
     const double margin = std::min(std::abs(th4), M_PI - std::abs(th4));
     if (margin < g.singularity_margin_rad)
-      throw KinematicsError(who + " is singular at this wrist position: the elbow is " +
-                            std::to_string(margin * 180 / M_PI) + " deg from " +
-                            (std::abs(th4) < M_PI / 2 ? "straight" : "folded") + " (margin " +
-                            std::to_string(g.singularity_margin_rad * 180 / M_PI) + " deg)");
+      throw KinematicsError(who + " is singular at this wrist position: the elbow is " + deg(margin) + " from " +
+                            (std::abs(th4) < M_PI / 2 ? "straight" : "folded") + " (required margin " +
+                            deg(g.singularity_margin_rad) + ")");
     // eq 3.21-3.22: direction of the chord minus the elbow offset angle
     const double th3 = std::atan2(dy, dz) - std::atan2(l4 * std::sin(th4), l3 + l4 * std::cos(th4));
     fill_pose(m, leg, th1, th3, th4, pose.legs[leg]);

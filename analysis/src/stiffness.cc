@@ -141,33 +141,111 @@ Condensed sma_leg(const DeviceModel& m, const LegPose& p, const JointSet& joints
 }
 
 // ---- VJM: compliance and passive-joint twists along the chain ------------------------------------------
+// Fixed-size state (at most 6 passive twists) so that the per-node hot path does not allocate.
 struct VjmState {
   Mat6 c = Mat6::Zero();
-  Mat6x xi = Mat6x(6, 0);
+  Mat6 xi = Mat6::Zero();  // the first m columns are the passive-joint twists
+  int m = 0;
+  Vec3 at = Vec3::Zero();  // where c and xi are referred to
+  // A link of collinear segments is summed in its own frame first (one transport per link, not per segment).
+  bool pending = false;
+  int pending_end = -2;
+  Vec3 pending_from, pending_to;
+  const Mat3* pending_frame = nullptr;
+  Mat6 pending_c;
 };
 
-Mat6 bordered_stiffness(const Mat6& c, const Mat6x& xi) {
-  const int m = static_cast<int>(xi.cols());
-  if (m == 0) return c.ldlt().solve(Mat6::Identity());
+// Clamped-beam compliance referred to a point `s` further along the local x axis (the tip of a longer link):
+// v' = v + s theta_z, w' = w - s theta_y (the sparse form of the twist transport).
+void extend_local(Mat6& c, double s) {
+  c(1, 1) += 2 * s * c(1, 5) + s * s * c(5, 5);
+  c(1, 5) += s * c(5, 5);
+  c(5, 1) = c(1, 5);
+  c(2, 2) += -2 * s * c(2, 4) + s * s * c(4, 4);
+  c(2, 4) += -s * c(4, 4);
+  c(4, 2) = c(2, 4);
+}
+
+// C' = T C T^T and Xi' = T Xi for T = twist_transport(r) = [I S; 0 I], S = -[r]x, done block-wise.
+void transport(VjmState& st, const Vec3& r) {
+  if (r.squaredNorm() == 0) return;
+  const Mat3 sk = -skew(r);
+  const Mat3 a = st.c.topLeftCorner<3, 3>(), b = st.c.topRightCorner<3, 3>(), d = st.c.bottomRightCorner<3, 3>();
+  const Mat3 sd = sk * d;
+  const Mat3 bsd = b + sd;
+  st.c.topLeftCorner<3, 3>() = a + sk * b.transpose() + b * sk.transpose() + sd * sk.transpose();
+  st.c.topRightCorner<3, 3>() = bsd;
+  st.c.bottomLeftCorner<3, 3>() = bsd.transpose();
+  for (int i = 0; i < st.m; ++i) st.xi.col(i).head<3>() += sk * st.xi.col(i).tail<3>();
+}
+
+// Adds R C_local R^T for a clamped-beam compliance, whose local form has only the diagonal and the two bending
+// couplings (v, theta_z) and (w, theta_y): a sum of outer products of the frame's columns.
+void add_beam_compliance(Mat6& c, const Mat3& r, const Mat6& local) {
+  for (int i = 0; i < 3; ++i) {
+    const Mat3 o = r.col(i) * r.col(i).transpose();
+    c.topLeftCorner<3, 3>() += local(i, i) * o;
+    c.bottomRightCorner<3, 3>() += local(i + 3, i + 3) * o;
+  }
+  const Mat3 tr = local(1, 5) * r.col(1) * r.col(2).transpose() + local(2, 4) * r.col(2) * r.col(1).transpose();
+  c.topRightCorner<3, 3>() += tr;
+  c.bottomLeftCorner<3, 3>() += tr.transpose();
+}
+
+// Inverse of a symmetric positive definite 6x6 by 3x3 blocks and the Schur complement (closed-form 3x3 inverses:
+// far faster than a general factorisation at this size). Returns false if a block is not positive definite.
+bool spd_inverse(const Mat6& c, Mat6& out) {
+  const Mat3 a = c.topLeftCorner<3, 3>(), b = c.topRightCorner<3, 3>(), d = c.bottomRightCorner<3, 3>();
+  const double da = a.determinant();
+  if (!(da > 0) || !(a(0, 0) > 0)) return false;
+  const Mat3 ai = a.inverse();
+  const Mat3 aib = ai * b;
+  const Mat3 sc = d - b.transpose() * aib;
+  const double ds = sc.determinant();
+  if (!(ds > 0) || !(sc(0, 0) > 0)) return false;
+  const Mat3 si = sc.inverse();
+  const Mat3 tr = -aib * si;
+  out.topLeftCorner<3, 3>() = ai - tr * aib.transpose();
+  out.topRightCorner<3, 3>() = tr;
+  out.bottomLeftCorner<3, 3>() = tr.transpose();
+  out.bottomRightCorner<3, 3>() = si;
+  return true;
+}
+
+template <int M>
+Mat6 bordered_fixed(const Mat6& ci, const Mat6& xi_all) {
+  const Eigen::Matrix<double, 6, M> xi = xi_all.leftCols<M>();
+  const Eigen::Matrix<double, 6, M> cx = ci * xi;
+  const Eigen::Matrix<double, M, M> s = xi.transpose() * cx;
+  Mat6 k = ci - cx * s.inverse() * cx.transpose();
+  return 0.5 * (k + k.transpose());
+}
+
+Mat6 bordered_stiffness(const VjmState& st) {
+  const Mat6& c = st.c;
+  const int m = st.m;
   // eq 2.35 / 3.74: K_c = top-left block of [C J_q; J_q^T 0]^-1. When C is positive definite this is
   // C^-1 - C^-1 J_q (J_q^T C^-1 J_q)^-1 J_q^T C^-1, computed without forming the bordered inverse.
-  Eigen::LDLT<Mat6> ldlt(c);
-  if (ldlt.info() == Eigen::Success && ldlt.isPositive() &&
-      ldlt.vectorD().minCoeff() > 1e-12 * ldlt.vectorD().maxCoeff()) {
-    const Mat6 ci = ldlt.solve(Mat6::Identity());
-    const Mat6x cx = ci * xi;
-    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12> s = xi.transpose() * cx;
-    Mat6 k = ci - cx * s.ldlt().solve(cx.transpose());
-    return 0.5 * (k + k.transpose());
+  Mat6 ci;
+  if (spd_inverse(c, ci)) {
+    switch (m) {
+      case 0: return ci;
+      case 1: return bordered_fixed<1>(ci, st.xi);
+      case 2: return bordered_fixed<2>(ci, st.xi);
+      case 3: return bordered_fixed<3>(ci, st.xi);
+      case 4: return bordered_fixed<4>(ci, st.xi);
+      case 5: return bordered_fixed<5>(ci, st.xi);
+      default: break;
+    }
   }
   // Singular C (rigid links): invert the bordered matrix itself, with J_q scaled to C's magnitude so that
   // the pivots are comparable (the scaling leaves the top-left block of the inverse unchanged).
-  using MatB = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 18, 18>;
+  using MatB = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12>;
   const double scale = std::max(c.cwiseAbs().maxCoeff(), 1e-300);
   MatB b = MatB::Zero(6 + m, 6 + m);
   b.topLeftCorner<6, 6>() = c;
-  b.topRightCorner(6, m) = scale * xi;
-  b.bottomLeftCorner(m, 6) = scale * xi.transpose();
+  b.topRightCorner(6, m) = scale * st.xi.leftCols(m);
+  b.bottomLeftCorner(m, 6) = scale * st.xi.leftCols(m).transpose();
   Eigen::FullPivLU<MatB> lu(b);
   lu.setThreshold(1e-10);
   if (!lu.isInvertible())
@@ -178,47 +256,92 @@ Mat6 bordered_stiffness(const Mat6& c, const Mat6x& xi) {
   return 0.5 * (k + k.transpose());
 }
 
-void vjm_step(VjmState& st, const DeviceModel& m, const LegPose& p, const LegStep& s, const JointSet& joints,
-              bool links_rigid) {
+void flush(VjmState& st) {
+  if (!st.pending) return;
+  transport(st, st.pending_to - st.at);
+  st.at = st.pending_to;
+  add_beam_compliance(st.c, *st.pending_frame, st.pending_c);
+  st.pending = false;
+}
+
+using LinkCompliances = std::array<Mat6, kLinksPerLeg>;
+
+LinkCompliances link_compliances(const DeviceModel& m) {
+  LinkCompliances c;
+  for (int i = 0; i < kLinksPerLeg; ++i) c[i] = cantilever_compliance_local(m.sections[i], m.material);
+  return c;
+}
+
+void vjm_step(VjmState& st, const DeviceModel& m, const LinkCompliances* lc, const LegPose& p, const LegStep& s,
+              const JointSet& joints) {
   if (s.kind == LegStep::kBeam) {
-    if (s.a != kLegGround) {
-      const Mat6 t = twist_transport(node_pos(p, s.b) - node_pos(p, s.a));
-      st.c = t * st.c * t.transpose();
-      st.xi = t * st.xi;
+    const Mat3& frame = p.link_frame[s.index];
+    const Vec3 to = node_pos(p, s.b);
+    if (st.pending && s.a == st.pending_end && frame == *st.pending_frame) {
+      extend_local(st.pending_c, m.sections[s.index].length_m);  // collinear continuation of the same link
+    } else {
+      flush(st);
+      if (s.a == kLegGround) st.at = to;  // the chain starts at the clamped bracket's end
+      st.pending = true;
+      st.pending_frame = &frame;
+      st.pending_c.setZero();
     }
-    if (!links_rigid) {
-      const Mat6 r = block_rotation(p.link_frame[s.index]);
-      st.c += r * cantilever_compliance_local(m.sections[s.index], m.material) * r.transpose();
-    }
+    if (lc) st.pending_c += (*lc)[s.index];
+    st.pending_end = s.b;
+    st.pending_to = to;
     return;
   }
-  const JointDirs d = joint_dirs(p.joint_frame[s.index], joints[s.index]);
-  for (int i = 0; i < d.spring.cols(); ++i) st.c += d.spring.col(i) * d.spring.col(i).transpose() / d.k[i];
-  if (d.free.cols() > 0) {
-    Mat6x xi(6, st.xi.cols() + d.free.cols());
-    xi << st.xi, d.free;
-    st.xi = xi;
+  flush(st);
+  const Mat3& r = p.joint_frame[s.index];
+  const JointStiffness& k = joints[s.index];
+  for (int c = 0; c < 6; ++c) {
+    if (std::isinf(k[c])) continue;
+    const Vec3 axis = r.col(c % 3);
+    if (k[c] > 0) {  // a joint spring: translational or rotational compliance along one axis of the joint frame
+      (c < 3 ? st.c.topLeftCorner<3, 3>() : st.c.bottomRightCorner<3, 3>()) += axis * axis.transpose() / k[c];
+    } else {
+      if (st.m == 6) throw std::runtime_error("a VJM chain has more than six passive directions");
+      st.xi.col(st.m).setZero();
+      (c < 3 ? st.xi.col(st.m).head<3>() : st.xi.col(st.m).tail<3>()) = axis;
+      ++st.m;
+    }
   }
 }
 
-Mat6 vjm_leg(const DeviceModel& m, const LegPose& p, const JointSet& joints) {
+// Walks a branch; lc = nullptr treats the links as rigid (the thesis's reduced model).
+void vjm_walk(VjmState& st, const DeviceModel& m, const LinkCompliances* lc, const LegPose& p,
+              const std::vector<LegStep>& steps, const JointSet& joints) {
+  for (const auto& s : steps) vjm_step(st, m, lc, p, s, joints);
+  flush(st);
+}
+
+Mat6 vjm_leg(const DeviceModel& m, const LinkCompliances& lc, const LegPose& p, const JointSet& joints) {
   const auto& topo = leg_topology();
   VjmState a, b;
-  for (const auto& s : topo.branch_a) vjm_step(a, m, p, s, joints, false);
-  for (const auto& s : topo.branch_b) vjm_step(b, m, p, s, joints, false);
+  vjm_walk(a, m, &lc, p, topo.branch_a, joints);
+  vjm_walk(b, m, &lc, p, topo.branch_b, joints);
   // The parallelogram loop closes at N8: the two branches act in parallel there.
-  const Mat6 k8 = bordered_stiffness(a.c, a.xi) + bordered_stiffness(b.c, b.xi);
+  const Mat6 k8 = bordered_stiffness(a) + bordered_stiffness(b);
   VjmState c;
-  c.c = k8.ldlt().solve(Mat6::Identity());
-  for (const auto& s : topo.chain) vjm_step(c, m, p, s, joints, false);
-  return bordered_stiffness(c.c, c.xi);
+  if (!spd_inverse(k8, c.c)) throw std::runtime_error("the parallelogram of a leg is not stiff in every direction");
+  c.at = p.node[topo.merge_node];
+  vjm_walk(c, m, &lc, p, topo.chain, joints);
+  return bordered_stiffness(c);
 }
 
 Mat6 platform_sum(const DevicePose& pose, const std::array<Mat6, 3>& k_leg) {
+  // K_W = sum T_i^T K_i T_i with T_i = [I S; 0 I], S = -[T_i - W]x (x_Ti = T_i x_W), block-wise.
   Mat6 k = Mat6::Zero();
   for (int i = 0; i < 3; ++i) {
-    const Mat6 t = twist_transport(pose.legs[i].tip() - pose.wrist);  // x_Ti = t x_W
-    k += t.transpose() * k_leg[i] * t;
+    const Mat3 sk = -skew(pose.legs[i].tip() - pose.wrist);
+    const Mat6& ki = k_leg[i];
+    const Mat3 a = ki.topLeftCorner<3, 3>(), b = ki.topRightCorner<3, 3>(), d = ki.bottomRightCorner<3, 3>();
+    const Mat3 as = a * sk;
+    const Mat3 tr = as + b;
+    k.topLeftCorner<3, 3>() += a;
+    k.topRightCorner<3, 3>() += tr;
+    k.bottomLeftCorner<3, 3>() += tr.transpose();
+    k.bottomRightCorner<3, 3>() += sk.transpose() * as + sk.transpose() * b + b.transpose() * sk + d;
   }
   return 0.5 * (k + k.transpose());
 }
@@ -261,8 +384,12 @@ const char* model_name(ModelKind k) {
 std::array<Mat6, 3> leg_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
                                   const JointSet& joints) {
   std::array<Mat6, 3> k;
-  for (int i = 0; i < 3; ++i)
-    k[i] = kind == ModelKind::Sma ? sma_leg(m, pose.legs[i], joints, false).k : vjm_leg(m, pose.legs[i], joints);
+  if (kind == ModelKind::Sma) {
+    for (int i = 0; i < 3; ++i) k[i] = sma_leg(m, pose.legs[i], joints, false).k;
+  } else {
+    const LinkCompliances lc = link_compliances(m);
+    for (int i = 0; i < 3; ++i) k[i] = vjm_leg(m, lc, pose.legs[i], joints);
+  }
   return k;
 }
 
@@ -283,19 +410,14 @@ Mat6 vjm_thesis_stiffness(const DeviceModel& m, const DevicePose& pose, const Jo
   for (int i = 0; i < 3; ++i) {
     const LegPose& p = pose.legs[i];
     VjmState st;
+    st.at = p.node[topo.merge_node];
     if (!std::isinf(joints[0][5])) {
       const Vec6 axis = block_rotation(p.joint_frame[3]).col(5);
       st.c += axis * axis.transpose() / joints[0][5];
     }
-    for (const auto& s : topo.chain) {
-      if (s.kind == LegStep::kBeam) {
-        vjm_step(st, m, p, s, joints, true);
-      } else {
-        vjm_step(st, m, p, s, joints, true);
-      }
-    }
+    vjm_walk(st, m, nullptr, p, topo.chain, joints);
     try {
-      total += bordered_stiffness(st.c, st.xi);
+      total += bordered_stiffness(st);
     } catch (const std::runtime_error&) {
       throw std::runtime_error("the thesis's reduced VJM has no springs with this joint set: use --joints thesis");
     }

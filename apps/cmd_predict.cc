@@ -1,0 +1,152 @@
+// stiffscope predict: the model's compliance map (27 thesis nodes or one node) as JSON, CSV or a table.
+#include <cstdio>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "command.hpp"
+#include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/recordings/atomic_file.hpp"
+
+namespace {
+
+using namespace stiffscope::analysis;
+using stiffscope::app::RunError;
+
+struct Options {
+  std::string model = "vjm";
+  std::string device;
+  double force_n = 0;
+  std::string joints = "thesis";
+  std::string json_out, csv_out;
+  std::string node_mm;
+};
+
+struct Direction {
+  const char* name;
+  int axis;
+  double sign;
+};
+constexpr Direction kDirections[3] = {{"+u1", 0, +1}, {"+u2", 1, +1}, {"-u3", 2, -1}};
+
+Vec3 parse_node_mm(const std::string& s) {
+  Vec3 v;
+  char c1 = 0, c2 = 0;
+  std::istringstream in(s);
+  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() || !v.allFinite())
+    throw CLI::ValidationError("--node", "expects three numbers in mm, e.g. 220,220,220");
+  return v * 1e-3;
+}
+
+struct NodeResult {
+  Vec3 position;
+  Mat6 k;
+  std::array<Vec3, 3> displacement;  // m, per direction
+};
+
+int run(const Options& o) {
+  const ModelKind kind = [&] {
+    try {
+      return parse_model_kind(o.model);
+    } catch (const std::invalid_argument& e) {
+      throw CLI::ValidationError("--model", e.what());
+    }
+  }();
+  const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
+  const JointSet& joints = m.joint_set(o.joints);
+  const double f = o.force_n > 0 ? o.force_n : m.default_force_n;
+  if (!(f > 0 && f < 1e4)) throw RunError("--force-n must be a positive force in newtons below 10 kN");
+  std::vector<Vec3> nodes;
+  if (!o.node_mm.empty()) {
+    nodes.push_back(parse_node_mm(o.node_mm));
+  } else {
+    for (const Vec3& v : thesis_grid(m)) nodes.push_back(v);
+  }
+  std::vector<NodeResult> results;
+  for (const Vec3& w : nodes) {
+    DevicePose pose;
+    try {
+      pose = inverse_kinematics(m, w);
+    } catch (const KinematicsError& e) {
+      std::ostringstream s;
+      s << "node (" << w.x() * 1e3 << ", " << w.y() * 1e3 << ", " << w.z() * 1e3 << ") mm: " << e.what();
+      throw RunError(s.str());
+    }
+    NodeResult r{w, wrist_stiffness(kind, m, pose, joints), {}};
+    for (int d = 0; d < 3; ++d) {
+      Vec6 wr = Vec6::Zero();
+      wr[kDirections[d].axis] = kDirections[d].sign * f;
+      r.displacement[d] = compliant_displacement(r.k, wr).head<3>();
+    }
+    results.push_back(r);
+  }
+
+  if (!o.json_out.empty()) {
+    nlohmann::json j;
+    j["model"] = model_name(kind);
+    j["device"] = m.source;
+    j["joints"] = o.joints;
+    j["force_n"] = f;
+    j["units"] = {{"position_mm", "mm"}, {"displacement_mm", "mm"},
+                  {"stiffness_6x6", "SI, row-major, twist [dP (m); delta (rad)] -> wrench [F (N); M (N m)] at W_r"}};
+    j["nodes"] = nlohmann::json::array();
+    for (const auto& r : results) {
+      nlohmann::json n;
+      n["position_mm"] = {r.position.x() * 1e3, r.position.y() * 1e3, r.position.z() * 1e3};
+      std::vector<double> k(36);
+      for (int a = 0; a < 6; ++a)
+        for (int b = 0; b < 6; ++b) k[6 * a + b] = r.k(a, b);
+      n["stiffness_6x6"] = k;
+      for (int d = 0; d < 3; ++d) {
+        const Vec3 x = r.displacement[d] * 1e3;
+        n["displacement_mm"][kDirections[d].name] = {x.x(), x.y(), x.z()};
+      }
+      j["nodes"].push_back(n);
+    }
+    stiffscope::recordings::write_file_atomically(o.json_out, j.dump(1) + "\n");
+  }
+  if (!o.csv_out.empty()) {
+    std::ostringstream s;
+    s << std::setprecision(10) << "u1_mm,u2_mm,u3_mm";
+    for (const auto& d : kDirections) s << ",d" << d.name << "_x_mm,d" << d.name << "_y_mm,d" << d.name << "_z_mm";
+    for (int a = 0; a < 6; ++a)
+      for (int b = 0; b < 6; ++b) s << ",K" << a + 1 << b + 1;
+    s << "\n";
+    for (const auto& r : results) {
+      s << r.position.x() * 1e3 << "," << r.position.y() * 1e3 << "," << r.position.z() * 1e3;
+      for (const auto& x : r.displacement) s << "," << x.x() * 1e3 << "," << x.y() * 1e3 << "," << x.z() * 1e3;
+      for (int a = 0; a < 6; ++a)
+        for (int b = 0; b < 6; ++b) s << "," << r.k(a, b);
+      s << "\n";
+    }
+    stiffscope::recordings::write_file_atomically(o.csv_out, s.str());
+  }
+  if (o.json_out.empty() && o.csv_out.empty()) {
+    std::printf("model %s, joints %s, %.3f N at the wrist; displacement along the load, mm\n", model_name(kind),
+                o.joints.c_str(), f);
+    std::printf("   u1    u2    u3 |    +u1     +u2     -u3\n");
+    for (const auto& r : results)
+      std::printf("%5.0f %5.0f %5.0f | %7.4f %7.4f %7.4f\n", r.position.x() * 1e3, r.position.y() * 1e3,
+                  r.position.z() * 1e3, r.displacement[0].x() * 1e3, r.displacement[1].y() * 1e3,
+                  r.displacement[2].z() * 1e3);
+  }
+  return 0;
+}
+
+auto opts = std::make_shared<Options>();
+
+stiffscope::app::Register reg(
+    "predict", "Predict the compliance map (27 thesis nodes, or --node) with the VJM or SMA model", [](CLI::App& app) {
+      app.add_option("--model", opts->model, "vjm | sma | vjm-thesis (the thesis's reduced VJM)")->capture_default_str();
+      app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
+      app.add_option("--force-n", opts->force_n, "load magnitude in N (default: the device file's, 6.867 N)");
+      app.add_option("--joints", opts->joints, "joint stiffness set: rigid (links only) | thesis | any set in the device file")
+          ->capture_default_str();
+      app.add_option("--json", opts->json_out, "write the map as JSON to this file (- for stdout)");
+      app.add_option("--csv", opts->csv_out, "write the map as CSV to this file (- for stdout)");
+      app.add_option("--node", opts->node_mm, "one node x,y,z in mm instead of the 27-node grid");
+      return [] { return run(*opts); };
+    });
+
+}  // namespace
