@@ -19,7 +19,7 @@ stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration)
 stiffscope_module_test(acquisition stiffscope_acquisition)
 # CLI tests run the built binary.
-stiffscope_module_test(apps nlohmann_json::nlohmann_json)
+stiffscope_module_test(apps nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)
   add_dependencies(test_apps stiffscope)
 endif()
