@@ -150,7 +150,7 @@ struct VjmState {
   // A link of collinear segments is summed in its own frame first (one transport per link, not per segment).
   bool pending = false;
   int pending_end = -2;
-  Vec3 pending_from, pending_to;
+  Vec3 pending_to;
   const Mat3* pending_frame = nullptr;
   Mat6 pending_c;
 };
@@ -477,53 +477,53 @@ int global(const std::array<int, 18>& g, int idx) { return idx == kLegGround ? S
 
 }  // namespace
 
-DeviceStructure build_sma_structure(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
-  DeviceStructure d;
-  std::array<std::array<int, 18>, 3> g;
-  const auto& topo = leg_topology();
-  for (int i = 0; i < 3; ++i) {
-    const LegPose& p = pose.legs[i];
-    g[i] = add_leg_nodes(d.structure, p);
-    const auto weights = leg_nodal_weights(m, p, true);
-    for (int n = 0; n < 18; ++n)
-      if (weights[n].squaredNorm() > 0) d.gravity.push_back({g[i][n], weights[n]});
-    for (const auto* steps : {&topo.branch_a, &topo.branch_b, &topo.chain})
-      for (const auto& s : *steps) {
-        if (s.kind == LegStep::kBeam)
-          d.structure.beams.push_back({global(g[i], s.a), g[i][s.b], m.sections[s.index], m.material,
-                                       p.link_frame[s.index]});
-        else
-          d.structure.joints.push_back({g[i][s.a], g[i][s.b], p.joint_frame[s.index], joints[s.index]});
-      }
-  }
-  return finish_platform(std::move(d), pose, g, m.platform_mass_kg, m.gravity_m_s2);
-}
+namespace {
 
-DeviceStructure build_vjm_network(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
+// The whole device as one structure: every leg's beams (SMA) or rigid bodies with their 6-DoF virtual springs
+// (VJM network), the joints, and the rigid platform.
+DeviceStructure build_device(const DeviceModel& m, const DevicePose& pose, const JointSet& joints, bool vjm_network) {
   DeviceStructure d;
   std::array<std::array<int, 18>, 3> g;
   const auto& topo = leg_topology();
   for (int i = 0; i < 3; ++i) {
     const LegPose& p = pose.legs[i];
     g[i] = add_leg_nodes(d.structure, p);
+    if (!vjm_network) {
+      const auto weights = leg_nodal_weights(m, p, true);
+      for (int n = 0; n < 18; ++n)
+        if (weights[n].squaredNorm() > 0) d.gravity.push_back({g[i][n], weights[n]});
+    }
     for (const auto* steps : {&topo.branch_a, &topo.branch_b, &topo.chain})
       for (const auto& s : *steps) {
         if (s.kind == LegStep::kJoint) {
           d.structure.joints.push_back({g[i][s.a], g[i][s.b], p.joint_frame[s.index], joints[s.index]});
-          continue;
-        }
-        // Rigid link body from a to the end of the link, then the 6-DoF virtual spring at b.
-        const Mat6 ks = cantilever_compliance_local(m.sections[s.index], m.material).inverse();
-        if (s.a == kLegGround) {
-          d.structure.springs.push_back({Structure::kGround, g[i][s.b], ks, p.link_frame[s.index]});
+        } else if (!vjm_network) {
+          d.structure.beams.push_back({global(g[i], s.a), g[i][s.b], m.sections[s.index], m.material,
+                                       p.link_frame[s.index]});
         } else {
-          const int body_end = d.structure.add_node(node_pos(p, s.b));
-          d.structure.rigid_links.push_back({body_end, g[i][s.a]});
-          d.structure.springs.push_back({body_end, g[i][s.b], ks, p.link_frame[s.index]});
+          // Rigid link body from a to the end of the link, then the 6-DoF virtual spring at b.
+          const Mat6 ks = cantilever_compliance_local(m.sections[s.index], m.material).inverse();
+          if (s.a == kLegGround) {
+            d.structure.springs.push_back({Structure::kGround, g[i][s.b], ks, p.link_frame[s.index]});
+          } else {
+            const int body_end = d.structure.add_node(node_pos(p, s.b));
+            d.structure.rigid_links.push_back({body_end, g[i][s.a]});
+            d.structure.springs.push_back({body_end, g[i][s.b], ks, p.link_frame[s.index]});
+          }
         }
       }
   }
-  return finish_platform(std::move(d), pose, g, 0.0, m.gravity_m_s2);
+  return finish_platform(std::move(d), pose, g, vjm_network ? 0.0 : m.platform_mass_kg, m.gravity_m_s2);
+}
+
+}  // namespace
+
+DeviceStructure build_sma_structure(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
+  return build_device(m, pose, joints, false);
+}
+
+DeviceStructure build_vjm_network(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
+  return build_device(m, pose, joints, true);
 }
 
 }  // namespace stiffscope::analysis
