@@ -1,0 +1,84 @@
+// analysis/campaign.hpp - a measured stiffness campaign (what `stiffscope simulate` writes and `diagnose` reads,
+// and what `stiffscope process` will produce from recorded images) and a measurement plan (config/plans/*.yaml).
+//
+// Campaign file (JSON, mm at the edge, SI inside):
+// {
+//   "format": "stiffscope-campaign-1",
+//   "device": "config/hiphad.yaml",          // informative
+//   "directions": ["+u1", "+u2", "-u3"],     // optional: the directions the plan promised; each must be measured
+//   "measurements": [
+//     { "node_mm": [220, 220, 220],          // where the node is believed to be (base frame)
+//       "load_n": [0, 0, -6.867],            // the load vector applied at W_r, N
+//       "load_level_n": 6.867,               // its nominal magnitude, N (must equal |load_n| within 1 %)
+//       "direction": "-u3",                  // sign and axis; the load vector must point that way
+//       "repetition": 0, "capture_index": 17,
+//       "displacement_mm": [dx, dy, dz],     // measured translation of W_r
+//       "rotation_mrad": [rx, ry, rz],       // optional
+//       "covariance_mm2": [9 numbers, row-major 3x3, symmetric positive definite] } ] }
+// Validation (load_campaign): every failure is one std::runtime_error sentence naming the file, the entry index and
+// the field: non-finite numbers, a node outside [workspace_min, workspace_max] or unreachable, an unknown direction or
+// one whose load points elsewhere, zero load, a declared direction with no measurements, duplicate entries (same node,
+// direction, load level and repetition), |displacement| > 50 mm ("units cannot be right"), a bad covariance.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "stiffscope/analysis/device.hpp"
+
+namespace stiffscope::analysis {
+
+struct Measurement {
+  Vec3 node_m = Vec3::Zero();
+  Vec3 load_n = Vec3::Zero();
+  double load_level_n = 0;
+  std::string direction;  // "+u1", "-u3", ...
+  int repetition = 0;
+  int capture_index = 0;
+  Vec3 displacement_m = Vec3::Zero();
+  bool has_rotation = false;
+  Vec3 rotation_rad = Vec3::Zero();
+  Mat3 covariance_m2 = Mat3::Identity() * 1e-12;
+};
+
+struct Campaign {
+  std::string source;  // file name (for messages)
+  std::string device;
+  std::vector<std::string> directions;
+  std::vector<Measurement> measurements;
+};
+
+// Axis (0..2) and sign of a direction label; throws std::invalid_argument if it is not [+-]u[123].
+std::pair<int, double> parse_direction(const std::string& label);
+
+// Parses and validates campaign JSON text; `source` names it in messages.
+Campaign parse_campaign(const std::string& json_text, const std::string& source, const DeviceModel& m);
+Campaign load_campaign(const std::string& path, const DeviceModel& m);
+// Validates an in-memory campaign (the same checks as parse_campaign).
+void validate_campaign(const Campaign& c, const DeviceModel& m);
+std::string campaign_to_json(const Campaign& c);
+
+// A plan (config/plans/*.yaml):
+//   name: thesis
+//   repetitions: 1
+//   series:
+//     - nodes: grid                    # the 27 thesis nodes, or a list of [u1, u2, u3] in mm
+//       directions: [+u1, +u2, -u3]
+//       loads_n: [6.867]
+// Measurements are expanded series by series, repetition outermost, and duplicates of an earlier series are dropped;
+// capture_index is the order of expansion.
+struct PlannedMeasurement {
+  Vec3 node_m;
+  std::string direction;
+  double load_level_n = 0;
+  int repetition = 0;
+  int capture_index = 0;
+  Vec3 load_n() const;
+};
+struct Plan {
+  std::string name, source;
+  std::vector<PlannedMeasurement> items;
+  std::vector<std::string> directions;
+};
+Plan load_plan(const std::string& path, const DeviceModel& m);
+
+}  // namespace stiffscope::analysis

@@ -1,0 +1,69 @@
+// analysis/twin.hpp - the "real" HIPHAD: the nominal model plus effects it lacks (analysis/EFFECTS.md), and the
+// simulator that turns a plan into a measured campaign. Every parameter at its default means "no effect".
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "stiffscope/analysis/campaign.hpp"
+#include "stiffscope/analysis/stiffness.hpp"
+
+namespace stiffscope::analysis {
+
+// Multiplies the stiffness of one joint DoF (joint 0..6 = j1..j7, dof 0..5 = tx ty tz rx ry rz) of one leg
+// (0..2) or of all legs (-1). Rigid (inf) and free (0) DoFs are unchanged by any scale.
+struct JointScale {
+  int joint = 0;
+  int dof = 5;
+  int leg = -1;
+  double scale = 1;
+};
+
+struct Effects {
+  std::vector<JointScale> joint_scales;
+  double modulus_scale = 1;                  // link Young's and shear modulus multiplier
+  double compliance_scale = 1;               // global multiplier of the model's compliance K^-1
+  Vec3 base_compliance_m_per_n = Vec3::Zero();  // diagonal translational compliance in series at W_r (base axes)
+  double camera_scale = 1;                   // measured = s R_cam d
+  Vec3 camera_rotation_rad = Vec3::Zero();   // rotation vector of the camera-rig axis error
+  Vec3 load_tilt_rad = Vec3::Zero();         // rotation vector applied to the applied load direction
+  Vec3 clearance_m = Vec3::Zero();           // dead-zone half-width per base axis (a gap element in series at W_r)
+  double clearance_breakaway_n = 0.05;       // force over which the gap closes (tanh law, see EFFECTS.md)
+  double clearance_contact_n_per_m = 1e6;    // contact stiffness once the gap is closed
+  Vec3 encoder_rad = Vec3::Zero();           // crank encoder offset per leg: true theta1 = believed + offset
+  Vec3 drift_m_per_capture = Vec3::Zero();   // camera drift with capture order
+  double noise_sigma_m = 1e-5;               // isotropic measurement noise (the recorded covariance)
+};
+
+// Reads config/effects/*.yaml (mm / mrad / mm per N at the edge; documented in EFFECTS.md). Throws one sentence
+// naming the file and field.
+Effects load_effects(const std::string& path);
+
+// The joint set with the effects' joint scales applied for one leg.
+JointSet scaled_joints(const JointSet& base, const Effects& e, int leg);
+
+// Wrist stiffness with per-leg joint sets (legs assembled at W_r exactly as wrist_stiffness does).
+Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
+                             const std::array<JointSet, 3>& joints);
+
+// Where the node really is when the device believes it is at `believed` (encoder error).
+Vec3 true_node(const DeviceModel& m, const Vec3& believed, const Effects& e);
+
+// The twin's noise-free measured displacement for one measurement (what the cameras would see).
+// `m` must already carry the modulus effect (apply_modulus).
+Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                       const Vec3& believed_node, const Vec3& load_n, int capture_index);
+// The same for a precomputed compliance (3x3 force->translation block at the true node).
+Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture_index);
+
+// The translational 3x3 compliance of the model at the true node (with joint scales and compliance scale).
+Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                       const Vec3& believed_node);
+
+DeviceModel apply_modulus(const DeviceModel& m, double scale);
+
+// Simulates a campaign: the plan's measurements on the twin, noise drawn with `seed`.
+Campaign simulate(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e, const Plan& plan,
+                  std::uint64_t seed);
+
+}  // namespace stiffscope::analysis

@@ -1,0 +1,224 @@
+// analysis/twin.cc - effects and the campaign simulator (twin.hpp, EFFECTS.md).
+#include "stiffscope/analysis/twin.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+namespace stiffscope::analysis {
+namespace {
+
+Mat3 rotvec(const Vec3& v) {
+  const double a = v.norm();
+  if (a == 0) return Mat3::Identity();
+  return Eigen::AngleAxisd(a, v / a).toRotationMatrix();
+}
+
+Vec3 vec3(const YAML::Node& n, const std::string& path, const std::string& field) {
+  try {
+    const auto v = n.as<std::vector<double>>();
+    if (v.size() != 3) throw std::runtime_error(path + ": field '" + field + "' needs three numbers");
+    Vec3 r(v[0], v[1], v[2]);
+    if (!r.allFinite()) throw std::runtime_error(path + ": field '" + field + "' holds a non-finite number");
+    return r;
+  } catch (const YAML::Exception&) {
+    throw std::runtime_error(path + ": field '" + field + "' must be a list of three numbers");
+  }
+}
+
+double scalar(const YAML::Node& n, const std::string& path, const std::string& field) {
+  try {
+    const double v = n.as<double>();
+    if (!std::isfinite(v)) throw std::runtime_error(path + ": field '" + field + "' is not finite");
+    return v;
+  } catch (const YAML::Exception&) {
+    throw std::runtime_error(path + ": field '" + field + "' must be a number");
+  }
+}
+
+}  // namespace
+
+Effects load_effects(const std::string& path) {
+  YAML::Node r;
+  try {
+    r = YAML::LoadFile(path);
+  } catch (const YAML::Exception& ex) {
+    throw std::runtime_error(path + ": cannot be read as YAML (" + std::string(ex.what()) + ")");
+  }
+  Effects e;
+  if (!r || r.IsNull()) return e;
+  if (!r.IsMap()) throw std::runtime_error(path + ": must be a map of effects");
+  static const char* kDof[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+  for (const auto& kv : r) {
+    const std::string k = kv.first.as<std::string>();
+    const YAML::Node& v = kv.second;
+    if (k == "joint_stiffness") {
+      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_stiffness' must be a list");
+      for (const auto& js : v) {
+        JointScale s;
+        const std::string j = js["joint"] ? js["joint"].as<std::string>() : "";
+        if (j.size() != 2 || j[0] != 'j' || j[1] < '1' || j[1] > '7')
+          throw std::runtime_error(path + ": field 'joint_stiffness.joint' must be j1..j7");
+        s.joint = j[1] - '1';
+        const std::string d = js["dof"] ? js["dof"].as<std::string>() : "";
+        s.dof = -1;
+        for (int q = 0; q < 6; ++q)
+          if (d == kDof[q]) s.dof = q;
+        if (s.dof < 0) throw std::runtime_error(path + ": field 'joint_stiffness.dof' must be one of tx ty tz rx ry rz");
+        s.leg = js["leg"] ? js["leg"].as<int>() - 1 : -1;
+        if (s.leg < -1 || s.leg > 2) throw std::runtime_error(path + ": field 'joint_stiffness.leg' must be 1, 2 or 3");
+        s.scale = scalar(js["scale"], path, "joint_stiffness.scale");
+        if (!(s.scale > 0)) throw std::runtime_error(path + ": field 'joint_stiffness.scale' must be positive");
+        e.joint_scales.push_back(s);
+      }
+    } else if (k == "modulus_scale") {
+      e.modulus_scale = scalar(v, path, k);
+      if (!(e.modulus_scale > 0.1 && e.modulus_scale < 10)) throw std::runtime_error(path + ": field 'modulus_scale' must be within 0.1-10");
+    } else if (k == "compliance_scale") {
+      e.compliance_scale = scalar(v, path, k);
+      if (!(e.compliance_scale > 0.1 && e.compliance_scale < 10)) throw std::runtime_error(path + ": field 'compliance_scale' must be within 0.1-10");
+    } else if (k == "base_compliance_mm_per_n") {
+      e.base_compliance_m_per_n = vec3(v, path, k) * 1e-3;
+      if (e.base_compliance_m_per_n.minCoeff() < 0) throw std::runtime_error(path + ": field '" + k + "' must not be negative");
+    } else if (k == "camera_scale") {
+      e.camera_scale = scalar(v, path, k);
+      if (!(e.camera_scale > 0.5 && e.camera_scale < 2)) throw std::runtime_error(path + ": field 'camera_scale' must be within 0.5-2");
+    } else if (k == "camera_rotation_mrad") {
+      e.camera_rotation_rad = vec3(v, path, k) * 1e-3;
+    } else if (k == "load_tilt_mrad") {
+      e.load_tilt_rad = vec3(v, path, k) * 1e-3;
+    } else if (k == "clearance_mm") {
+      e.clearance_m = vec3(v, path, k) * 1e-3;
+      if (e.clearance_m.minCoeff() < 0) throw std::runtime_error(path + ": field 'clearance_mm' must not be negative");
+    } else if (k == "clearance_breakaway_n") {
+      e.clearance_breakaway_n = scalar(v, path, k);
+      if (!(e.clearance_breakaway_n > 0)) throw std::runtime_error(path + ": field '" + k + "' must be positive");
+    } else if (k == "clearance_contact_n_per_mm") {
+      e.clearance_contact_n_per_m = scalar(v, path, k) * 1e3;
+      if (!(e.clearance_contact_n_per_m > 0)) throw std::runtime_error(path + ": field '" + k + "' must be positive");
+    } else if (k == "encoder_mrad") {
+      e.encoder_rad = vec3(v, path, k) * 1e-3;
+    } else if (k == "drift_mm_per_capture") {
+      e.drift_m_per_capture = vec3(v, path, k) * 1e-3;
+    } else if (k == "noise_sigma_mm") {
+      e.noise_sigma_m = scalar(v, path, k) * 1e-3;
+      if (!(e.noise_sigma_m > 0 && e.noise_sigma_m < 1e-3))
+        throw std::runtime_error(path + ": field 'noise_sigma_mm' must be positive and below 1 mm");
+    } else {
+      throw std::runtime_error(path + ": field '" + k + "' is not a known effect (see analysis/EFFECTS.md)");
+    }
+  }
+  return e;
+}
+
+JointSet scaled_joints(const JointSet& base, const Effects& e, int leg) {
+  JointSet j = base;
+  for (const JointScale& s : e.joint_scales)
+    if (s.leg < 0 || s.leg == leg) {
+      double& v = j[s.joint][s.dof];
+      if (std::isfinite(v) && v > 0) v *= s.scale;
+    }
+  return j;
+}
+
+Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
+                             const std::array<JointSet, 3>& joints) {
+  std::array<Mat6, 3> kl;
+  if (joints[0] == joints[1] && joints[1] == joints[2]) {
+    kl = leg_stiffness(kind, m, pose, joints[0]);
+  } else {
+    for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(kind, m, pose, joints[i])[i];
+  }
+  Mat6 k = Mat6::Zero();
+  for (int i = 0; i < 3; ++i) {
+    const Mat6 t = twist_transport(pose.legs[i].tip() - pose.wrist);
+    k += t.transpose() * kl[i] * t;
+  }
+  return 0.5 * (k + k.transpose());
+}
+
+DeviceModel apply_modulus(const DeviceModel& m, double scale) {
+  DeviceModel r = m;
+  r.material.youngs_modulus_pa *= scale;
+  r.material.shear_modulus_pa *= scale;
+  return r;
+}
+
+Vec3 true_node(const DeviceModel& m, const Vec3& believed, const Effects& e) {
+  if (e.encoder_rad.isZero()) return believed;
+  const DevicePose p = inverse_kinematics(m, believed);
+  std::array<double, 3> th;
+  for (int i = 0; i < 3; ++i) th[i] = p.legs[i].theta1 + e.encoder_rad[i];
+  return wrist_from_actuators(m, th);
+}
+
+Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                       const Vec3& believed_node) {
+  const DevicePose pose = inverse_kinematics(m, true_node(m, believed_node, e));
+  Mat6 k;
+  if (e.joint_scales.empty() || kind == ModelKind::VjmThesis) {
+    k = kind == ModelKind::VjmThesis ? wrist_stiffness(kind, m, pose, scaled_joints(joints, e, 0))
+                                     : wrist_stiffness(kind, m, pose, joints);
+  } else {
+    k = wrist_stiffness_per_leg(kind, m, pose,
+                                {scaled_joints(joints, e, 0), scaled_joints(joints, e, 1), scaled_joints(joints, e, 2)});
+  }
+  Eigen::LDLT<Mat6> ldlt(k);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
+    throw std::runtime_error("the stiffness matrix is not positive definite at this node");
+  const Mat6 c = ldlt.solve(Mat6::Identity());
+  return e.compliance_scale * 0.5 * (c.topLeftCorner<3, 3>() + c.topLeftCorner<3, 3>().transpose());
+}
+
+Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture) {
+  const Vec3 f = rotvec(e.load_tilt_rad) * load_n;
+  Vec3 d = c_device * f + e.base_compliance_m_per_n.cwiseProduct(f);
+  // Clearance: a gap element per base axis in series at W_r, carrying the same force. Its law
+  // u = c tanh(F / F0) + F / k_c is monotone and inverted exactly (no linearisation about the load).
+  for (int a = 0; a < 3; ++a)
+    if (e.clearance_m[a] > 0)
+      d[a] += e.clearance_m[a] * std::tanh(f[a] / e.clearance_breakaway_n) + f[a] / e.clearance_contact_n_per_m;
+  return e.camera_scale * (rotvec(e.camera_rotation_rad) * d) + e.drift_m_per_capture * capture;
+}
+
+Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                       const Vec3& believed_node, const Vec3& load_n, int capture) {
+  return twin_displacement_from_compliance(device_compliance(kind, m, joints, e, believed_node), e, load_n, capture);
+}
+
+Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e, const Plan& plan,
+                  std::uint64_t seed) {
+  const DeviceModel m = apply_modulus(m0, e.modulus_scale);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n01(0, 1);
+  Campaign c;
+  c.source = "simulated";
+  c.device = m0.source;
+  c.directions = plan.directions;
+  std::vector<std::pair<Vec3, Mat3>> cache;
+  for (const PlannedMeasurement& p : plan.items) {
+    const Mat3* cd = nullptr;
+    for (const auto& [n, cc] : cache)
+      if ((n - p.node_m).norm() < 1e-9) cd = &cc;
+    if (!cd) {
+      cache.emplace_back(p.node_m, device_compliance(kind, m, joints, e, p.node_m));
+      cd = &cache.back().second;
+    }
+    Measurement x;
+    x.node_m = p.node_m;
+    x.load_level_n = p.load_level_n;
+    x.load_n = p.load_n();
+    x.direction = p.direction;
+    x.repetition = p.repetition;
+    x.capture_index = p.capture_index;
+    x.displacement_m = twin_displacement_from_compliance(*cd, e, x.load_n, p.capture_index);
+    for (int a = 0; a < 3; ++a) x.displacement_m[a] += e.noise_sigma_m * n01(rng);
+    x.covariance_m2 = Mat3::Identity() * e.noise_sigma_m * e.noise_sigma_m;
+    c.measurements.push_back(x);
+  }
+  return c;
+}
+
+}  // namespace stiffscope::analysis
