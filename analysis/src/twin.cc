@@ -178,7 +178,7 @@ Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, c
   // Clearance: a gap element per base axis in series at W_r, carrying the same force. Its law
   // u = c tanh(F / F0) + F / k_c is monotone and inverted exactly (no linearisation about the load).
   for (int a = 0; a < 3; ++a)
-    if (e.clearance_m[a] > 0)
+    if (e.clearance_m[a] != 0)
       d[a] += e.clearance_m[a] * std::tanh(f[a] / e.clearance_breakaway_n) + f[a] / e.clearance_contact_n_per_m;
   return e.camera_scale * (rotvec(e.camera_rotation_rad) * d) + e.drift_m_per_capture * capture;
 }

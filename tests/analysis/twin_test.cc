@@ -54,6 +54,7 @@ TEST(Twin, CameraRotationRotatesTheDisplacement) {
 TEST(Twin, ClearanceAddsAForceIndependentStepOfTheLoadSign) {
   Effects e;
   e.clearance_m = Vec3(0, 0, 50e-6);
+  e.clearance_contact_n_per_m = 1e6;
   for (double f : {2.0, 4.905, 6.867}) {
     for (double sign : {-1.0, 1.0}) {
       const Vec3 load(0, 0, sign * f);

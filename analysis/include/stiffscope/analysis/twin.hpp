@@ -29,7 +29,7 @@ struct Effects {
   Vec3 load_tilt_rad = Vec3::Zero();         // rotation vector applied to the applied load direction
   Vec3 clearance_m = Vec3::Zero();           // dead-zone half-width per base axis (a gap element in series at W_r)
   double clearance_breakaway_n = 0.05;       // force over which the gap closes (tanh law, see EFFECTS.md)
-  double clearance_contact_n_per_m = 1e6;    // contact stiffness once the gap is closed
+  double clearance_contact_n_per_m = 1e300;  // contact stiffness once the gap is closed (default: rigid contact)
   Vec3 encoder_rad = Vec3::Zero();           // crank encoder offset per leg: true theta1 = believed + offset
   Vec3 drift_m_per_capture = Vec3::Zero();   // camera drift with capture order
   double noise_sigma_m = 1e-5;               // isotropic measurement noise (the recorded covariance)

@@ -1,0 +1,70 @@
+// stiffscope identify: fit a chosen effect set (e.g. joint stiffness) over every node and direction at once.
+#include <cmath>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "command.hpp"
+#include "stiffscope/analysis/diagnosis.hpp"
+#include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/recordings/atomic_file.hpp"
+
+namespace {
+
+using namespace stiffscope::analysis;
+
+struct Options {
+  std::string measured, device, json_out, model = "vjm", joints = "thesis", effects = "j1_rz_all,j5_tilt_all,j6_tilt_all";
+};
+auto opts = std::make_shared<Options>();
+
+int run(const Options& o) {
+  ModelKind kind;
+  try {
+    kind = parse_model_kind(o.model);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--model", e.what());
+  }
+  std::vector<int> set;
+  std::string item;
+  std::istringstream in(o.effects);
+  while (std::getline(in, item, ',')) {
+    const int c = find_candidate(item);
+    if (c < 0) throw CLI::ValidationError("--effects", "unknown candidate '" + item + "'");
+    set.push_back(c);
+  }
+  const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
+  const Campaign c = load_campaign(o.measured, m);
+  DiagnosisContext ctx{kind, &m, m.joint_set(o.joints), &c};
+  const FitResult f = fit_candidates(ctx, set);
+  const Identifiability a = audit_identifiability(ctx, set);
+  if (!o.json_out.empty()) {
+    nlohmann::json j = nlohmann::json::parse(fit_to_json(f));
+    j["condition_number"] = std::isfinite(a.condition_number) ? nlohmann::json(a.condition_number) : nlohmann::json("infinite");
+    for (const auto& p : a.not_separable) j["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"add", p.advice}});
+    stiffscope::recordings::write_file_atomically(o.json_out, j.dump(1) + "\n");
+  }
+  int q = 0;
+  for (int ci : f.candidates) {
+    const Candidate& cand = candidate_library()[ci];
+    for (const auto& pn : cand.params) {
+      std::printf("%-16s %s = %.5g +- %.2g\n", cand.name.c_str(), pn.c_str(), f.params[q], f.sigma[q]);
+      ++q;
+    }
+  }
+  std::printf("chi2/dof %.3f, condition number %.3g\n", f.chi2 / std::max(1, f.n_residuals - q), a.condition_number);
+  return 0;
+}
+
+stiffscope::app::Register reg("identify", "Fit a chosen effect set (default: shared j1 rz, j5 and j6 tilts) with uncertainties",
+                              [](CLI::App& app) {
+                                app.add_option("--measured", opts->measured, "campaign JSON")->required();
+                                app.add_option("--effects", opts->effects, "comma-separated candidates")->capture_default_str();
+                                app.add_option("--model", opts->model, "vjm | sma")->capture_default_str();
+                                app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
+                                app.add_option("--joints", opts->joints, "nominal joint stiffness set")->capture_default_str();
+                                app.add_option("--json", opts->json_out, "fit JSON to write");
+                                return [] { return run(*opts); };
+                              });
+
+}  // namespace

@@ -1,0 +1,106 @@
+// CLI tests of `stiffscope simulate`, `diagnose` and `identify`: a run on a simulated campaign, and bad campaigns
+// rejected with one sentence, exit 1 and nothing written.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <sys/wait.h>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+const fs::path kDir = fs::temp_directory_path() / "stiffscope_diagnose_cli";
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope " + args + " >" + (kDir / "out.txt").string() +
+                          " 2>" + (kDir / "err.txt").string();
+  const int rc = std::system(cmd.c_str());
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(kDir / "out.txt"), slurp(kDir / "err.txt")};
+}
+std::string p(const std::string& name) { return (kDir / name).string(); }
+const std::string kSrc = STIFFSCOPE_SOURCE_DIR;
+
+class DiagnoseCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fs::remove_all(kDir);
+    fs::create_directories(kDir);
+    std::ofstream(p("effects.yaml")) << "joint_stiffness:\n  - {joint: j1, dof: rz, scale: 0.5}\nnoise_sigma_mm: 0.01\n";
+    ASSERT_EQ(run("simulate --plan " + kSrc + "/config/plans/thesis.yaml --effects " + p("effects.yaml") +
+                  " --seed 4 --json " + p("m.json"))
+                  .code,
+              0);
+  }
+  // Writes a copy of the simulated campaign with one change, runs diagnose, and checks the rejection.
+  static void expect_rejected(const std::string& name, const std::function<void(json&)>& edit, const std::string& words) {
+    json j = json::parse(slurp(p("m.json")));
+    edit(j);
+    std::ofstream(p(name + ".json")) << j.dump();
+    const CliRun r = run("diagnose --measured " + p(name + ".json") + " --json " + p(name + "_out.json"));
+    EXPECT_EQ(r.code, 1) << name << ": " << r.err;
+    EXPECT_NE(r.err.find(words), std::string::npos) << name << ": " << r.err;
+    EXPECT_NE(r.err.find(name + ".json"), std::string::npos) << r.err;  // names the file
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;  // one line
+    EXPECT_FALSE(fs::exists(p(name + "_out.json"))) << name;
+  }
+};
+}  // namespace
+
+TEST_F(DiagnoseCli, DiagnoseFindsTheSimulatedJointAndWritesJson) {
+  const CliRun r = run("diagnose --measured " + p("m.json") + " --json " + p("d.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json d = json::parse(slurp(p("d.json")));
+  ASSERT_GE(d["fit"]["effects"].size(), 1u);
+  EXPECT_EQ(d["fit"]["effects"][0]["name"], "j1_rz_all") << d["verdict"];
+  const double v = d["fit"]["effects"][0]["params"][0]["value"].get<double>();
+  const double s = d["fit"]["effects"][0]["params"][0]["sigma"].get<double>();
+  EXPECT_NEAR(v, 1.0, 4 * s);  // scale 0.5 = compliance +100 %
+  EXPECT_TRUE(d["explained"].get<bool>());
+  EXPECT_LT(d["heldout"]["rmse_after_mm"].get<double>(), 0.011);
+  EXPECT_GT(d["heldout"]["rmse_before_mm"].get<double>(), 0.1);
+  EXPECT_NE(r.out.find("verdict: Explained by j1_rz_all"), std::string::npos) << r.out;
+}
+
+TEST_F(DiagnoseCli, IdentifyReportsJointStiffnessWithSigma) {
+  const CliRun r = run("identify --measured " + p("m.json") + " --effects j1_rz_all,j5_tilt_all --json " + p("i.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json f = json::parse(slurp(p("i.json")));
+  ASSERT_EQ(f["effects"].size(), 2u);
+  const double v = f["effects"][0]["params"][0]["value"].get<double>(), s = f["effects"][0]["params"][0]["sigma"].get<double>();
+  EXPECT_NEAR(v, 1.0, 4 * s);
+  const double v5 = f["effects"][1]["params"][0]["value"].get<double>(), s5 = f["effects"][1]["params"][0]["sigma"].get<double>();
+  EXPECT_NEAR(v5, 0.0, 4 * s5);
+}
+
+TEST_F(DiagnoseCli, BadCampaignsAreRejectedWithNothingWritten) {
+  expect_rejected("nan", [](json& j) { j["measurements"][3]["displacement_mm"][0] = nullptr; }, "measurement 3");
+  expect_rejected("outside", [](json& j) { j["measurements"][5]["node_mm"] = {220, 100, 220}; }, "outside the workspace");
+  expect_rejected("nodir", [](json& j) {
+    json keep = json::array();
+    for (auto& m : j["measurements"])
+      if (m["direction"] != "+u2") keep.push_back(m);
+    j["measurements"] = keep;
+  }, "+u2 is declared");
+  expect_rejected("zero", [](json& j) {
+    j["measurements"][0]["load_n"] = {0, 0, 0};
+    j["measurements"][0]["load_level_n"] = 0;
+  }, "zero load");
+  expect_rejected("dup", [](json& j) { j["measurements"].push_back(j["measurements"][7]); }, "duplicates");
+  expect_rejected("metre", [](json& j) { j["measurements"][2]["displacement_mm"] = {0, 0, 1000}; }, "units cannot be right");
+}
