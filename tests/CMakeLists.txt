@@ -13,7 +13,7 @@ function(stiffscope_module_test module)
     STIFFSCOPE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endfunction()
-stiffscope_module_test(recordings stiffscope_recordings)
+stiffscope_module_test(recordings stiffscope_recordings ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration)
