@@ -76,7 +76,8 @@ std::string svg_heatmap(const Heatmap& h) {
   const int rows = static_cast<int>(h.values.size());
   const int cols = rows ? static_cast<int>(h.values[0].size()) : 0;
   const int cw = 74, ch = 46, left = 70, top = 30, bottom = 50, bar = 90;
-  const int w = left + cols * cw + bar, ht = top + rows * ch + bottom;
+  const int w = std::max(left + cols * cw + bar, left + 7 * static_cast<int>(h.title.size())),
+            ht = top + rows * ch + bottom;
   const auto [lo, hi] = range_of(h);
   std::ostringstream s;
   s << "<svg class=\"plot heatmap\" xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << ht
@@ -126,7 +127,9 @@ std::vector<double> nice_ticks(double lo, double hi) {
 }
 
 std::string svg_lineplot(const LinePlot& p) {
-  const int w = 560, h = 320, left = 64, right = 150, top = 30, bottom = 46;
+  int right = 150;
+  for (const auto& se : p.series) right = std::max(right, 40 + 7 * static_cast<int>(se.name.size()));
+  const int w = 410 + right, h = 320, left = 64, top = 30, bottom = 46;
   double xlo = INFINITY, xhi = -INFINITY, ylo = INFINITY, yhi = -INFINITY;
   for (const auto& s : p.series)
     for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
@@ -263,7 +266,7 @@ std::string render_html(const Report& r) {
     << "svg{font-size:11px;margin:6px 12px 12px 0;background:#fff}svg .title{font-size:13px;font-weight:bold}"
     << "table{border-collapse:collapse;margin:8px 0 16px}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
     << "caption{font-weight:bold;text-align:left;padding:4px 0}.figs{display:flex;flex-wrap:wrap}"
-    << "pre{background:#f4f4f4;padding:8px}</style></head><body>\n";
+    << "pre{background:#f4f4f4;padding:8px;white-space:pre-wrap}</style></head><body>\n";
   s << "<h1>" << esc(r.title) << "</h1>\n<pre class=\"summary\">";
   for (const auto& l : r.summary) s << esc(l) << "\n";
   s << "</pre>\n";

@@ -1,0 +1,43 @@
+// `stiffscope demo`: the twin with hidden effects, diagnosed from the measurements alone, and the report.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
+  const fs::path dir = fs::temp_directory_path() / "stiffscope_demo_cli";
+  fs::remove_all(dir);
+  const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope demo --quick --out " + dir.string() + " >" +
+                          (fs::temp_directory_path() / "stiffscope_demo_out.txt").string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const std::string out = slurp(fs::temp_directory_path() / "stiffscope_demo_out.txt");
+  ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << out;
+  // config/effects/realistic.yaml hides a softer j1 (x0.6), a 50 um clearance and a 1 % camera scale.
+  EXPECT_NE(out.find("j1_rz"), std::string::npos) << out;
+  EXPECT_NE(out.find("clearance"), std::string::npos) << out;
+  EXPECT_NE(out.find("not separable with this plan: compliance_scale / camera_scale"), std::string::npos) << out;
+  EXPECT_LE(std::count(out.begin(), out.end(), '\n'), 12);
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "report_figures"));
+  EXPECT_GE(std::distance(fs::directory_iterator(dir / "report_figures"), fs::directory_iterator{}), 30);
+  // The diagnosis file records what it found; the truth lies apart in truth/.
+  const auto d = nlohmann::json::parse(slurp(dir / "diagnosis.json"));
+  EXPECT_TRUE(d.is_object());
+  EXPECT_TRUE(fs::exists(dir / "truth" / "effects.yaml"));
+}
