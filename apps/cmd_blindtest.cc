@@ -271,6 +271,20 @@ int run(const Options& o) {
                     {"out_of_library_unexplained_rate", rate(out_ok, n_out)},
                     {"counts", {{"library", n_lib}, {"library_ge_1sigma", n_1}, {"library_ge_2sigma", n_2}, {"null", n_null},
                                 {"outside", n_out}, {"parameters", cov_n}}}};
+  {
+    // What this plan cannot separate at all (the truth draw never combines such a pair; a single truth may still
+    // be attributed to its twin, which the rates above count as a miss).
+    Effects e;
+    e.noise_sigma_m = o.sigma_mm * 1e-3;
+    const Campaign c = simulate(ModelKind::Vjm, m, m.joint_set("thesis"), e, plan, 0);
+    const DiagnosisContext ctx{ModelKind::Vjm, &m, m.joint_set("thesis"), &c};
+    std::vector<int> all;
+    for (size_t i = 0; i < candidate_library().size(); ++i) all.push_back(static_cast<int>(i));
+    const Identifiability a = audit_identifiability(ctx, all);
+    out["not_separable_with_this_plan"] = json::array();
+    for (const auto& p : a.not_separable) out["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"add", p.advice}});
+    out["summary"]["not_separable_pairs"] = a.not_separable.size();
+  }
   out["records"] = records;
   json keyfile = json::array();
   for (const auto& k : keys) keyfile.push_back(json::parse(k));

@@ -1,4 +1,5 @@
 // stiffscope diagnose: where / which / how far for a measured campaign (analysis/diagnosis.hpp).
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -14,6 +15,8 @@ using namespace stiffscope::analysis;
 
 struct Options {
   std::string measured, device, json_out, model = "vjm", joints = "thesis", library;
+  std::string thesis_csv;
+  double thesis_sigma_mm = 0.05;
   int max_effects = 3;
   bool no_cv = false;
 };
@@ -35,6 +38,56 @@ std::vector<int> parse_library(const std::string& s, const char* option) {
   return out;
 }
 
+// The thesis's measured extremes (../shared/data/thesis/measured_extremes.csv) as a campaign: only the rows at
+// measured nodes (on_grid = yes), only the component along the load is known; the two other axes are entered as 0
+// with a 5 mm sigma so that they carry no information. The along-load sigma is assumed (--thesis-sigma-mm).
+Campaign thesis_campaign(const std::string& path, double sigma_mm, const DeviceModel& m) {
+  std::ifstream in(path);
+  if (!in) throw stiffscope::app::RunError(path + ": cannot be read");
+  std::string line;
+  std::vector<std::string> header;
+  Campaign c;
+  c.source = path;
+  int row = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> f;
+    std::string cell;
+    std::istringstream ls(line);
+    while (std::getline(ls, cell, ',')) f.push_back(cell);
+    if (header.empty()) {
+      header = f;
+      continue;
+    }
+    ++row;
+    auto col = [&](const std::string& name) -> std::string {
+      for (size_t i = 0; i < header.size(); ++i)
+        if (header[i] == name) return i < f.size() ? f[i] : "";
+      throw stiffscope::app::RunError(path + ": column '" + name + "' is missing");
+    };
+    if (col("on_grid") != "yes") continue;
+    Measurement x;
+    try {
+      x.node_m = Vec3(std::stod(col("u1_mm")), std::stod(col("u2_mm")), std::stod(col("u3_mm"))) * 1e-3;
+      x.direction = col("load_dir");
+      const auto [axis, sign] = parse_direction(x.direction);
+      x.load_level_n = m.default_force_n;
+      x.load_n = Vec3::Zero();
+      x.load_n[axis] = sign * x.load_level_n;
+      x.displacement_m = Vec3::Zero();
+      x.displacement_m[axis] = std::stod(col("displacement_mm")) * 1e-3;
+      x.covariance_m2 = Mat3::Identity() * 25e-6;
+      x.covariance_m2(axis, axis) = sigma_mm * sigma_mm * 1e-6;
+    } catch (const std::invalid_argument&) {
+      throw stiffscope::app::RunError(path + ": row " + std::to_string(row) + " holds a value that is not a number or a direction");
+    }
+    x.capture_index = static_cast<int>(c.measurements.size());
+    c.measurements.push_back(x);
+  }
+  validate_campaign(c, m);
+  return c;
+}
+
 int run(const Options& o) {
   ModelKind kind;
   try {
@@ -43,7 +96,9 @@ int run(const Options& o) {
     throw CLI::ValidationError("--model", e.what());
   }
   const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
-  const Campaign c = load_campaign(o.measured, m);
+  if (o.measured.empty() == o.thesis_csv.empty())
+    throw CLI::ValidationError("--measured", "give either --measured CAMPAIGN.json or --thesis-extremes CSV");
+  const Campaign c = o.measured.empty() ? thesis_campaign(o.thesis_csv, o.thesis_sigma_mm, m) : load_campaign(o.measured, m);
   DiagnosisContext ctx{kind, &m, m.joint_set(o.joints), &c};
   DiagnoseOptions opt;
   if (!o.library.empty()) opt.library = parse_library(o.library, "--library");
@@ -63,7 +118,11 @@ int run(const Options& o) {
 
 stiffscope::app::Register reg("diagnose", "Diagnose the model-measurement gap of a campaign (where, which effect, how far)",
                               [](CLI::App& app) {
-                                app.add_option("--measured", opts->measured, "campaign JSON")->required();
+                                app.add_option("--measured", opts->measured, "campaign JSON");
+                                app.add_option("--thesis-extremes", opts->thesis_csv,
+                                               "the thesis's measured_extremes.csv instead (measured nodes only, along-load component)");
+                                app.add_option("--thesis-sigma-mm", opts->thesis_sigma_mm, "assumed sigma of the thesis values")
+                                    ->capture_default_str();
                                 app.add_option("--model", opts->model, "vjm | sma")->capture_default_str();
                                 app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
                                 app.add_option("--joints", opts->joints, "nominal joint stiffness set")->capture_default_str();

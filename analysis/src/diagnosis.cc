@@ -183,6 +183,9 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
           problem.SetParameterUpperBound(f.params.data(), o, 20.0);
         } else if (c.touches_stiffness) {
           problem.SetParameterLowerBound(f.params.data(), o, -0.9);
+        } else if (c.effect == "camera_axis" || c.effect == "load_misalignment") {
+          problem.SetParameterLowerBound(f.params.data(), o, -50.0);  // mrad: a misalignment, not a different axis
+          problem.SetParameterUpperBound(f.params.data(), o, 50.0);
         }
       }
     }
@@ -249,10 +252,16 @@ std::vector<PlaneAxisRmse> rmse_table(const Campaign& c, const std::vector<Vec3>
   return out;
 }
 
-double rms_m(const std::vector<Vec3>& r) {
+// Components entered as unknown (sigma above 1 mm, e.g. the off-load axes of the thesis values) are left out.
+bool known(const Measurement& x, int a) { return x.covariance_m2(a, a) < 1e-6; }
+
+double rms_m(const Campaign& c, const std::vector<Vec3>& r) {
   double s = 0;
-  for (const Vec3& v : r) s += v.squaredNorm();
-  return r.empty() ? 0 : std::sqrt(s / (3.0 * r.size()));
+  int n = 0;
+  for (size_t i = 0; i < r.size(); ++i)
+    for (int a = 0; a < 3; ++a)
+      if (known(c.measurements[i], a)) s += r[i][a] * r[i][a], ++n;
+  return n ? std::sqrt(s / n) : 0;
 }
 
 std::string fmt(double v, int prec = 3) {
@@ -406,9 +415,10 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));
 
   // Where: noise floor and residuals against the nominal model.
+  // rms of each measurement's best-measured axis (= sigma for isotropic noise; ignores axes entered as unknown)
   double tr = 0;
-  for (const auto& x : ms) tr += x.covariance_m2.trace();
-  d.noise_sigma_m = std::sqrt(tr / (3.0 * ms.size()));
+  for (const auto& x : ms) tr += x.covariance_m2.diagonal().minCoeff();
+  d.noise_sigma_m = std::sqrt(tr / ms.size());
   {
     std::map<std::tuple<long, long, long, std::string, long>, std::vector<Vec3>> groups;
     for (const auto& x : ms)
@@ -432,8 +442,10 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   d.rmse_nominal = rmse_table(*ctx.campaign, d.residual_nominal);
   for (int a = 0; a < 3; ++a) {
     double s = 0;
-    for (const Vec3& r : d.residual_nominal) s += r[a] * r[a];
-    d.rmse_axis_nominal[a] = std::sqrt(s / ms.size());
+    int n = 0;
+    for (size_t i = 0; i < ms.size(); ++i)
+      if (known(ms[i], a)) s += d.residual_nominal[i][a] * d.residual_nominal[i][a], ++n;
+    d.rmse_axis_nominal[a] = n ? std::sqrt(s / n) : std::numeric_limits<double>::quiet_NaN();
   }
 
   // Which: audit, then forward selection.
@@ -479,18 +491,52 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     cur_cv = cv;
     d.steps.push_back({lib[added].name, cur.bic, cur_cv});
   }
+  // Backward elimination: an effect whose removal costs less than the threshold in BIC was only riding along
+  // (e.g. it absorbed what a later effect explains, or a slightly better converged refit).
+  for (bool changed = true; changed && current.size() > 1;) {
+    changed = false;
+    double best_loss = opt.bic_threshold;
+    FitResult best_without;
+    int drop = -1;
+    for (size_t k = 0; k < current.size(); ++k) {
+      std::vector<int> s;
+      std::vector<double> warm;
+      int o = 0;
+      for (size_t q = 0; q < current.size(); ++q) {
+        const int np = static_cast<int>(lib[current[q]].params.size());
+        if (q != k) {
+          s.push_back(current[q]);
+          warm.insert(warm.end(), cur.params.begin() + o, cur.params.begin() + o + np);
+        }
+        o += np;
+      }
+      FitResult f = fit_engine(eng, s, {}, warm, false);
+      const double loss = f.bic - cur.bic;
+      if (loss < best_loss) {
+        best_loss = loss;
+        best_without = f;
+        drop = static_cast<int>(k);
+      }
+    }
+    if (drop >= 0) {
+      d.steps.push_back({"(removed " + lib[current[drop]].name + ")", best_without.bic, cur_cv});
+      current = best_without.candidates;
+      cur = best_without;
+      changed = true;
+    }
+  }
   d.final_fit = fit_engine(eng, current, {}, cur.params, true);
   const int dof = d.final_fit.n_residuals - nparams(current);
   d.reduced_chi2_final = d.final_fit.chi2 / std::max(1, dof);
   d.explained = d.reduced_chi2_final < 1 + 4 * std::sqrt(2.0 / std::max(1, dof));
 
   // How far: held-out (leave-one-node-out) RMSE before and after.
-  d.heldout_rmse_before_m = rms_m(d.residual_nominal);
+  d.heldout_rmse_before_m = rms_m(*ctx.campaign, d.residual_nominal);
   std::vector<Vec3> after_pred = current.empty() ? nominal : (opt.cross_validate ? lono(eng, current, d.final_fit.params)
                                                                                   : eng.predict(current, d.final_fit.params.data()));
   std::vector<Vec3> after_res;
   for (size_t i = 0; i < ms.size(); ++i) after_res.push_back(ms[i].displacement_m - after_pred[i]);
-  d.heldout_rmse_after_m = rms_m(after_res);
+  d.heldout_rmse_after_m = rms_m(*ctx.campaign, after_res);
   d.rmse_heldout_after = rmse_table(*ctx.campaign, after_res);
   const double gap = d.heldout_rmse_before_m - d.noise_sigma_m;
   d.gap_closed = gap > 0 ? (d.heldout_rmse_before_m - d.heldout_rmse_after_m) / gap : 0;

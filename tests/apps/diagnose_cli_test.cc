@@ -104,3 +104,38 @@ TEST_F(DiagnoseCli, BadCampaignsAreRejectedWithNothingWritten) {
   expect_rejected("dup", [](json& j) { j["measurements"].push_back(j["measurements"][7]); }, "duplicates");
   expect_rejected("metre", [](json& j) { j["measurements"][2]["displacement_mm"] = {0, 0, 1000}; }, "units cannot be right");
 }
+
+TEST_F(DiagnoseCli, BlindtestWritesSummaryAndASeparateKeyFile) {
+  const CliRun r = run("blindtest --trials 4 --seed 4 --plan thesis --json " + p("bt.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json b = json::parse(slurp(p("bt.json")));
+  for (const char* k : {"attribution_rate_1sigma", "attribution_rate_2sigma", "false_alarm_rate", "location_top1_rate",
+                        "heldout_rmse_over_sigma", "interval_coverage_90", "out_of_library_unexplained_rate"})
+    EXPECT_TRUE(b["summary"].contains(k)) << k;
+  ASSERT_EQ(b["records"].size(), 4u);
+  const json keys = json::parse(slurp(p("bt.json.keys.json")));
+  ASSERT_EQ(keys.size(), 4u);
+  for (int t = 0; t < 4; ++t) EXPECT_EQ(keys[t], b["records"][t]["truth"]);
+  // the thesis plan cannot separate clearance from base compliance: the blind test says so
+  bool found = false;
+  for (const auto& q : b["not_separable_with_this_plan"])
+    found = found || (q["a"] == "base_compliance" && q["b"] == "clearance");
+  EXPECT_TRUE(found);
+}
+
+TEST_F(DiagnoseCli, ThesisExtremesGiveAVerdict) {
+  const std::string csv = std::string(STIFFSCOPE_SHARED_DIR) + "/data/thesis/measured_extremes.csv";
+  int on_grid = 0;  // rows at measured nodes, counted from the file itself
+  {
+    std::ifstream in(csv);
+    for (std::string line; std::getline(in, line);)
+      if (line.find(",yes,") != std::string::npos) ++on_grid;
+  }
+  ASSERT_GT(on_grid, 5);
+  const CliRun r = run("diagnose --thesis-extremes " + csv + " --json " + p("thesis.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json d = json::parse(slurp(p("thesis.json")));
+  EXPECT_EQ(d["measurements"].get<int>(), on_grid);
+  EXPECT_FALSE(d["verdict"].get<std::string>().empty());
+  EXPECT_GT(d["identifiability"]["not_separable_with_this_plan"].size(), 0u);
+}

@@ -71,7 +71,7 @@ struct PlaneAxisRmse {
 };
 
 struct Diagnosis {
-  double noise_sigma_m = 0;            // from the covariances (rms of their diagonal)
+  double noise_sigma_m = 0;            // from the covariances (rms of each one's smallest diagonal element)
   double noise_sigma_repeat_m = -1;    // from repetitions (-1: none)
   std::vector<Vec3> residual_nominal;  // measured - nominal model, per measurement
   std::vector<PlaneAxisRmse> rmse_nominal;
