@@ -119,7 +119,7 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
         tr.outside = "position-dependent compliance (quadratic in the node coordinates)";
         add[i] = (a * c + b * b - 0.5) * x.load_n / 6.867;
       } else {
-        tr.outside = "compliance growing with the cube of the load (softening)";
+        tr.outside = "displacement growing with the cube of the load (softening)";
         add[i] = x.load_n * std::pow(x.load_n.norm() / 6.867, 2) * (1 + 0.5 * a);
       }
     }

@@ -329,19 +329,30 @@ std::vector<Vec3> predict_with(const DiagnosisContext& ctx, const std::vector<in
 
 namespace {
 
-std::vector<Vec3> lono(const Engine& eng, const std::vector<int>& set, const std::vector<double>& warm) {
+// Held-out predictions: each group of measurements predicted by a fit without that group.
+std::vector<Vec3> held_out(const Engine& eng, const std::vector<int>& set, const std::vector<double>& warm,
+                           const std::vector<int>& group, int n_groups) {
   const auto& ms = eng.ctx.campaign->measurements;
   std::vector<Vec3> out(ms.size());
   if (set.empty()) return eng.predict(set, nullptr);
-  for (size_t node = 0; node < eng.nodes.size(); ++node) {
+  for (int g = 0; g < n_groups; ++g) {
     std::vector<bool> mask(ms.size());
-    for (size_t i = 0; i < ms.size(); ++i) mask[i] = eng.node_of[i] != static_cast<int>(node);
+    bool any = false;
+    for (size_t i = 0; i < ms.size(); ++i) {
+      mask[i] = group[i] != g;
+      any = any || !mask[i];
+    }
+    if (!any) continue;
     const FitResult f = fit_engine(eng, set, mask, warm, false);
     const auto pr = eng.predict(set, f.params.data());
     for (size_t i = 0; i < ms.size(); ++i)
       if (!mask[i]) out[i] = pr[i];
   }
   return out;
+}
+
+std::vector<Vec3> lono(const Engine& eng, const std::vector<int>& set, const std::vector<double>& warm) {
+  return held_out(eng, set, warm, eng.node_of, static_cast<int>(eng.nodes.size()));
 }
 
 double cv_whitened_rms(const Engine& eng, const std::vector<Vec3>& pred) {
@@ -538,6 +549,17 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   for (size_t i = 0; i < ms.size(); ++i) after_res.push_back(ms[i].displacement_m - after_pred[i]);
   d.heldout_rmse_after_m = rms_m(*ctx.campaign, after_res);
   d.rmse_heldout_after = rmse_table(*ctx.campaign, after_res);
+  if (opt.cross_validate && !current.empty()) {
+    // leave-one-plane-out (planes u2 = 160 / 220 / 280 mm; other nodes form group 0)
+    std::vector<int> plane(ms.size());
+    for (size_t i = 0; i < ms.size(); ++i) plane[i] = plane_of(ms[i].node_m);
+    const auto lopo = held_out(eng, current, d.final_fit.params, plane, 4);
+    std::vector<Vec3> r;
+    for (size_t i = 0; i < ms.size(); ++i) r.push_back(ms[i].displacement_m - lopo[i]);
+    d.heldout_plane_rmse_after_m = rms_m(*ctx.campaign, r);
+  } else {
+    d.heldout_plane_rmse_after_m = d.heldout_rmse_after_m;
+  }
   const double gap = d.heldout_rmse_before_m - d.noise_sigma_m;
   d.gap_closed = gap > 0 ? (d.heldout_rmse_before_m - d.heldout_rmse_after_m) / gap : 0;
 
@@ -644,6 +666,7 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
                   {"rmse_after_mm", d.heldout_rmse_after_m * 1e3},
                   {"gap_closed", d.gap_closed},
                   {"method", "leave-one-node-out"},
+                  {"rmse_after_leave_one_plane_out_mm", d.heldout_plane_rmse_after_m * 1e3},
                   {"rmse_after_per_plane_direction", table(d.rmse_heldout_after)}};
   return j.dump(1) + "\n";
 }

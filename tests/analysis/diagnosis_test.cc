@@ -68,6 +68,7 @@ TEST(Diagnosis, FindsJointStiffnessClearanceAndScaleOnTheExtendedPlan) {
   EXPECT_TRUE(d.explained) << d.verdict;
   EXPECT_LT(d.heldout_rmse_after_m / 10e-6, 1.1);
   EXPECT_GT(d.gap_closed, 0.97);
+  EXPECT_LT(d.heldout_plane_rmse_after_m / 10e-6, 1.2);  // a whole u2 plane held out
   EXPECT_TRUE(has_pair(d.audit, "compliance_scale", "camera_scale"));
 }
 

@@ -87,7 +87,8 @@ struct Diagnosis {
   bool explained = false;
   double reduced_chi2_final = 0;
   std::string verdict;  // one paragraph
-  double heldout_rmse_before_m = 0, heldout_rmse_after_m = 0, gap_closed = 0;
+  double heldout_rmse_before_m = 0, heldout_rmse_after_m = 0, gap_closed = 0;  // after: leave-one-node-out
+  double heldout_plane_rmse_after_m = 0;  // leave-one-plane-out (u2 planes)
   std::vector<PlaneAxisRmse> rmse_heldout_after;
 };
 
