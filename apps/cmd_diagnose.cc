@@ -1,4 +1,7 @@
 // stiffscope diagnose: where / which / how far for a measured campaign (analysis/diagnosis.hpp).
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -15,7 +18,7 @@ using namespace stiffscope::analysis;
 
 struct Options {
   std::string measured, device, json_out, model = "vjm", joints = "thesis", library;
-  std::string thesis_csv;
+  std::string thesis_csv, write_device;
   double thesis_sigma_mm = 0.05;
   int max_effects = 3;
   bool no_cv = false;
@@ -88,6 +91,59 @@ Campaign thesis_campaign(const std::string& path, double sigma_mm, const DeviceM
   return c;
 }
 
+// The corrected model as a device file: the source device file with a joint set "identified" (the nominal set with
+// the selected shared joint effects, and compliance_scale folded into every finite spring) and the link modulus
+// corrected. Effects that a device file cannot hold (per-leg joints, camera, clearance, base, load, encoder, drift)
+// are listed in a comment and stay out.
+std::string corrected_device_yaml(const DeviceModel& m, const JointSet& nominal, const Diagnosis& d) {
+  YAML::Node root = YAML::LoadFile(m.source);
+  Effects e;
+  std::vector<std::string> left_out;
+  int o = 0;
+  for (int ci : d.final_fit.candidates) {
+    const Candidate& c = candidate_library()[ci];
+    const bool shared_joint = c.effect == "joint_stiffness" && c.name.size() > 4 && c.name.substr(c.name.size() - 4) == "_all";
+    if (shared_joint || c.effect == "link_modulus" || c.effect == "compliance_scale")
+      apply_candidate(c, d.final_fit.params.data() + o, e);
+    else
+      left_out.push_back(c.name);
+    o += static_cast<int>(c.params.size());
+  }
+  JointSet j = scaled_joints(nominal, e, 0);
+  double modulus = e.modulus_scale;
+  if (e.compliance_scale != 1) {  // all springs softer by the same factor = compliance x factor (exact)
+    for (auto& jj : j)
+      for (int q = 0; q < 6; ++q)
+        if (std::isfinite(jj[q]) && jj[q] > 0) jj[q] /= e.compliance_scale;
+    modulus /= e.compliance_scale;
+  }
+  static const char* kDof[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+  YAML::Node set;
+  for (int k = 0; k < kJointsPerLeg; ++k)
+    for (int q = 0; q < 6; ++q) {
+      const double v = j[k][q];
+      const std::string jn = "j" + std::to_string(k + 1);
+      if (std::isinf(v)) set[jn][kDof[q]] = "rigid";
+      else if (v == 0) set[jn][kDof[q]] = "free";
+      else set[jn][kDof[q]] = v;
+    }
+  root["joint_sets"]["identified"] = set;
+  root["material"]["E"] = root["material"]["E"].as<double>() * modulus;
+  root["material"]["G"] = root["material"]["G"].as<double>() * modulus;
+  root["name"] = root["name"].as<std::string>() + " (corrected by stiffscope diagnose)";
+  YAML::Emitter out;
+  out.SetDoublePrecision(12);
+  out << root;
+  std::string head = "# Written by stiffscope diagnose from " + m.source + ": joint set 'identified' and the link modulus\n"
+                     "# carry the fitted shared joint / modulus / global-scale effects. Use: stiffscope predict --device THIS --joints identified\n";
+  if (!left_out.empty()) {
+    head += "# Not representable in a device file and left out:";
+    for (const auto& n : left_out) head += " " + n;
+    head += "\n";
+  }
+  return head + out.c_str() + "\n";
+}
+
 int run(const Options& o) {
   ModelKind kind;
   try {
@@ -106,6 +162,8 @@ int run(const Options& o) {
   opt.cross_validate = !o.no_cv;
   const Diagnosis d = diagnose(ctx, opt);
   if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, diagnosis_to_json(ctx, d));
+  if (!o.write_device.empty())
+    stiffscope::recordings::write_file_atomically(o.write_device, corrected_device_yaml(m, ctx.joints, d));
   std::printf("noise floor %.4f mm (covariances)", d.noise_sigma_m * 1e3);
   if (d.noise_sigma_repeat_m >= 0) std::printf(", %.4f mm (repetitions)", d.noise_sigma_repeat_m * 1e3);
   std::printf("\nRMSE nominal per axis: %.4f %.4f %.4f mm\n", d.rmse_axis_nominal.x() * 1e3, d.rmse_axis_nominal.y() * 1e3,
@@ -130,6 +188,8 @@ stiffscope::app::Register reg("diagnose", "Diagnose the model-measurement gap of
                                 app.add_option("--max-effects", opts->max_effects, "forward-selection depth")->capture_default_str();
                                 app.add_flag("--no-cv", opts->no_cv, "skip leave-one-node-out (BIC only)");
                                 app.add_option("--json", opts->json_out, "diagnosis JSON to write");
+                                app.add_option("--write-device", opts->write_device,
+                                               "write the corrected model as a device file (joint set 'identified')");
                                 return [] { return run(*opts); };
                               });
 

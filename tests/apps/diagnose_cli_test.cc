@@ -139,3 +139,34 @@ TEST_F(DiagnoseCli, ThesisExtremesGiveAVerdict) {
   EXPECT_FALSE(d["verdict"].get<std::string>().empty());
   EXPECT_GT(d["identifiability"]["not_separable_with_this_plan"].size(), 0u);
 }
+
+TEST_F(DiagnoseCli, CorrectedDeviceFilePredictsTheTwinsTruth) {
+  // m.json was simulated with j1 rz at half stiffness on all legs; `predict` with the written device file's joint set
+  // "identified" must match those measurements to the noise level, where the nominal model is off by far more.
+  ASSERT_EQ(run("diagnose --measured " + p("m.json") + " --write-device " + p("corrected.yaml")).code, 0);
+  const CliRun a = run("predict --device " + p("corrected.yaml") + " --joints identified --json " + p("pa.json"));
+  ASSERT_EQ(a.code, 0) << a.err;
+  const CliRun n = run("predict --json " + p("pn.json"));
+  ASSERT_EQ(n.code, 0) << n.err;
+  const json pa = json::parse(slurp(p("pa.json"))), pn = json::parse(slurp(p("pn.json")));
+  const json m = json::parse(slurp(p("m.json")));
+  // compare with the measured campaign (noise 0.01 mm): rms of (measured - corrected prediction) ~ sigma, while the
+  // nominal model is off by far more
+  double s2a = 0, s2n = 0;
+  int k = 0;
+  for (const auto& x : m["measurements"]) {
+    if (x["load_level_n"].get<double>() != 6.867) continue;
+    const std::string dir = x["direction"];
+    const int axis = dir[2] - '1';
+    for (size_t i = 0; i < pa["nodes"].size(); ++i) {
+      if (pa["nodes"][i]["position_mm"] != x["node_mm"]) continue;
+      const double meas = x["displacement_mm"][axis].get<double>();
+      s2a += std::pow(meas - pa["nodes"][i]["displacement_mm"][dir][axis].get<double>(), 2);
+      s2n += std::pow(meas - pn["nodes"][i]["displacement_mm"][dir][axis].get<double>(), 2);
+      ++k;
+    }
+  }
+  ASSERT_EQ(k, 81);
+  EXPECT_LT(std::sqrt(s2a / k), 0.02);
+  EXPECT_GT(std::sqrt(s2n / k), 0.2);
+}
