@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 namespace stiffscope::analysis {
@@ -459,6 +460,55 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     d.rmse_axis_nominal[a] = n ? std::sqrt(s / n) : std::numeric_limits<double>::quiet_NaN();
   }
 
+  // The load dimension: per node and axis with several signed loads along that axis.
+  {
+    std::map<std::pair<int, int>, std::vector<size_t>> groups;
+    for (size_t i = 0; i < ms.size(); ++i) groups[{eng.node_of[i], parse_direction(ms[i].direction).first}].push_back(i);
+    for (const auto& [key, rows] : groups) {
+      std::set<long> levels, pos_levels, neg_levels;
+      for (size_t i : rows) {
+        const double f = ms[i].load_n[key.second];
+        levels.insert(std::lround(f * 1e4));
+        (f > 0 ? pos_levels : neg_levels).insert(std::lround(f * 1e4));
+      }
+      if (levels.size() < 2) continue;
+      LoadSeries ls;
+      ls.node_m = eng.nodes[key.first];
+      ls.axis = key.second;
+      ls.n = static_cast<int>(rows.size());
+      const bool both = !pos_levels.empty() && !neg_levels.empty();
+      const bool curv = pos_levels.size() >= 3 || neg_levels.size() >= 3 || (both && levels.size() >= 4);
+      ls.terms = {"slope_m_per_n"};
+      if (both) ls.terms.push_back("step_m");
+      if (levels.size() >= 3 || both) ls.terms.push_back("intercept_m");
+      if (curv) ls.terms.push_back("curvature_m_per_n2");
+      const int k = static_cast<int>(ls.terms.size());
+      if (static_cast<int>(levels.size()) < k) ls.terms.resize(levels.size());
+      const int kk = static_cast<int>(ls.terms.size());
+      Eigen::MatrixXd a(rows.size(), kk);
+      Eigen::VectorXd b(rows.size());
+      for (size_t r = 0; r < rows.size(); ++r) {
+        const Measurement& x = ms[rows[r]];
+        const double f = x.load_n[key.second], w = 1.0 / std::sqrt(x.covariance_m2(key.second, key.second));
+        for (int c = 0; c < kk; ++c) {
+          const std::string& t = ls.terms[c];
+          a(r, c) = w * (t == "slope_m_per_n" ? f : t == "step_m" ? (f > 0 ? 1.0 : -1.0) : t == "intercept_m" ? 1.0 : f * f);
+        }
+        b[r] = w * d.residual_nominal[rows[r]][key.second];
+      }
+      const Eigen::MatrixXd ata = a.transpose() * a;
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(ata);
+      if (svd.singularValues()(kk - 1) < 1e-12 * svd.singularValues()(0)) continue;
+      const Eigen::MatrixXd cov = ata.inverse();
+      const Eigen::VectorXd x = cov * a.transpose() * b;
+      for (int c = 0; c < kk; ++c) {
+        ls.value.push_back(x[c]);
+        ls.sigma.push_back(std::sqrt(cov(c, c)));
+      }
+      d.load_series.push_back(ls);
+    }
+  }
+
   // Which: audit, then forward selection.
   d.audit = audit_engine(eng, library);
   std::vector<int> current;
@@ -655,6 +705,15 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
     au["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"principal_cos", p.cos}, {"add", p.advice}});
   au["insensitive"] = d.audit.insensitive;
   j["identifiability"] = au;
+  j["load_dimension"] = nlohmann::json::array();
+  for (const auto& ls : d.load_series) {
+    nlohmann::json e{{"node_mm", {ls.node_m.x() * 1e3, ls.node_m.y() * 1e3, ls.node_m.z() * 1e3}},
+                     {"axis", "u" + std::to_string(ls.axis + 1)},
+                     {"n", ls.n},
+                     {"model", "residual along the axis = intercept + slope F + step sign(F) + curvature F^2 (SI)"}};
+    for (size_t t = 0; t < ls.terms.size(); ++t) e["terms"][ls.terms[t]] = {{"value", ls.value[t]}, {"sigma", ls.sigma[t]}};
+    j["load_dimension"].push_back(e);
+  }
   j["selection"] = nlohmann::json::array();
   for (const auto& s : d.steps) j["selection"].push_back({{"added", s.added}, {"bic", s.bic}, {"lono_whitened_rms", s.cv_rms}});
   j["fit"] = nlohmann::json::parse(fit_to_json(d.final_fit));

@@ -2,6 +2,7 @@
 // separate, an out-of-library perturbation, joint-stiffness identification, and the repetition noise floor.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "stiffscope/analysis/diagnosis.hpp"
@@ -140,4 +141,40 @@ TEST(Diagnosis, NoiseFloorFromRepetitionsMatchesTheSimulatedSigma) {
   const Diagnosis d = diagnose(ctx(c), o);
   // pooled sd over 84 pairs x 3 axes: relative standard error 1/sqrt(2 * 252)
   EXPECT_NEAR(d.noise_sigma_repeat_m, 15e-6, 4 * 15e-6 / std::sqrt(2.0 * 252));
+}
+
+TEST(Diagnosis, LoadDimensionSeparatesAStepFromASlope) {
+  // Clearance on u1 only: at every node the u1 series (both signs, two levels) shows a step of c and no slope;
+  // the j1 softening shows a slope and no step.
+  Effects e;
+  e.clearance_m = Vec3(40e-6, 0, 0);
+  e.noise_sigma_m = 5e-6;
+  const Campaign c = sim(e, "extended", 13);
+  DiagnoseOptions o;
+  o.max_effects = 0;
+  o.cross_validate = false;
+  const Diagnosis d = diagnose(ctx(c), o);
+  int checked = 0;
+  for (const auto& ls : d.load_series) {
+    if (ls.axis != 0) continue;
+    const auto at = [&](const std::string& t) { return std::find(ls.terms.begin(), ls.terms.end(), t) - ls.terms.begin(); };
+    ASSERT_LT(at("step_m"), static_cast<long>(ls.terms.size()));
+    EXPECT_NEAR(ls.value[at("step_m")], 40e-6, 4 * ls.sigma[at("step_m")]);
+    EXPECT_NEAR(ls.value[at("slope_m_per_n")], 0, 4 * ls.sigma[at("slope_m_per_n")]);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 27);
+  Effects soft;
+  soft.joint_scales.push_back({0, 5, -1, 0.8});
+  soft.noise_sigma_m = 5e-6;
+  const Campaign c2 = sim(soft, "extended", 14);
+  const Diagnosis d2 = diagnose(ctx(c2), o);
+  int slopes = 0;
+  for (const auto& ls : d2.load_series) {
+    const auto at = [&](const std::string& t) { return std::find(ls.terms.begin(), ls.terms.end(), t) - ls.terms.begin(); };
+    if (ls.terms.size() < 2) continue;
+    EXPECT_NEAR(ls.value[at("step_m")], 0, 4.5 * ls.sigma[at("step_m")]);
+    slopes += std::abs(ls.value[at("slope_m_per_n")]) > 5 * ls.sigma[at("slope_m_per_n")];
+  }
+  EXPECT_GT(slopes, 27);  // most of the 81 node/axis series show the softening as a slope
 }

@@ -70,7 +70,20 @@ struct PlaneAxisRmse {
   int n = 0;
 };
 
+// The load dimension at one node and axis: the nominal residual along the axis against the signed force F, fitted
+// as r = intercept + slope F + step sign(F) + curvature F^2 with whichever terms the levels there can support
+// (step needs both signs, curvature three distinct |F| on one side). A clearance shows as a step, a compliance
+// error as a slope, a drift or zero shift as an intercept.
+struct LoadSeries {
+  Vec3 node_m;
+  int axis = 0;
+  int n = 0;
+  std::vector<std::string> terms;  // "intercept", "slope_m_per_n", "step_m", "curvature_m_per_n2"
+  std::vector<double> value, sigma;
+};
+
 struct Diagnosis {
+  std::vector<LoadSeries> load_series;  // every node/axis with at least two load levels
   double noise_sigma_m = 0;            // from the covariances (rms of each one's smallest diagonal element)
   double noise_sigma_repeat_m = -1;    // from repetitions (-1: none)
   std::vector<Vec3> residual_nominal;  // measured - nominal model, per measurement
