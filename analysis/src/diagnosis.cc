@@ -509,6 +509,27 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     }
   }
 
+  // Correlation of the residual with coordinates, capture order and joint angles.
+  {
+    Eigen::MatrixXd v(ms.size(), 7), r(ms.size(), 3);
+    std::vector<std::array<double, 3>> theta(eng.nodes.size());
+    for (size_t k = 0; k < eng.nodes.size(); ++k) {
+      const DevicePose pose = inverse_kinematics(*ctx.device, eng.nodes[k]);
+      for (int l = 0; l < 3; ++l) theta[k][l] = pose.legs[l].theta1;
+    }
+    for (size_t i = 0; i < ms.size(); ++i) {
+      v.row(i) << ms[i].node_m.x(), ms[i].node_m.y(), ms[i].node_m.z(), static_cast<double>(ms[i].capture_index),
+          theta[eng.node_of[i]][0], theta[eng.node_of[i]][1], theta[eng.node_of[i]][2];
+      r.row(i) = d.residual_nominal[i].transpose();
+    }
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 7; ++b) {
+        const Eigen::VectorXd x = r.col(a).array() - r.col(a).mean(), y = v.col(b).array() - v.col(b).mean();
+        const double den = x.norm() * y.norm();
+        d.residual_correlation(a, b) = den > 0 ? x.dot(y) / den : 0;
+      }
+  }
+
   // Which: audit, then forward selection.
   d.audit = audit_engine(eng, library);
   std::vector<int> current;
@@ -705,6 +726,12 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
     au["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"principal_cos", p.cos}, {"add", p.advice}});
   au["insensitive"] = d.audit.insensitive;
   j["identifiability"] = au;
+  {
+    const char* cols[7] = {"u1", "u2", "u3", "capture_index", "theta1_leg1", "theta1_leg2", "theta1_leg3"};
+    const char* rows[3] = {"x", "y", "z"};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 7; ++b) j["residual_correlation"][rows[a]][cols[b]] = d.residual_correlation(a, b);
+  }
   j["load_dimension"] = nlohmann::json::array();
   for (const auto& ls : d.load_series) {
     nlohmann::json e{{"node_mm", {ls.node_m.x() * 1e3, ls.node_m.y() * 1e3, ls.node_m.z() * 1e3}},

@@ -178,3 +178,24 @@ TEST(Diagnosis, LoadDimensionSeparatesAStepFromASlope) {
   }
   EXPECT_GT(slopes, 27);  // most of the 81 node/axis series show the softening as a slope
 }
+
+TEST(Diagnosis, ResidualCorrelatesWithCaptureOrderUnderDrift) {
+  Effects e;
+  e.drift_m_per_capture = Vec3(0, 0, 0.5e-6);  // 0.16 mm over the 327 captures, sigma 0.01 mm
+  e.noise_sigma_m = 10e-6;
+  const Campaign c = sim(e, "extended", 17);
+  DiagnoseOptions o;
+  o.max_effects = 0;
+  o.cross_validate = false;
+  const Diagnosis d = diagnose(ctx(c), o);
+  // closed form: corr = s_drift / sqrt(s_drift^2 + sigma^2) with s_drift = 0.5 um x sd(capture index)
+  const double n = static_cast<double>(c.measurements.size());
+  const double sd_k = std::sqrt((n * n - 1) / 12.0), s = 0.5e-6 * sd_k;
+  EXPECT_NEAR(d.residual_correlation(2, 3), s / std::hypot(s, 10e-6), 0.02);
+  EXPECT_LT(std::abs(d.residual_correlation(0, 3)), 0.2);
+  // and the selection names drift
+  const Diagnosis full = diagnose(ctx(c));
+  ASSERT_EQ(full.final_fit.candidates.size(), 1u) << full.verdict;
+  EXPECT_EQ(candidate_library()[full.final_fit.candidates[0]].name, "drift");
+  EXPECT_NEAR(full.final_fit.params[2] * 1e-7, 0.5e-6, 4 * full.final_fit.sigma[2] * 1e-7);
+}
