@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "command.hpp"
+#include "diagnosis_report.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -17,7 +18,7 @@ namespace {
 using namespace stiffscope::analysis;
 
 struct Options {
-  std::string measured, device, json_out, model = "vjm", joints = "thesis", library;
+  std::string measured, device, json_out, report_out, model = "vjm", joints = "thesis", library;
   std::string thesis_csv, write_device;
   double thesis_sigma_mm = 0.05;
   int max_effects = 3;
@@ -164,6 +165,9 @@ int run(const Options& o) {
   if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, diagnosis_to_json(ctx, d));
   if (!o.write_device.empty())
     stiffscope::recordings::write_file_atomically(o.write_device, corrected_device_yaml(m, ctx.joints, d));
+  if (!o.report_out.empty())
+    stiffscope::recordings::write_report(
+        stiffscope::app::diagnosis_report(ctx, d, "stiffscope diagnose: " + c.source), o.report_out);
   std::printf("noise floor %.4f mm (covariances)", d.noise_sigma_m * 1e3);
   if (d.noise_sigma_repeat_m >= 0) std::printf(", %.4f mm (repetitions)", d.noise_sigma_repeat_m * 1e3);
   std::printf("\nRMSE nominal per axis: %.4f %.4f %.4f mm\n", d.rmse_axis_nominal.x() * 1e3, d.rmse_axis_nominal.y() * 1e3,
@@ -188,6 +192,8 @@ stiffscope::app::Register reg("diagnose", "Diagnose the model-measurement gap of
                                 app.add_option("--max-effects", opts->max_effects, "forward-selection depth")->capture_default_str();
                                 app.add_flag("--no-cv", opts->no_cv, "skip leave-one-node-out (BIC only)");
                                 app.add_option("--json", opts->json_out, "diagnosis JSON to write");
+                                app.add_option("--report", opts->report_out,
+                                               "self-contained HTML report to write (figures as CSV beside it)");
                                 app.add_option("--write-device", opts->write_device,
                                                "write the corrected model as a device file (joint set 'identified')");
                                 return [] { return run(*opts); };

@@ -41,3 +41,24 @@ TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
   EXPECT_TRUE(d.is_object());
   EXPECT_TRUE(fs::exists(dir / "truth" / "effects.yaml"));
 }
+
+TEST(DiagnoseReportCli, RealThesisExtremesGiveAVerdictAndAReport) {
+  const fs::path dir = fs::temp_directory_path() / "stiffscope_thesis_report";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope diagnose --thesis-extremes " +
+                          STIFFSCOPE_SHARED_DIR + "/data/thesis/measured_extremes.csv --report " +
+                          (dir / "report.html").string() + " >" + (dir / "out.txt").string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const std::string out = slurp(dir / "out.txt");
+  ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << out;
+  EXPECT_NE(out.find("verdict:"), std::string::npos) << out;
+  EXPECT_NE(out.find("not separable"), std::string::npos) << out;  // 11 along-load numbers cannot tell everything
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  // The report carries the same verdict as the command's output (its first 60 characters).
+  const size_t v = out.find("verdict: ");
+  ASSERT_NE(v, std::string::npos);
+  EXPECT_NE(html.find(out.substr(v + 9, 60)), std::string::npos) << out.substr(v + 9, 60);
+  EXPECT_GE(std::distance(fs::directory_iterator(dir / "report_figures"), fs::directory_iterator{}), 5);
+}
