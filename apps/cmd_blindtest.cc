@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -199,7 +200,7 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
 
 int run(const Options& o) {
   if (o.trials < 1 || o.trials > 10000) throw stiffscope::app::RunError("--trials must be between 1 and 10000");
-  const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
+  const DeviceModel m = stiffscope::app::device_option(o.device);
   const std::string plan_path =
       o.plan.find('/') == std::string::npos ? std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + o.plan + ".yaml" : o.plan;
   const Plan plan = load_plan(plan_path, m);

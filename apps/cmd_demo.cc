@@ -6,6 +6,7 @@
 
 #include "command.hpp"
 #include "diagnosis_report.hpp"
+#include "options.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -29,7 +30,7 @@ std::string source_path(const std::string& given, const std::string& rel) {
 
 int run(const Options& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  const DeviceModel m = load_device(source_path(o.device, "config/hiphad.yaml"));
+  const DeviceModel m = stiffscope::app::device_option(o.device);
   const Plan plan = load_plan(source_path(o.plan, "config/plans/thesis.yaml"), m);
   const std::string effects_path = source_path(o.effects, "config/effects/realistic.yaml");
   const Effects truth = load_effects(effects_path);

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "diagnosis_report.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
@@ -146,13 +147,8 @@ std::string corrected_device_yaml(const DeviceModel& m, const JointSet& nominal,
 }
 
 int run(const Options& o) {
-  ModelKind kind;
-  try {
-    kind = parse_model_kind(o.model);
-  } catch (const std::invalid_argument& e) {
-    throw CLI::ValidationError("--model", e.what());
-  }
-  const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
+  const ModelKind kind = stiffscope::app::model_option(o.model);
+  const DeviceModel m = stiffscope::app::device_option(o.device);
   if (o.measured.empty() == o.thesis_csv.empty())
     throw CLI::ValidationError("--measured", "give either --measured CAMPAIGN.json or --thesis-extremes CSV");
   const Campaign c = o.measured.empty() ? thesis_campaign(o.thesis_csv, o.thesis_sigma_mm, m) : load_campaign(o.measured, m);

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -19,12 +20,7 @@ struct Options {
 auto opts = std::make_shared<Options>();
 
 int run(const Options& o) {
-  ModelKind kind;
-  try {
-    kind = parse_model_kind(o.model);
-  } catch (const std::invalid_argument& e) {
-    throw CLI::ValidationError("--model", e.what());
-  }
+  const ModelKind kind = stiffscope::app::model_option(o.model);
   std::vector<int> set;
   std::string item;
   std::istringstream in(o.effects);
@@ -33,7 +29,7 @@ int run(const Options& o) {
     if (c < 0) throw CLI::ValidationError("--effects", "unknown candidate '" + item + "'");
     set.push_back(c);
   }
-  const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
+  const DeviceModel m = stiffscope::app::device_option(o.device);
   const Campaign c = load_campaign(o.measured, m);
   DiagnosisContext ctx{kind, &m, m.joint_set(o.joints), &c};
   const FitResult f = fit_candidates(ctx, set);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 
@@ -46,14 +47,8 @@ struct NodeResult {
 };
 
 int run(const Options& o) {
-  const ModelKind kind = [&] {
-    try {
-      return parse_model_kind(o.model);
-    } catch (const std::invalid_argument& e) {
-      throw CLI::ValidationError("--model", e.what());
-    }
-  }();
-  const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
+  const ModelKind kind = stiffscope::app::model_option(o.model);
+  const DeviceModel m = stiffscope::app::device_option(o.device);
   const JointSet& joints = m.joint_set(o.joints);
   const double f = o.force_n > 0 ? o.force_n : m.default_force_n;
   if (!(f > 0 && f < 1e4)) throw RunError("--force-n must be a positive force in newtons below 10 kN");

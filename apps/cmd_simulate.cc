@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -17,13 +18,8 @@ struct Options {
 auto opts = std::make_shared<Options>();
 
 int run(const Options& o) {
-  ModelKind kind;
-  try {
-    kind = parse_model_kind(o.model);
-  } catch (const std::invalid_argument& e) {
-    throw CLI::ValidationError("--model", e.what());
-  }
-  const DeviceModel m = load_device(o.device.empty() ? default_device_path() : o.device);
+  const ModelKind kind = stiffscope::app::model_option(o.model);
+  const DeviceModel m = stiffscope::app::device_option(o.device);
   const Effects e = o.effects.empty() ? Effects{} : load_effects(o.effects);
   const Plan p = load_plan(o.plan, m);
   Campaign c = simulate(kind, m, m.joint_set(o.joints), e, p, o.seed);

@@ -1,5 +1,7 @@
 // `stiffscope demo`: the twin with hidden effects, diagnosed from the measurements alone, and the report.
 #include <gtest/gtest.h>
+
+#include "cli_util.hpp"
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -10,14 +12,7 @@
 
 namespace fs = std::filesystem;
 
-namespace {
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-}  // namespace
+using stiffscope_test::slurp;
 
 TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
   const fs::path dir = fs::temp_directory_path() / "stiffscope_demo_cli";

@@ -2,6 +2,8 @@
 // rejected with one sentence, exit 1 and nothing written.
 #include <gtest/gtest.h>
 
+#include "cli_util.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -17,22 +19,9 @@ using nlohmann::json;
 
 namespace {
 const fs::path kDir = fs::temp_directory_path() / "stiffscope_diagnose_cli";
-struct CliRun {
-  int code;
-  std::string out, err;
-};
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope " + args + " >" + (kDir / "out.txt").string() +
-                          " 2>" + (kDir / "err.txt").string();
-  const int rc = std::system(cmd.c_str());
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(kDir / "out.txt"), slurp(kDir / "err.txt")};
-}
+using stiffscope_test::CliRun;
+using stiffscope_test::slurp;
+CliRun run(const std::string& args) { return stiffscope_test::run_stiffscope(args, kDir); }
 std::string p(const std::string& name) { return (kDir / name).string(); }
 const std::string kSrc = STIFFSCOPE_SOURCE_DIR;
 

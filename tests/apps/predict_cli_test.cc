@@ -1,5 +1,7 @@
 // CLI tests of `stiffscope predict` (run the built binary).
 #include <gtest/gtest.h>
+
+#include "cli_util.hpp"
 #include <sys/wait.h>
 
 #include <Eigen/Dense>
@@ -17,25 +19,10 @@ namespace {
 
 const fs::path kDir = fs::temp_directory_path() / "stiffscope_predict_cli";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using stiffscope_test::slurp;
+using CliResult = stiffscope_test::CliRun;
 
-struct CliResult {
-  int code;
-  std::string out, err;
-};
-
-CliResult stiffscope(const std::string& args) {
-  fs::create_directories(kDir);
-  const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope " + args + " >" + (kDir / "out.txt").string() +
-                          " 2>" + (kDir / "err.txt").string();
-  const int rc = std::system(cmd.c_str());
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(kDir / "out.txt"), slurp(kDir / "err.txt")};
-}
+CliResult stiffscope(const std::string& args) { return stiffscope_test::run_stiffscope(args, kDir); }
 
 std::string p(const std::string& name) { return (kDir / name).string(); }
 

@@ -1,0 +1,26 @@
+// apps/options.hpp - option handling shared by the subcommands (model names, device files).
+#pragma once
+#include <stdexcept>
+#include <string>
+
+#include "command.hpp"
+#include "stiffscope/analysis/device.hpp"
+#include "stiffscope/analysis/stiffness.hpp"
+
+namespace stiffscope::app {
+
+// --model: an unknown name is a usage error (exit 2) naming the option.
+inline analysis::ModelKind model_option(const std::string& name) {
+  try {
+    return analysis::parse_model_kind(name);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--model", e.what());
+  }
+}
+
+// --device: the given file, or config/hiphad.yaml of the sources when empty.
+inline analysis::DeviceModel device_option(const std::string& path) {
+  return analysis::load_device(path.empty() ? analysis::default_device_path() : path);
+}
+
+}  // namespace stiffscope::app
