@@ -59,12 +59,7 @@ stiffscope::app::Register reg(
       app.add_option("images", *images, "8- or 16-bit grey images (PNG, TIFF, PGM, JPEG ...)")->required();
       app.add_option("--json", *out, "output JSON file ('-' = standard output)")->capture_default_str();
       return [=]() {
-        v::Target t;
-        try {
-          t = v::load_target(*target);
-        } catch (const std::exception& e) {
-          throw stiffscope::app::RunError(e.what());
-        }
+        const v::Target t = v::load_target(*target);  // a bad target file: its sentence, exit 1 (main.cc)
         json all = json::array();
         int failed = 0;
         for (const auto& f : *images) {

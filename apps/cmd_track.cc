@@ -36,12 +36,7 @@ stiffscope::app::Register reg(
       app.add_option("--target", *target, "target definition (YAML)")->capture_default_str();
       app.add_option("--json", *out, "also write the result as JSON to this file ('-' = standard output)");
       return [=]() {
-        v::Target t;
-        try {
-          t = v::load_target(*target);
-        } catch (const std::exception& e) {
-          throw stiffscope::app::RunError(e.what());
-        }
+        const v::Target t = v::load_target(*target);  // a bad target file: its sentence, exit 1 (main.cc)
         const v::Detection b = detect_or_throw(*before, t), a = detect_or_throw(*after, t);
         const double scale_mm = 0.5 * (b.scale_m_per_px + a.scale_m_per_px) * 1e3;
         json circles = json::array();
