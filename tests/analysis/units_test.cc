@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 
 #include "stiffscope/analysis/hiphad.hpp"
 
@@ -21,7 +22,10 @@ std::string load_error(const std::string& from, const std::string& to) {
   const auto pos = text.find(from);
   EXPECT_NE(pos, std::string::npos) << from;
   text.replace(pos, from.size(), to);
-  const auto path = std::filesystem::temp_directory_path() / "stiffscope_units_test.yaml";
+  // one file per process and call: ctest runs these tests as parallel processes
+  static int calls = 0;
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("stiffscope_units_test_" + std::to_string(::getpid()) + "_" + std::to_string(++calls) + ".yaml");
   std::ofstream(path) << text;
   try {
     load_device(path.string());

@@ -1,6 +1,7 @@
 // tests/apps/cli_util.hpp - running the built `stiffscope` binary from a test and reading what it wrote.
 #pragma once
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -9,6 +10,12 @@
 #include <string>
 
 namespace stiffscope_test {
+
+// A scratch folder of this test process: ctest runs the tests of one executable as parallel processes, so
+// folders shared between processes would be cleared and overwritten under each other.
+inline std::filesystem::path scratch_dir(const std::string& name) {
+  return std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+}
 
 struct CliRun {
   int code;  // exit code, -1 if the process did not exit normally

@@ -15,12 +15,12 @@ namespace fs = std::filesystem;
 using stiffscope_test::slurp;
 
 TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
-  const fs::path dir = fs::temp_directory_path() / "stiffscope_demo_cli";
+  const fs::path dir = stiffscope_test::scratch_dir("stiffscope_demo_cli");
   fs::remove_all(dir);
   const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope demo --quick --out " + dir.string() + " >" +
-                          (fs::temp_directory_path() / "stiffscope_demo_out.txt").string() + " 2>&1";
+                          (dir.string() + "_out.txt") + " 2>&1";
   const int rc = std::system(cmd.c_str());
-  const std::string out = slurp(fs::temp_directory_path() / "stiffscope_demo_out.txt");
+  const std::string out = slurp(dir.string() + "_out.txt");
   ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << out;
   // config/effects/realistic.yaml hides a softer j1 (x0.6), a 50 um clearance and a 1 % camera scale.
   EXPECT_NE(out.find("j1_rz"), std::string::npos) << out;
@@ -38,7 +38,7 @@ TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
 }
 
 TEST(DiagnoseReportCli, RealThesisExtremesGiveAVerdictAndAReport) {
-  const fs::path dir = fs::temp_directory_path() / "stiffscope_thesis_report";
+  const fs::path dir = stiffscope_test::scratch_dir("stiffscope_thesis_report");
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope diagnose --thesis-extremes " +

@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-const fs::path kDir = fs::temp_directory_path() / "stiffscope_diagnose_cli";
+const fs::path kDir = stiffscope_test::scratch_dir("stiffscope_diagnose_cli");
 using stiffscope_test::CliRun;
 using stiffscope_test::slurp;
 CliRun run(const std::string& args) { return stiffscope_test::run_stiffscope(args, kDir); }

@@ -17,7 +17,7 @@ using nlohmann::json;
 
 namespace {
 
-const fs::path kDir = fs::temp_directory_path() / "stiffscope_predict_cli";
+const fs::path kDir = stiffscope_test::scratch_dir("stiffscope_predict_cli");
 
 using stiffscope_test::slurp;
 using CliResult = stiffscope_test::CliRun;

@@ -15,7 +15,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-const fs::path kDir = fs::temp_directory_path() / "stiffscope_vision_cli";
+const fs::path kDir = stiffscope_test::scratch_dir("stiffscope_vision_cli");
 
 using stiffscope_test::CliRun;
 using stiffscope_test::slurp;
