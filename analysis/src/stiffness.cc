@@ -91,7 +91,8 @@ Condensed sma_joint(const Condensed& in, const JointDirs& d, const Vec6& f_b) {
   return out;
 }
 
-std::array<Vec6, 18> leg_nodal_weights(const DeviceModel& m, const LegPose& p, bool on) {
+// Lumped link weights, half of each segment at each end node (the same for every leg and pose).
+std::array<Vec6, 18> leg_nodal_weights(const DeviceModel& m, bool on) {
   std::array<Vec6, 18> w;
   for (auto& v : w) v.setZero();
   if (!on) return w;
@@ -107,7 +108,6 @@ std::array<Vec6, 18> leg_nodal_weights(const DeviceModel& m, const LegPose& p, b
         add(s.b, 0.5 * mass);
       }
   };
-  (void)p;
   const auto& t = leg_topology();
   walk(t.branch_a);
   walk(t.branch_b);
@@ -117,7 +117,7 @@ std::array<Vec6, 18> leg_nodal_weights(const DeviceModel& m, const LegPose& p, b
 
 Condensed sma_leg(const DeviceModel& m, const LegPose& p, const JointSet& joints, bool gravity) {
   const auto& topo = leg_topology();
-  const auto weights = leg_nodal_weights(m, p, gravity);
+  const auto weights = leg_nodal_weights(m, gravity);
   auto run = [&](const std::vector<LegStep>& steps, const Condensed* start, bool skip_merge_weight) {
     Condensed cur;
     bool have = start != nullptr;
@@ -489,7 +489,7 @@ DeviceStructure build_device(const DeviceModel& m, const DevicePose& pose, const
     const LegPose& p = pose.legs[i];
     g[i] = add_leg_nodes(d.structure, p);
     if (!vjm_network) {
-      const auto weights = leg_nodal_weights(m, p, true);
+      const auto weights = leg_nodal_weights(m, true);
       for (int n = 0; n < 18; ++n)
         if (weights[n].squaredNorm() > 0) d.gravity.push_back({g[i][n], weights[n]});
     }
