@@ -1,9 +1,19 @@
 // stiffscope blindtest: draws a truth per trial (nothing, one or two library effects, or a perturbation outside the
-// library), simulates the campaign, writes the key to a separate file, diagnoses the campaign from its JSON alone and
-// scores the verdict. The diagnosis runs in this process but only ever receives the re-parsed campaign text.
+// library), simulates the campaign, keeps the key in this process (and a separate keys file), and has the campaign
+// diagnosed by a separate `stiffscope diagnose` process that gets only the campaign file; then scores its verdict.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -22,7 +32,8 @@ using namespace stiffscope::analysis;
 using nlohmann::json;
 
 struct Options {
-  std::string device, plan = "extended", json_out, keys_out;
+  std::string device, plan = "extended", json_out, keys_out, work_dir;
+  bool keep = false;
   int trials = 20, threads = 2;
   std::uint64_t seed = 1;
   double sigma_mm = 0.01;
@@ -46,7 +57,62 @@ double rms_diff(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return std::sqrt(s / (3.0 * a.size()));
 }
 
-json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, std::string& key_out) {
+// What the diagnosing process said about one campaign (read back from its JSON).
+struct Verdict {
+  std::vector<std::string> found;        // candidate names, in selection order
+  std::vector<std::vector<double>> params, sigma;  // per found effect (sigma NaN where not identifiable)
+  bool explained = false;
+  double heldout_after_m = 0, gap_closed = 0;
+  std::string text;
+};
+
+// Runs `stiffscope diagnose` on `campaign` in a child process (this executable) and reads its JSON. The child sees
+// the campaign file and the device file only.
+Verdict diagnose_in_child(const std::filesystem::path& dir, const std::string& device) {
+  const std::string camp = (dir / "campaign.json").string(), out = (dir / "diagnosis.json").string(),
+                    err = (dir / "stderr.txt").string();
+  std::vector<std::string> args{"stiffscope", "diagnose", "--measured", camp, "--json", out, "--model", "vjm", "--joints", "thesis"};
+  if (!device.empty()) args.insert(args.end(), {"--device", device});
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw stiffscope::app::RunError("cannot start the diagnosing process (" + std::string(std::strerror(rc)) + ")");
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::ifstream e(err);
+    std::string line;
+    std::getline(e, line);
+    throw stiffscope::app::RunError("the diagnosing process failed on " + camp + ": " + line);
+  }
+  const json d = json::parse(stiffscope::recordings::read_text_file(out));
+  Verdict v;
+  for (const json& e : d["fit"]["effects"]) {
+    v.found.push_back(e["name"]);
+    v.params.emplace_back();
+    v.sigma.emplace_back();
+    for (const json& p : e["params"]) {
+      v.params.back().push_back(p["value"]);
+      v.sigma.back().push_back(p["sigma"].is_number() ? p["sigma"].get<double>() : std::nan(""));
+    }
+  }
+  v.explained = d["explained"];
+  v.heldout_after_m = d["heldout"]["rmse_after_mm"].get<double>() * 1e-3;
+  v.gap_closed = d["heldout"]["gap_closed"];
+  v.text = d["verdict"];
+  return v;
+}
+
+json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, const std::filesystem::path& work,
+               std::string& key_out) {
   std::mt19937_64 rng(o.seed * 1000003ULL + static_cast<std::uint64_t>(t));
   std::uniform_real_distribution<double> u01(0, 1);
   std::normal_distribution<double> n01(0, 1);
@@ -148,14 +214,16 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
   key_out = key.dump();
 
   measured.source = "trial " + std::to_string(t);
-  const Campaign seen = parse_campaign(campaign_to_json(measured), measured.source, m);
-  const DiagnosisContext ctx{ModelKind::Vjm, &m, joints, &seen};
-  const Diagnosis d = diagnose(ctx);
+  const std::filesystem::path dir = work / ("trial_" + std::to_string(t));
+  std::filesystem::create_directories(dir);
+  stiffscope::recordings::write_file_atomically((dir / "campaign.json").string(), campaign_to_json(measured));
+  const Verdict d = diagnose_in_child(dir, o.device);
+  if (!o.keep) std::filesystem::remove_all(dir);
 
   // Scores.
   std::vector<std::string> truth_names, found_names;
   for (int c : tr.set) truth_names.push_back(equivalence(lib[c].name));
-  for (int c : d.final_fit.candidates) found_names.push_back(equivalence(lib[c].name));
+  for (const std::string& n : d.found) found_names.push_back(equivalence(n));
   std::vector<std::string> ts = truth_names, fs = found_names;
   std::sort(ts.begin(), ts.end());
   std::sort(fs.begin(), fs.end());
@@ -168,15 +236,11 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
     size_t ot = 0;
     for (size_t k = 0; k < tr.set.size(); ++k) {
       const Candidate& c = lib[tr.set[k]];
-      size_t of = 0;
-      for (size_t q = 0; q < d.final_fit.candidates.size(); ++q) {
-        const Candidate& cf = lib[d.final_fit.candidates[q]];
-        if (equivalence(cf.name) == equivalence(c.name)) break;
-        of += cf.params.size();
-      }
-      for (size_t q = 0; q < c.params.size(); ++q) {
-        const double est = d.final_fit.params[of + q], s = d.final_fit.sigma[of + q], truth = tr.params[ot + q];
+      size_t q = 0;
+      while (equivalence(d.found[q]) != equivalence(c.name)) ++q;
+      for (size_t i = 0; i < c.params.size(); ++i) {
         // camera_scale found for a compliance_scale truth (or back) is the same number to first order
+        const double est = d.params[q][i], s = d.sigma[q][i], truth = tr.params[ot + i];
         cover.push_back({{"truth", truth}, {"estimate", est}, {"sigma", std::isfinite(s) ? json(s) : json(nullptr)},
                          {"inside_90", std::isfinite(s) && std::abs(est - truth) <= 1.6449 * s}});
       }
@@ -185,7 +249,7 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
   }
   return {{"trial", t},
           {"truth", key},
-          {"verdict", d.verdict},
+          {"verdict", d.text},
           {"found", found_names},
           {"explained", d.explained},
           {"scores",
@@ -193,7 +257,7 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
             {"location_top1", top1},
             {"false_alarm", tr.kind == "null" && (!found_names.empty() || !d.explained)},
             {"outside_left_unexplained", tr.kind == "outside" && !d.explained},
-            {"heldout_rmse_over_sigma", d.heldout_rmse_after_m / sigma},
+            {"heldout_rmse_over_sigma", d.heldout_after_m / sigma},
             {"gap_closed", d.gap_closed},
             {"params", cover}}}};
 }
@@ -204,6 +268,13 @@ int run(const Options& o) {
   const std::string plan_path =
       o.plan.find('/') == std::string::npos ? std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + o.plan + ".yaml" : o.plan;
   const Plan plan = load_plan(plan_path, m);
+  // Per-trial campaign files for the diagnosing processes: a fresh folder that holds no keys.
+  std::filesystem::path work = o.work_dir;
+  if (work.empty()) {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "stiffscope-blindtest-XXXXXX").string();
+    if (!mkdtemp(tmpl.data())) throw stiffscope::app::RunError("cannot create a scratch folder in " + std::filesystem::temp_directory_path().string());
+    work = tmpl;
+  }
   std::vector<json> records(o.trials);
   std::vector<std::string> keys(o.trials);
   std::atomic<int> next{0};
@@ -212,7 +283,7 @@ int run(const Options& o) {
   auto worker = [&] {
     for (int t; (t = next++) < o.trials;) {
       try {
-        records[t] = run_trial(t, o, m, plan, keys[t]);
+        records[t] = run_trial(t, o, m, plan, work, keys[t]);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(err_mu);
         err = "trial " + std::to_string(t) + ": " + e.what();
@@ -222,6 +293,7 @@ int run(const Options& o) {
   std::vector<std::thread> th;
   for (int i = 0; i < std::max(1, std::min(o.threads, 2)); ++i) th.emplace_back(worker);
   for (auto& x : th) x.join();
+  if (!o.keep && o.work_dir.empty()) std::filesystem::remove_all(work);
   if (!err.empty()) throw stiffscope::app::RunError(err);
 
   int n_lib = 0, n_1 = 0, ok_1 = 0, n_2 = 0, ok_2 = 0, n_null = 0, fa = 0, top1 = 0, n_out = 0, out_ok = 0, cov_n = 0, cov_in = 0;
@@ -262,7 +334,7 @@ int run(const Options& o) {
       {"heldout_rmse_over_sigma", "median leave-one-node-out RMSE / sigma over correctly attributed library trials"},
       {"interval_coverage_90", "share of true parameters inside estimate +- 1.645 sigma, correctly attributed trials"},
       {"out_of_library_unexplained_rate", "out-of-library trials whose verdict is 'not explained by any candidate'"},
-      {"diagnosis_isolation", "in-process: the diagnosis receives only the re-parsed campaign JSON; keys go to a separate file"}};
+      {"diagnosis_isolation", "each campaign is diagnosed by a separate `stiffscope diagnose` process that is given only the campaign file; the keys stay in this process and go to a separate file at the end"}};
   out["summary"] = {{"attribution_rate_1sigma", rate(ok_1, n_1)},
                     {"attribution_rate_2sigma", rate(ok_2, n_2)},
                     {"false_alarm_rate", rate(fa, n_null)},
@@ -304,6 +376,8 @@ stiffscope::app::Register reg("blindtest", "Blind test: diagnose simulated campa
   app.add_option("--threads", opts->threads, "worker threads (at most 2)")->capture_default_str();
   app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
   app.add_option("--keys", opts->keys_out, "where the truth keys go (default OUT.keys.json)");
+  app.add_option("--work", opts->work_dir, "folder for the per-trial campaign and diagnosis files (default: a fresh temporary folder)");
+  app.add_flag("--keep", opts->keep, "keep the per-trial files (campaign.json, diagnosis.json)");
   app.add_option("--json", opts->json_out, "summary and per-trial records")->required();
   return [] { return run(*opts); };
 });

@@ -95,7 +95,7 @@ TEST_F(DiagnoseCli, BadCampaignsAreRejectedWithNothingWritten) {
 }
 
 TEST_F(DiagnoseCli, BlindtestWritesSummaryAndASeparateKeyFile) {
-  const CliRun r = run("blindtest --trials 4 --seed 4 --plan thesis --json " + p("bt.json"));
+  const CliRun r = run("blindtest --trials 4 --seed 4 --plan thesis --keep --work " + p("bt_work") + " --json " + p("bt.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   const json b = json::parse(slurp(p("bt.json")));
   for (const char* k : {"attribution_rate_1sigma", "attribution_rate_2sigma", "false_alarm_rate", "location_top1_rate",
@@ -105,6 +105,18 @@ TEST_F(DiagnoseCli, BlindtestWritesSummaryAndASeparateKeyFile) {
   const json keys = json::parse(slurp(p("bt.json.keys.json")));
   ASSERT_EQ(keys.size(), 4u);
   for (int t = 0; t < 4; ++t) EXPECT_EQ(keys[t], b["records"][t]["truth"]);
+  // Each trial was diagnosed by a separate process from its campaign file alone: the kept folder holds the
+  // campaign and that process's diagnosis (whose verdict is the one scored), and nothing of the key.
+  for (int t = 0; t < 4; ++t) {
+    const std::string dir = p("bt_work") + "/trial_" + std::to_string(t);
+    const std::string campaign = slurp(dir + "/campaign.json");
+    EXPECT_EQ(campaign.find("magnitude_sigma"), std::string::npos);
+    EXPECT_EQ(campaign.find("library1"), std::string::npos);
+    const json d = json::parse(slurp(dir + "/diagnosis.json"));
+    EXPECT_EQ(d["verdict"], b["records"][t]["verdict"]);
+    for (const auto& e : keys[t].value("effects", json::array()))
+      EXPECT_EQ(campaign.find(e["name"].get<std::string>()), std::string::npos);
+  }
   // the thesis plan cannot separate clearance from base compliance: the blind test says so
   bool found = false;
   for (const auto& q : b["not_separable_with_this_plan"])
