@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/analysis/twin.hpp"
 
 using namespace stiffscope::analysis;
 
@@ -133,4 +134,67 @@ TEST(ThesisReducedVjm, RunsAndDiffersFromTheFullModel) {
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat6>(kt).eigenvalues().minCoeff(), 0);
   EXPECT_GT(rel_norm(kt, vjm_stiffness(model(), p, model().joint_set("thesis"))), 0.05);
   EXPECT_THROW(vjm_thesis_stiffness(model(), p, model().joint_set("rigid")), std::runtime_error);
+}
+
+// The braked actuator alone (every other joint rigid, links made 10^4 times stiffer): the wrist moves along u_i by
+// the crank lever, dW_i/dtheta_i1 = l cos(theta_i1) (eq 3.1), so C_ii = (l cos theta_i1)^2 / K_brake in closed form.
+// With the thesis's KQ4 = 11.0974 N m/rad this is 2.61 mm at the centre under 6.867 N - near the top of issue 2's
+// 0.3-3 mm band before any tilt compliance is added (MODEL.md, "Results and the thesis").
+TEST(ThesisComparison, BrakeAloneGivesTheCrankLeverClosedForm) {
+  const DeviceModel stiff_links = apply_modulus(model(), 1e4);
+  const double k_brake = model().joint_set("thesis")[0][5];
+  JointSet j = all_rigid();
+  for (int joint = 1; joint < kJointsPerLeg; ++joint) j[joint][5] = model().joint_set("rigid")[joint][5];  // passive axes
+  j[0][5] = k_brake;
+  const double l = model().geometry.crank_length_m;
+  for (const Vec3& w : {Vec3(0.22, 0.22, 0.22), Vec3(0.16, 0.25, 0.28), Vec3(0.28, 0.19, 0.17)}) {
+    const DevicePose p = inverse_kinematics(stiff_links, w);
+    for (const ModelKind kind : {ModelKind::Vjm, ModelKind::Sma}) {
+      const Mat6 c = wrist_stiffness(kind, stiff_links, p, j).inverse();
+      for (int i = 0; i < 3; ++i) {
+        const double lever = l * std::cos(p.legs[i].theta1);
+        EXPECT_NEAR(c(i, i) / (lever * lever / k_brake), 1.0, 1e-3) << "leg " << i + 1 << " at " << w.transpose();
+      }
+    }
+  }
+  const double centre_mm = 1e3 * model().default_force_n * l * l / k_brake;
+  EXPECT_GT(centre_mm, 2.6);
+  EXPECT_LT(centre_mm, 2.62);
+}
+
+// The lengths the thesis leaves unstated do not move the thesis-joint map: E (with S = home + E) shifts every leg
+// rigidly, and P can only vary inside the narrow window where every grid node stays reachable. Over that freedom the
+// along-load displacement under 6.867 N stays 2.1-6.7 mm, so issue 2's 0.3-3 mm band cannot be reached by a
+// geometry choice, only by other joint stiffness values (MODEL.md).
+TEST(ThesisComparison, UnstatedLengthsDoNotMoveTheThesisJointMap) {
+  const double f = model().default_force_n;
+  const double sign[3] = {+1, +1, -1};
+  auto map_range = [&](const DeviceModel& m) {
+    double lo = 1e9, hi = 0;
+    for (const Vec3& w : thesis_grid(m)) {
+      const Mat6 k = vjm_stiffness(m, inverse_kinematics(m, w), m.joint_set("thesis"));
+      for (int a = 0; a < 3; ++a) {
+        const double d = sign[a] * compliant_displacement(k, force(a, sign[a] * f))[a];
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+    }
+    return std::pair{lo, hi};
+  };
+  for (const double e : {0.0, 0.025, 0.06})
+    for (const double pp : {0.072, 0.079, 0.09}) {
+      DeviceModel m = model();
+      m.geometry.platform_offset_e_m = e;
+      m.geometry.s_m.fill(m.geometry.home_m + e);
+      m.geometry.p_m.fill(pp);
+      const auto [lo, hi] = map_range(m);
+      EXPECT_GT(lo, 2.1e-3) << "E " << e << " P " << pp;
+      EXPECT_GT(hi, 6.0e-3) << "E " << e << " P " << pp;
+      EXPECT_LT(hi, 6.7e-3) << "E " << e << " P " << pp;
+    }
+  for (const double pp : {0.065, 0.10}) {  // outside the window some grid node is out of reach
+    DeviceModel m = model();
+    m.geometry.p_m.fill(pp);
+    EXPECT_THROW(map_range(m), std::runtime_error) << "P " << pp;
+  }
 }
