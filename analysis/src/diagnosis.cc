@@ -551,6 +551,43 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     }
     if (trials.empty()) break;
     std::sort(trials.begin(), trials.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    // One step of look-ahead: greedy selection can lock in an effect that mimics a combination (a global scale
+    // picked first where two joint stiffnesses are the truth). Among the best few distinct first choices, take the
+    // one whose best continuation by one more effect has the lowest BIC. Only while the best single choice leaves
+    // much unexplained (reduced chi2 above lookahead_chi2): that is where greedy goes wrong, and it keeps the cost low.
+    const FitResult& first = trials[0].second;
+    const double first_red_chi2 = first.chi2 / std::max(1, first.n_residuals - nparams(first.candidates));
+    if (opt.lookahead > 1 && step + 1 < opt.max_effects && first_red_chi2 > opt.lookahead_chi2) {
+      std::vector<size_t> heads;
+      for (size_t t = 0; t < trials.size() && static_cast<int>(heads.size()) < opt.lookahead; ++t) {
+        if (trials[t].first > cur.bic - opt.bic_threshold) break;
+        const int c = trials[t].second.candidates.back();
+        const auto ic = std::find(library.begin(), library.end(), c) - library.begin();
+        bool twin = false;
+        for (size_t h : heads) {
+          const auto ih = std::find(library.begin(), library.end(), trials[h].second.candidates.back()) - library.begin();
+          twin = twin || d.audit.principal_cos(ic, ih) > 0.999;
+        }
+        if (!twin) heads.push_back(t);
+      }
+      double best_score = std::numeric_limits<double>::infinity();
+      size_t pick = 0;
+      for (size_t h : heads) {
+        const FitResult& head = trials[h].second;
+        double score = head.bic;
+        for (int c2 : library) {
+          if (std::find(head.candidates.begin(), head.candidates.end(), c2) != head.candidates.end()) continue;
+          if (std::find(d.audit.insensitive.begin(), d.audit.insensitive.end(), lib[c2].name) != d.audit.insensitive.end()) continue;
+          std::vector<int> s2 = head.candidates;
+          s2.push_back(c2);
+          std::vector<double> warm = head.params;
+          warm.resize(nparams(s2), 0.0);
+          score = std::min(score, fit_engine(eng, s2, {}, warm, false).bic);
+        }
+        if (score < best_score) best_score = score, pick = h;
+      }
+      if (pick != 0) std::swap(trials[0], trials[pick]);
+    }
     const FitResult& best = trials[0].second;
     if (best.bic > cur.bic - opt.bic_threshold) break;
     double cv = cur_cv;

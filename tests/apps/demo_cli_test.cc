@@ -22,9 +22,16 @@ TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
   const int rc = std::system(cmd.c_str());
   const std::string out = slurp(dir.string() + "_out.txt");
   ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << out;
-  // config/effects/realistic.yaml hides a softer j1 (x0.6), a 50 um clearance and a 1 % camera scale.
-  EXPECT_NE(out.find("j1_rz"), std::string::npos) << out;
-  EXPECT_NE(out.find("clearance"), std::string::npos) << out;
+  // config/effects/realistic.yaml hides stiffer braked actuators (j1 rz x5), stiffer elbow tilts (j6 x6) and a
+  // 30 um clearance, which the thesis plan (one load sign) cannot tell from a base compliance.
+  const size_t v = out.find("verdict:");
+  ASSERT_NE(v, std::string::npos) << out;
+  const std::string verdict = out.substr(v, out.find('\n', v) - v);
+  EXPECT_NE(verdict.find("j1_rz_all"), std::string::npos) << verdict;
+  EXPECT_NE(verdict.find("j6_tilt_all"), std::string::npos) << verdict;
+  EXPECT_TRUE(verdict.find("clearance") != std::string::npos || verdict.find("base_compliance") != std::string::npos)
+      << verdict;
+  EXPECT_EQ(verdict.find("j5_tilt"), std::string::npos) << verdict;
   EXPECT_NE(out.find("not separable with this plan: compliance_scale / camera_scale"), std::string::npos) << out;
   EXPECT_LE(std::count(out.begin(), out.end(), '\n'), 12);
   const std::string html = slurp(dir / "report.html");

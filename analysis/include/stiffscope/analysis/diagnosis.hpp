@@ -113,6 +113,8 @@ struct DiagnoseOptions {
   int max_effects = 3;
   double bic_threshold = 10;  // minimum BIC drop to accept an effect
   bool cross_validate = true;
+  int lookahead = 3;          // distinct choices whose best one-effect continuation is compared (1 = greedy)
+  double lookahead_chi2 = 2;  // ... when the best single choice leaves a reduced chi2 above this
 };
 Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt = {});
 
