@@ -23,7 +23,8 @@ struct Options {
   std::string thesis_csv, write_device;
   double thesis_sigma_mm = 0.05;
   int max_effects = 3;
-  bool no_cv = false;
+  bool no_cv = false, no_design = false;
+  double whiteness_alpha = 0.01;
 };
 auto opts = std::make_shared<Options>();
 
@@ -157,6 +158,10 @@ int run(const Options& o) {
   if (!o.library.empty()) opt.library = parse_library(o.library, "--library");
   opt.max_effects = o.max_effects;
   opt.cross_validate = !o.no_cv;
+  opt.design = !o.no_design;
+  if (!(o.whiteness_alpha > 0 && o.whiteness_alpha < 1))
+    throw CLI::ValidationError("--whiteness-alpha", "must lie strictly between 0 and 1");
+  opt.whiteness_alpha = o.whiteness_alpha;
   const Diagnosis d = diagnose(ctx, opt);
   if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, diagnosis_to_json(ctx, d));
   if (!o.write_device.empty())
@@ -170,6 +175,18 @@ int run(const Options& o) {
               d.rmse_axis_nominal.z() * 1e3);
   for (const auto& p : d.audit.not_separable)
     std::printf("not separable with this plan: %s / %s (cos %.5f) - %s\n", p.a.c_str(), p.b.c_str(), p.cos, p.advice.c_str());
+  std::printf("final residual %s (%zu whiteness tests, family-wise false-alarm level %.3g)\n",
+              d.whiteness.white ? "white" : "NOT white", d.whiteness.tests.size(), d.whiteness.alpha_family);
+  for (size_t i = 0; i < d.elements.size() && i < 3; ++i)
+    std::printf("element %zu absorbing the nominal residual: %s (cos^2 %.3f, p %.3g)\n", i + 1, d.elements[i].location.c_str(),
+                d.elements[i].cos2, d.elements[i].magnitude);
+  if (d.has_design)
+    for (const auto& p : d.design.confounded)
+      std::printf("design: %s / %s separated by %s\n", p.a.c_str(), p.b.c_str(),
+                  p.cheapest >= 0 ? (d.design.additions[p.cheapest].name + " (+" +
+                                     std::to_string(d.design.additions[p.cheapest].extra_measurements) + " measurements)")
+                                        .c_str()
+                                  : "no load addition tried");
   std::printf("verdict: %s\n", d.verdict.c_str());
   return 0;
 }
@@ -186,7 +203,11 @@ stiffscope::app::Register reg("diagnose", "Diagnose the model-measurement gap of
                                 app.add_option("--joints", opts->joints, "nominal joint stiffness set")->capture_default_str();
                                 app.add_option("--library", opts->library, "comma-separated candidates (default: all)");
                                 app.add_option("--max-effects", opts->max_effects, "forward-selection depth")->capture_default_str();
-                                app.add_flag("--no-cv", opts->no_cv, "skip leave-one-node-out (BIC only)");
+                                app.add_flag("--no-cv", opts->no_cv, "skip leave-one-node-out and leave-one-plane-out (BIC only)");
+                                app.add_flag("--no-design", opts->no_design, "skip the design help (augmented-plan audits)");
+                                app.add_option("--whiteness-alpha", opts->whiteness_alpha,
+                                               "family-wise false-alarm level of the residual whiteness tests")
+                                    ->capture_default_str();
                                 app.add_option("--json", opts->json_out, "diagnosis JSON to write");
                                 app.add_option("--report", opts->report_out,
                                                "self-contained HTML report to write (figures as CSV beside it)");

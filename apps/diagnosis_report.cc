@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <map>
 #include <set>
+#include <tuple>
 
 namespace stiffscope::app {
 
@@ -44,6 +45,11 @@ std::vector<std::string> diagnosis_summary(const DiagnosisContext& ctx, const Di
   s.push_back("held-out RMSE before -> after: " + fmt(d.heldout_rmse_before_m * 1e3, 3) + " -> " +
               fmt(d.heldout_rmse_after_m * 1e3, 3) + " mm; share of the gap closed " + fmt(100 * d.gap_closed, 3) + " %");
   for (const auto& p : d.audit.not_separable) s.push_back("not separable with this plan: " + p.a + " / " + p.b);
+  s.push_back(std::string("final residual ") + (d.whiteness.white ? "white" : "NOT white") + " (" +
+              std::to_string(d.whiteness.tests.size()) + " tests, family-wise false-alarm level " + fmt(d.whiteness.alpha_family, 2) + ")");
+  if (!d.elements.empty())
+    s.push_back("element that best absorbs the nominal residual alone: " + d.elements[0].location + " (cos^2 " +
+                fmt(d.elements[0].cos2, 3) + ", p " + fmt(d.elements[0].magnitude, 3) + ")");
   s.push_back("verdict: " + d.verdict);
   return s;
 }
@@ -177,8 +183,8 @@ Report diagnosis_report(const DiagnosisContext& ctx, const Diagnosis& d, const s
   ReportSection verdict{"Verdict", {recordings::Paragraph{d.verdict}}};
   Table steps;
   steps.title = "Forward selection";
-  steps.header = {"added", "BIC", "leave-one-node-out whitened RMS"};
-  for (const auto& s : d.steps) steps.rows.push_back({s.added, fmt(s.bic, 6), fmt(s.cv_rms, 4)});
+  steps.header = {"added", "BIC", "leave-one-node-out whitened RMS", "leave-one-plane-out whitened RMS"};
+  for (const auto& s : d.steps) steps.rows.push_back({s.added, fmt(s.bic, 6), fmt(s.cv_rms, 4), fmt(s.cv_plane_rms, 4)});
   verdict.items.push_back(steps);
   Table params;
   params.title = "Fitted parameters (candidate units)";
@@ -206,6 +212,94 @@ Report diagnosis_report(const DiagnosisContext& ctx, const Diagnosis& d, const s
                        fmt(b.rmse_m * 1e3, 4), after});
   }
   r.sections.push_back({"How far the gap shrinks", {rm}});
+
+  // ---- residual whiteness ---------------------------------------------------------------------------------------
+  {
+    ReportSection w{"Is the final residual white? (whitened residual of the final fit)", {}};
+    int failed = 0;
+    for (const auto& t : d.whiteness.tests) failed += !t.passed;
+    w.items.push_back(recordings::Paragraph{
+        std::to_string(d.whiteness.tests.size()) + " tests, each at p < " + fmt(d.whiteness.alpha_each, 3) +
+        " (Bonferroni: a white residual is flagged at most at " + fmt(d.whiteness.alpha_family, 3) + "). " +
+        (failed ? std::to_string(failed) + " failed: structure is left that the selected effects do not absorb."
+                : "All passed: no structure left in capture order, between neighbouring nodes or per plane and axis.")});
+    Table t;
+    t.title = "Whiteness tests (lag-1: autocorrelation, z = rho sqrt(pairs); runs: sign runs; chi2: per plane and axis)";
+    t.header = {"test", "where", "n", "statistic", "expected if white", "Durbin-Watson", "z", "p", "passed"};
+    for (const auto& x : d.whiteness.tests)
+      t.rows.push_back({x.test, x.where, std::to_string(x.n), fmt(x.statistic, 4), fmt(x.expected, 4),
+                        x.durbin_watson >= 0 ? fmt(x.durbin_watson, 4) : "", fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
+    w.items.push_back(t);
+    r.sections.push_back(w);
+  }
+
+  // ---- which elements could absorb the nominal residual ---------------------------------------------------------
+  {
+    ReportSection el{"Which legs, joints and links could absorb the nominal residual (projection on each element's sensitivity)", {}};
+    if (d.elements.empty()) {
+      el.items.push_back(recordings::Paragraph{"Not computed for this model (the thesis's reduced VJM has no per-leg elements)."});
+    } else {
+      // rows: the element (joint DoF or link) in structural order; columns: the legs
+      std::map<std::tuple<int, int, int>, std::string> label;
+      std::map<std::pair<std::string, int>, double> cos2;
+      for (const auto& e : d.elements) {
+        const std::string l = e.name.substr(e.name.find('_') + 1);
+        label[{e.kind == "link", e.index, e.dof}] = l;
+        cos2[{l, e.leg}] = e.cos2;
+      }
+      Heatmap h;
+      h.title = "share of the whitened nominal residual each element explains alone (cos^2)";
+      h.x_label = "leg";
+      h.y_label = "element";
+      h.x_ticks = {"leg 1", "leg 2", "leg 3"};
+      for (const auto& [k, l] : label) {
+        h.y_ticks.push_back(l);
+        std::vector<double> row;
+        for (int leg = 0; leg < 3; ++leg) {
+          auto it = cos2.find({l, leg});
+          row.push_back(it == cos2.end() ? NAN : it->second);
+        }
+        h.values.push_back(row);
+      }
+      h.unit = "cos^2";
+      h.vmin = 0;
+      h.vmax = 1;
+      el.items.push_back(h);
+      Table t;
+      t.title = "Ranked (first 15): p is the least-squares relative compliance increase (stiffness x 1/(1+p)) it would need alone";
+      t.header = {"rank", "element", "location", "cos^2", "p", "sigma of p"};
+      for (size_t i = 0; i < d.elements.size() && i < 15; ++i) {
+        const auto& e = d.elements[i];
+        t.rows.push_back({std::to_string(i + 1), e.name, e.location, fmt(e.cos2, 4), fmt(e.magnitude, 4), fmt(e.sigma, 3)});
+      }
+      el.items.push_back(t);
+    }
+    r.sections.push_back(el);
+  }
+
+  // ---- design help ---------------------------------------------------------------------------------------------
+  if (d.has_design) {
+    const DesignReport& g = d.design;
+    ReportSection ds{"Design help: what this plan can tell apart and what to add", {}};
+    ds.items.push_back(recordings::Paragraph{"This plan (" + std::to_string(g.n_measurements) + " measurements) separates " +
+                                             std::to_string(g.n_separable) + " of " + std::to_string(g.n_pairs) +
+                                             " candidate pairs (principal cosine <= 0.999). Loading/unloading is not offered: "
+                                             "the twin has no hysteresis effect yet."});
+    Table t;
+    t.title = "Confounded pairs and the cheapest addition that separates them";
+    t.header = {"candidate", "candidate", "cos now", "cheapest addition", "extra measurements", "cos after it"};
+    for (const auto& p : g.confounded)
+      t.rows.push_back({p.a, p.b, fmt(p.cos, 6), p.cheapest >= 0 ? g.additions[p.cheapest].description : "none of these (no load plan)",
+                        p.cheapest >= 0 ? std::to_string(g.additions[p.cheapest].extra_measurements) : "",
+                        p.cheapest >= 0 ? fmt(p.cos_after[p.cheapest], 6) : ""});
+    ds.items.push_back(t);
+    Table a;
+    a.title = "Additions tried (cheapest first)";
+    a.header = {"name", "adds", "extra measurements"};
+    for (const auto& x : g.additions) a.rows.push_back({x.name, x.description, std::to_string(x.extra_measurements)});
+    ds.items.push_back(a);
+    r.sections.push_back(ds);
+  }
   return r;
 }
 

@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include "stiffscope/analysis/lie.hpp"
+
 namespace stiffscope::analysis {
 namespace {
 
@@ -405,6 +407,235 @@ Identifiability audit_engine(const Engine& eng, const std::vector<int>& set) {
   return a;
 }
 
+// ---- residual whiteness ------------------------------------------------------------------------------------------
+
+double p_two_sided(double z) { return std::erfc(std::abs(z) / std::sqrt(2.0)); }
+
+Whiteness whiteness_engine(const Engine& eng, const std::vector<Vec3>& pred, int k, double alpha) {
+  const auto& ms = eng.ctx.campaign->measurements;
+  const size_t n = ms.size();
+  static const char* kAx[3] = {"u1", "u2", "u3"};
+  std::vector<Vec3> e(n);
+  for (size_t i = 0; i < n; ++i) e[i] = eng.wres(i, pred[i]);
+  Whiteness w;
+  w.alpha_family = alpha;
+  // Capture order: lag-1 autocorrelation (with Durbin-Watson) and a runs test of the signs, per axis.
+  std::vector<size_t> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ms[a].capture_index < ms[b].capture_index; });
+  int n_known = 0;
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> s;
+    for (size_t i : order)
+      if (known(ms[i], a)) s.push_back(e[i][a]);
+    n_known += static_cast<int>(s.size());
+    const int m = static_cast<int>(s.size());
+    if (m < 10) continue;
+    double ss = 0, lag = 0, dd = 0;
+    int runs = 1, pos = 0;
+    for (int t = 0; t < m; ++t) {
+      ss += s[t] * s[t];
+      pos += s[t] > 0;
+      if (t > 0) {
+        lag += s[t] * s[t - 1];
+        dd += (s[t] - s[t - 1]) * (s[t] - s[t - 1]);
+        runs += (s[t] > 0) != (s[t - 1] > 0);
+      }
+    }
+    WhitenessTest lt;
+    lt.test = "lag1_capture_order";
+    lt.where = std::string("capture order, ") + kAx[a];
+    lt.n = m - 1;
+    lt.statistic = ss > 0 ? (lag / (m - 1)) / (ss / m) : 0;
+    lt.durbin_watson = ss > 0 ? dd / ss : 2;
+    lt.z = lt.statistic * std::sqrt(m - 1.0);
+    lt.p_value = p_two_sided(lt.z);
+    w.tests.push_back(lt);
+    const double np = pos, nn = m - pos;
+    if (np > 0 && nn > 0) {
+      WhitenessTest rt;
+      rt.test = "runs_capture_order";
+      rt.where = lt.where;
+      rt.n = m;
+      rt.statistic = runs;
+      rt.expected = 2 * np * nn / m + 1;
+      const double var = (rt.expected - 1) * (rt.expected - 2) / (m - 1);
+      rt.z = var > 0 ? (runs - rt.expected) / std::sqrt(var) : 0;
+      rt.p_value = p_two_sided(rt.z);
+      w.tests.push_back(rt);
+    }
+  }
+  // Neighbouring nodes: same direction, load level and repetition at nodes no farther apart than 1.01 x the nearer
+  // one's nearest-neighbour distance.
+  {
+    const auto& nodes = eng.nodes;
+    std::vector<double> nn(nodes.size(), std::numeric_limits<double>::infinity());
+    for (size_t a = 0; a < nodes.size(); ++a)
+      for (size_t b = 0; b < nodes.size(); ++b)
+        if (a != b) nn[a] = std::min(nn[a], (nodes[a] - nodes[b]).norm());
+    for (int a = 0; a < 3; ++a) {
+      double lag = 0, ss = 0;
+      int pairs = 0, cnt = 0;
+      for (size_t i = 0; i < n; ++i) {
+        if (!known(ms[i], a)) continue;
+        ss += e[i][a] * e[i][a];
+        ++cnt;
+        for (size_t j = i + 1; j < n; ++j) {
+          const int ni = eng.node_of[i], nj = eng.node_of[j];
+          if (ni == nj || !known(ms[j], a) || ms[i].direction != ms[j].direction || ms[i].repetition != ms[j].repetition ||
+              std::abs(ms[i].load_level_n - ms[j].load_level_n) > 1e-6)
+            continue;
+          if ((nodes[ni] - nodes[nj]).norm() > 1.01 * std::min(nn[ni], nn[nj])) continue;
+          lag += e[i][a] * e[j][a];
+          ++pairs;
+        }
+      }
+      if (pairs < 10) continue;
+      WhitenessTest t;
+      t.test = "lag1_neighbouring_nodes";
+      t.where = std::string("neighbouring nodes, ") + kAx[a];
+      t.n = pairs;
+      t.statistic = ss > 0 ? (lag / pairs) / (ss / cnt) : 0;
+      t.z = t.statistic * std::sqrt(static_cast<double>(pairs));  // distinct pairs of iid terms: var(sum) = pairs
+      t.p_value = p_two_sided(t.z);
+      w.tests.push_back(t);
+    }
+  }
+  // chi2 per u2 plane and axis (upper tail, Wilson-Hilferty), dof shared out pro rata for the fitted parameters.
+  {
+    std::map<std::pair<int, int>, std::pair<double, int>> acc;
+    for (size_t i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a)
+        if (known(ms[i], a)) {
+          auto& g = acc[{plane_of(ms[i].node_m), a}];
+          g.first += e[i][a] * e[i][a];
+          g.second++;
+        }
+    const double keep = n_known > 0 ? std::max(0.0, 1.0 - static_cast<double>(k) / n_known) : 1.0;
+    static const char* kPlane[4] = {"nodes off the u2 planes", "plane u2 = 160 mm", "plane u2 = 220 mm", "plane u2 = 280 mm"};
+    for (const auto& [key, v] : acc) {
+      if (v.second < 3) continue;
+      WhitenessTest t;
+      t.test = "chi2_plane_axis";
+      t.where = std::string(kPlane[key.first]) + ", " + kAx[key.second];
+      t.n = v.second;
+      t.statistic = v.first;
+      t.expected = std::max(1.0, v.second * keep);
+      const double nu = t.expected, c = 2.0 / (9.0 * nu);
+      t.z = (std::cbrt(v.first / nu) - (1 - c)) / std::sqrt(c);
+      t.p_value = 0.5 * std::erfc(t.z / std::sqrt(2.0));
+      w.tests.push_back(t);
+    }
+  }
+  w.alpha_each = w.tests.empty() ? alpha : alpha / static_cast<double>(w.tests.size());
+  for (auto& t : w.tests) {
+    t.passed = t.p_value >= w.alpha_each;
+    w.white = w.white && t.passed;
+  }
+  return w;
+}
+
+// ---- element sensitivities ---------------------------------------------------------------------------------------
+
+std::vector<ElementProjection> element_list(const DiagnosisContext& ctx) {
+  std::vector<ElementProjection> out;
+  if (ctx.kind == ModelKind::VjmThesis) return out;
+  static const char* kDof[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+  for (int leg = 0; leg < 3; ++leg) {
+    const std::string lg = "leg" + std::to_string(leg + 1);
+    for (int j = 0; j < kJointsPerLeg; ++j)
+      for (int q = 0; q < 6; ++q) {
+        const double v = ctx.joints[j][q];
+        if (!std::isfinite(v) || v <= 0) continue;  // rigid and free DoFs have no compliance to scale
+        ElementProjection e;
+        const std::string jn = "j" + std::to_string(j + 1);
+        e.name = lg + "_" + jn + "_" + kDof[q];
+        e.kind = "joint";
+        e.location = std::string(kLegName[leg]) + " " + jn + " " + kDof[q];
+        e.leg = leg;
+        e.index = j;
+        e.dof = q;
+        out.push_back(e);
+      }
+    for (int l = 0; l < kLinksPerLeg; ++l) {
+      ElementProjection e;
+      const std::string ln = link_name(static_cast<Link>(l));
+      e.name = lg + "_" + ln + "_modulus";
+      e.kind = "link";
+      e.location = std::string(kLegName[leg]) + " link " + ln + " (E and G)";
+      e.leg = leg;
+      e.index = l;
+      out.push_back(e);
+    }
+  }
+  return out;
+}
+
+// Per element, per measurement: d(displacement)/dp at the nominal model (central differences in p, one leg's
+// stiffness replaced, the legs assembled at W_r as in wrist_stiffness_per_leg).
+std::vector<std::vector<Vec3>> sensitivities_engine(const Engine& eng, const std::vector<ElementProjection>& el) {
+  const DiagnosisContext& ctx = eng.ctx;
+  const auto& ms = ctx.campaign->measurements;
+  std::vector<std::vector<Mat3>> dc(el.size(), std::vector<Mat3>(eng.nodes.size()));
+  const double h = 1e-3;
+  for (size_t k = 0; k < eng.nodes.size(); ++k) {
+    const DevicePose pose = inverse_kinematics(*ctx.device, eng.nodes[k]);
+    const std::array<Mat6, 3> kl0 = leg_stiffness(ctx.kind, *ctx.device, pose, ctx.joints);
+    std::array<Mat6, 3> t;
+    for (int i = 0; i < 3; ++i) t[i] = twist_transport(pose.legs[i].tip() - pose.wrist);
+    auto compliance = [&](int leg, const Mat6& kleg) {
+      Mat6 kw = Mat6::Zero();
+      for (int i = 0; i < 3; ++i) kw += t[i].transpose() * (i == leg ? kleg : kl0[i]) * t[i];
+      const Mat6 c = Eigen::LDLT<Mat6>(0.5 * (kw + kw.transpose())).solve(Mat6::Identity());
+      return Mat3(0.5 * (c.topLeftCorner<3, 3>() + c.topLeftCorner<3, 3>().transpose()));
+    };
+    for (size_t x = 0; x < el.size(); ++x) {
+      Mat3 c[2];
+      for (int sgn = 0; sgn < 2; ++sgn) {
+        const double s = 1.0 / (1.0 + (sgn ? -h : h));
+        Mat6 kleg;
+        if (el[x].kind == "joint") {
+          JointSet js = ctx.joints;
+          js[el[x].index][el[x].dof] *= s;
+          kleg = leg_stiffness(ctx.kind, *ctx.device, pose, js)[el[x].leg];
+        } else {
+          DeviceModel dm = *ctx.device;
+          Section& sec = dm.sections[el[x].index];
+          sec.area_m2 *= s;  // E A, E I, G J (and a shear area) all scale with the section: = E and G x s
+          sec.iy_m4 *= s;
+          sec.iz_m4 *= s;
+          sec.j_m4 *= s;
+          kleg = leg_stiffness(ctx.kind, dm, pose, ctx.joints)[el[x].leg];
+        }
+        c[sgn] = compliance(el[x].leg, kleg);
+      }
+      dc[x][k] = (c[0] - c[1]) / (2 * h);
+    }
+  }
+  std::vector<std::vector<Vec3>> out(el.size(), std::vector<Vec3>(ms.size()));
+  for (size_t x = 0; x < el.size(); ++x)
+    for (size_t i = 0; i < ms.size(); ++i) out[x][i] = dc[x][eng.node_of[i]] * ms[i].load_n;
+  return out;
+}
+
+std::vector<ElementProjection> projections_engine(const Engine& eng, const std::vector<Vec3>& residual) {
+  std::vector<ElementProjection> el = element_list(eng.ctx);
+  const auto sens = sensitivities_engine(eng, el);
+  const size_t n = residual.size();
+  Eigen::VectorXd r(3 * n);
+  for (size_t i = 0; i < n; ++i) r.segment<3>(3 * i) = eng.whiten[i] * residual[i];
+  for (size_t x = 0; x < el.size(); ++x) {
+    Eigen::VectorXd s(3 * n);
+    for (size_t i = 0; i < n; ++i) s.segment<3>(3 * i) = eng.whiten[i] * sens[x][i];
+    const double ss = s.squaredNorm(), sr = s.dot(r), rr = r.squaredNorm();
+    el[x].cos2 = ss > 0 && rr > 0 ? sr * sr / (ss * rr) : 0;
+    el[x].magnitude = ss > 0 ? sr / ss : 0;
+    el[x].sigma = ss > 0 ? 1 / std::sqrt(ss) : std::numeric_limits<double>::infinity();
+  }
+  std::stable_sort(el.begin(), el.end(), [](const auto& a, const auto& b) { return a.cos2 > b.cos2; });
+  return el;
+}
+
 }  // namespace
 
 std::vector<Vec3> leave_one_node_out(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& warm) {
@@ -415,6 +646,222 @@ std::vector<Vec3> leave_one_node_out(const DiagnosisContext& ctx, const std::vec
 Identifiability audit_identifiability(const DiagnosisContext& ctx, const std::vector<int>& set) {
   const Engine eng(ctx);
   return audit_engine(eng, set);
+}
+
+Whiteness residual_whiteness(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& params,
+                             double alpha_family) {
+  const Engine eng(ctx);
+  return whiteness_engine(eng, eng.predict(set, params.data()), nparams(set), alpha_family);
+}
+
+std::vector<ElementProjection> element_projections(const DiagnosisContext& ctx, const std::vector<Vec3>& residual) {
+  const Engine eng(ctx);
+  return projections_engine(eng, residual);
+}
+
+std::vector<std::vector<Vec3>> element_sensitivities(const DiagnosisContext& ctx, std::vector<ElementProjection>* elements) {
+  const Engine eng(ctx);
+  const std::vector<ElementProjection> el = element_list(ctx);
+  if (elements) *elements = el;
+  return sensitivities_engine(eng, el);
+}
+
+Plan plan_of_campaign(const Campaign& c) {
+  Plan p;
+  p.name = p.source = c.source;
+  p.directions = c.directions;
+  for (const Measurement& x : c.measurements) {
+    p.items.push_back({x.node_m, x.direction, x.load_level_n, x.repetition, x.capture_index});
+    if (std::find(p.directions.begin(), p.directions.end(), x.direction) == p.directions.end()) p.directions.push_back(x.direction);
+  }
+  return p;
+}
+
+namespace {
+
+std::string opposite(const std::string& dir) { return (dir[0] == '+' ? "-" : "+") + dir.substr(1); }
+
+// `base` plus the items of `extra` it does not already hold (same node, direction, level and repetition), captured
+// after it in the order given.
+Plan augmented(const Plan& base, const std::vector<PlannedMeasurement>& extra, int* added) {
+  Plan p = base;
+  int next = 0;
+  for (const auto& it : p.items) next = std::max(next, it.capture_index + 1);
+  *added = 0;
+  for (PlannedMeasurement x : extra) {
+    bool dup = false;
+    for (const auto& it : p.items)
+      dup = dup || ((it.node_m - x.node_m).norm() < 1e-9 && it.direction == x.direction &&
+                    std::abs(it.load_level_n - x.load_level_n) < 1e-9 && it.repetition == x.repetition);
+    if (dup) continue;
+    x.capture_index = next++;
+    p.items.push_back(x);
+    if (std::find(p.directions.begin(), p.directions.end(), x.direction) == p.directions.end()) p.directions.push_back(x.direction);
+    ++*added;
+  }
+  return p;
+}
+
+}  // namespace
+
+DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Plan& plan,
+                         const std::vector<int>& library_in, double noise_sigma_m) {
+  const auto& lib = candidate_library();
+  std::vector<int> library = library_in;
+  if (library.empty())
+    for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));
+  if (plan.items.empty()) throw std::runtime_error(plan.source + ": the plan has no measurements");
+  Effects none;
+  none.noise_sigma_m = noise_sigma_m;
+  auto audit_of = [&](const Plan& p) {
+    const Campaign c = simulate(kind, m, joints, none, p, 1);
+    const DiagnosisContext ctx{kind, &m, joints, &c};
+    return audit_identifiability(ctx, library);
+  };
+  DesignReport r;
+  r.plan = plan.name.empty() ? plan.source : plan.name;
+  r.n_measurements = static_cast<int>(plan.items.size());
+  const Identifiability base = audit_of(plan);
+  r.insensitive = base.insensitive;
+  const int seen = static_cast<int>(base.names.size() - base.insensitive.size());
+  r.n_pairs = seen * (seen - 1) / 2;
+  r.n_separable = r.n_pairs - static_cast<int>(base.not_separable.size());
+
+  // The candidate additions, each built from the plan's own nodes, directions and levels.
+  Vec3 centre = Vec3::Zero();
+  double top = 0;
+  std::vector<Vec3> nodes;
+  for (const auto& it : plan.items) {
+    top = std::max(top, it.load_level_n);
+    bool have = false;
+    for (const Vec3& n : nodes) have = have || (n - it.node_m).norm() < 1e-9;
+    if (!have) nodes.push_back(it.node_m);
+  }
+  Vec3 mean = Vec3::Zero();
+  for (const Vec3& n : nodes) mean += n;
+  mean /= static_cast<double>(nodes.size());
+  centre = nodes[0];
+  for (const Vec3& n : nodes)
+    if ((n - mean).norm() < (centre - mean).norm()) centre = n;
+  const auto at_centre = [&](const PlannedMeasurement& x) { return (x.node_m - centre).norm() < 1e-9; };
+  const auto everywhere = [](const PlannedMeasurement&) { return true; };
+  auto flipped = [&](auto where) {
+    std::vector<PlannedMeasurement> v;
+    for (const auto& it : plan.items)
+      if (where(it)) v.push_back({it.node_m, opposite(it.direction), it.load_level_n, it.repetition, 0});
+    return v;
+  };
+  auto half_level = [&](auto where) {
+    std::vector<PlannedMeasurement> v;
+    for (const auto& it : plan.items)
+      if (where(it)) v.push_back({it.node_m, it.direction, 0.5 * top, it.repetition, 0});
+    return v;
+  };
+  std::vector<std::pair<DesignAddition, std::vector<PlannedMeasurement>>> cands;
+  cands.push_back({{"opposite_sign_centre", "the opposite load sign of every measurement at the centre node", 0},
+                   flipped(at_centre)});
+  cands.push_back({{"second_level_centre", "a second load level (half the largest) for every measurement at the centre node", 0},
+                   half_level(at_centre)});
+  cands.push_back({{"opposite_sign_all", "the opposite load sign of every measurement", 0}, flipped(everywhere)});
+  cands.push_back({{"second_level_all", "a second load level (half the largest) for every measurement", 0}, half_level(everywhere)});
+  {
+    // more nodes: the midpoints between the plan's distinct coordinates (cell centres of a grid), reachable ones only
+    std::array<std::set<long>, 3> coord;
+    for (const Vec3& n : nodes)
+      for (int a = 0; a < 3; ++a) coord[a].insert(std::lround(n[a] * 1e6));
+    std::array<std::vector<double>, 3> mid;
+    for (int a = 0; a < 3; ++a)
+      for (auto it = coord[a].begin(); it != coord[a].end() && std::next(it) != coord[a].end(); ++it)
+        mid[a].push_back(0.5 * (*it + *std::next(it)) * 1e-6);
+    std::vector<PlannedMeasurement> v;
+    for (double x : mid[0])
+      for (double y : mid[1])
+        for (double z : mid[2]) {
+          const Vec3 n(x, y, z);
+          try {
+            inverse_kinematics(m, n);
+          } catch (const std::exception&) {
+            continue;
+          }
+          for (const auto& d : plan.directions) v.push_back({n, d, top, 0, 0});
+        }
+    cands.push_back({{"more_nodes", "the cell-centre nodes between the plan's nodes, each with every planned direction at the largest load", 0}, v});
+  }
+  {
+    std::vector<PlannedMeasurement> v;
+    int rep = 0;
+    for (const auto& it : plan.items) rep = std::max(rep, it.repetition + 1);
+    for (auto it = plan.items.rbegin(); it != plan.items.rend(); ++it) v.push_back({it->node_m, it->direction, it->load_level_n, rep, 0});
+    cands.push_back({{"reversed_repeat", "a second pass over every measurement in reversed capture order", 0}, v});
+  }
+  {
+    std::vector<PlannedMeasurement> v = flipped(everywhere), h = half_level(everywhere);
+    v.insert(v.end(), h.begin(), h.end());
+    for (const auto& x : h) v.push_back({x.node_m, opposite(x.direction), x.load_level_n, x.repetition, 0});
+    cands.push_back({{"both_signs_two_levels_all", "both load signs and a second load level (half the largest) for every measurement", 0}, v});
+  }
+  std::vector<std::pair<DesignAddition, Plan>> plans;
+  for (auto& [info, extra] : cands) {
+    int added = 0;
+    Plan p = augmented(plan, extra, &added);
+    if (added == 0) continue;
+    info.extra_measurements = added;
+    plans.emplace_back(info, std::move(p));
+  }
+  std::stable_sort(plans.begin(), plans.end(),
+                   [](const auto& a, const auto& b) { return a.first.extra_measurements < b.first.extra_measurements; });
+  std::vector<Identifiability> audits;
+  for (const auto& [info, p] : plans) {
+    r.additions.push_back(info);
+    audits.push_back(audit_of(p));
+  }
+  auto index = [](const Identifiability& a, const std::string& n) {
+    return static_cast<int>(std::find(a.names.begin(), a.names.end(), n) - a.names.begin());
+  };
+  for (const auto& pr : base.not_separable) {
+    DesignReport::PairHelp h;
+    h.a = pr.a;
+    h.b = pr.b;
+    h.cos = pr.cos;
+    h.advice = pr.advice;
+    for (size_t k = 0; k < audits.size(); ++k) {
+      const double c = audits[k].principal_cos(index(audits[k], pr.a), index(audits[k], pr.b));
+      h.cos_after.push_back(c);
+      if (h.cheapest < 0 && c <= 0.999) h.cheapest = static_cast<int>(k);
+    }
+    r.confounded.push_back(h);
+  }
+  return r;
+}
+
+std::string design_to_json(const DesignReport& r) {
+  nlohmann::json j;
+  j["plan"] = r.plan;
+  j["measurements"] = r.n_measurements;
+  j["candidate_pairs"] = r.n_pairs;
+  j["separable_pairs"] = r.n_separable;
+  j["insensitive"] = r.insensitive;
+  j["separated_when"] = "principal cosine of the two sensitivity subspaces <= 0.999 (nominal model, whitened)";
+  j["not_available"] = {"loading/unloading (no hysteresis effect in the twin or the library yet)"};
+  j["additions"] = nlohmann::json::array();
+  for (const auto& a : r.additions)
+    j["additions"].push_back({{"name", a.name}, {"adds", a.description}, {"extra_measurements", a.extra_measurements}});
+  j["confounded"] = nlohmann::json::array();
+  for (const auto& h : r.confounded) {
+    nlohmann::json e{{"a", h.a}, {"b", h.b}, {"principal_cos", h.cos}, {"advice", h.advice}};
+    nlohmann::json after = nlohmann::json::object();
+    for (size_t k = 0; k < h.cos_after.size(); ++k) after[r.additions[k].name] = h.cos_after[k];
+    e["principal_cos_after"] = after;
+    if (h.cheapest >= 0)
+      e["cheapest_addition"] = {{"name", r.additions[h.cheapest].name},
+                                {"adds", r.additions[h.cheapest].description},
+                                {"extra_measurements", r.additions[h.cheapest].extra_measurements}};
+    else
+      e["cheapest_addition"] = nullptr;
+    e["separable_by_these_additions"] = h.cheapest >= 0;
+    j["confounded"].push_back(e);
+  }
+  return j.dump(1) + "\n";
 }
 
 Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
@@ -535,7 +982,13 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   std::vector<int> current;
   FitResult cur = fit_engine(eng, current, {}, {}, false);
   double cur_cv = cv_whitened_rms(eng, nominal);
-  d.steps.push_back({"(nominal model)", cur.bic, cur_cv});
+  // leave-one-plane-out groups (planes u2 = 160 / 220 / 280 mm; other nodes form group 0); used only if there are two
+  std::vector<int> plane(ms.size());
+  std::set<int> planes_present;
+  for (size_t i = 0; i < ms.size(); ++i) planes_present.insert(plane[i] = plane_of(ms[i].node_m));
+  const bool by_plane = opt.cross_validate && opt.hold_out_planes && planes_present.size() >= 2;
+  double cur_cv_plane = cur_cv;
+  d.steps.push_back({"(nominal model)", cur.bic, cur_cv, cur_cv_plane});
   std::vector<FitResult> last_round;
   for (int step = 0; step < opt.max_effects; ++step) {
     std::vector<std::pair<double, FitResult>> trials;
@@ -558,6 +1011,11 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       cv = cv_whitened_rms(eng, lono(eng, best.candidates, best.params));
       if (cv >= cur_cv) break;
     }
+    double cv_plane = cv;
+    if (by_plane) {
+      cv_plane = cv_whitened_rms(eng, held_out(eng, best.candidates, best.params, plane, 4));
+      if (cv_plane >= cur_cv_plane) break;
+    }
     const int added = best.candidates.back();
     // Equally good alternatives that this plan cannot tell apart from the chosen one.
     for (size_t t = 1; t < trials.size(); ++t) {
@@ -571,7 +1029,8 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     current = best.candidates;
     cur = best;
     cur_cv = cv;
-    d.steps.push_back({lib[added].name, cur.bic, cur_cv});
+    cur_cv_plane = cv_plane;
+    d.steps.push_back({lib[added].name, cur.bic, cur_cv, cur_cv_plane});
   }
   // Backward elimination: an effect whose removal costs less than the threshold in BIC was only riding along
   // (e.g. it absorbed what a later effect explains, or a slightly better converged refit).
@@ -601,7 +1060,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       }
     }
     if (drop >= 0) {
-      d.steps.push_back({"(removed " + lib[current[drop]].name + ")", best_without.bic, cur_cv});
+      d.steps.push_back({"(removed " + lib[current[drop]].name + ")", best_without.bic, cur_cv, cur_cv_plane});
       current = best_without.candidates;
       cur = best_without;
       changed = true;
@@ -621,9 +1080,6 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   d.heldout_rmse_after_m = rms_m(*ctx.campaign, after_res);
   d.rmse_heldout_after = rmse_table(*ctx.campaign, after_res);
   if (opt.cross_validate && !current.empty()) {
-    // leave-one-plane-out (planes u2 = 160 / 220 / 280 mm; other nodes form group 0)
-    std::vector<int> plane(ms.size());
-    for (size_t i = 0; i < ms.size(); ++i) plane[i] = plane_of(ms[i].node_m);
     const auto lopo = held_out(eng, current, d.final_fit.params, plane, 4);
     std::vector<Vec3> r;
     for (size_t i = 0; i < ms.size(); ++i) r.push_back(ms[i].displacement_m - lopo[i]);
@@ -634,10 +1090,16 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   const double gap = d.heldout_rmse_before_m - d.noise_sigma_m;
   d.gap_closed = gap > 0 ? (d.heldout_rmse_before_m - d.heldout_rmse_after_m) / gap : 0;
 
+  // Is what is left white? Which structural elements could absorb the nominal residual? What would the plan need?
+  d.whiteness = whiteness_engine(eng, eng.predict(current, d.final_fit.params.data()), nparams(current), opt.whiteness_alpha);
+  d.elements = projections_engine(eng, d.residual_nominal);
+  if (opt.design) {
+    d.design = design_plan(ctx.kind, *ctx.device, ctx.joints, plan_of_campaign(*ctx.campaign), library, d.noise_sigma_m);
+    d.has_design = true;
+  }
+
   // Verdict.
   std::ostringstream v;
-  const double chi0 = cur_cv;
-  (void)chi0;
   if (current.empty()) {
     if (d.explained)
       v << "No effect detected: the residual against the nominal model (rms " << fmt(d.heldout_rmse_before_m * 1e3)
@@ -646,7 +1108,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     else
       v << "Not explained by any candidate: the residual (rms " << fmt(d.heldout_rmse_before_m * 1e3) << " mm, chi2/dof "
         << fmt(d.reduced_chi2_final) << ") is far above the noise floor (sigma " << fmt(d.noise_sigma_m * 1e3)
-        << " mm) and no library effect lowers both BIC and the leave-one-node-out error.";
+        << " mm) and no library effect lowers BIC and both held-out errors (leave-one-node-out and leave-one-plane-out).";
   } else {
     v << (d.explained ? "Explained by " : "Not explained by any candidate; the best partial account is ");
     int o = 0;
@@ -663,6 +1125,14 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     if (!d.explained) v << " The remaining residual is not accounted for by the library.";
   }
   for (const auto& alt : d.confounded_alternatives) v << " Alternative: " << alt << ".";
+  if (!d.whiteness.white) {
+    v << " Residual not white: structure left at ";
+    bool first = true;
+    for (const auto& t : d.whiteness.tests)
+      if (!t.passed) v << (first ? "" : "; ") << t.where << " (" << t.test << ", p = " << fmt(t.p_value, 2) << ")", first = false;
+    v << " (each test at " << fmt(d.whiteness.alpha_each, 2) << ", family-wise false-alarm level " << fmt(d.whiteness.alpha_family, 2)
+      << ").";
+  }
   d.verdict = v.str();
   return d;
 }
@@ -742,7 +1212,32 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
     j["load_dimension"].push_back(e);
   }
   j["selection"] = nlohmann::json::array();
-  for (const auto& s : d.steps) j["selection"].push_back({{"added", s.added}, {"bic", s.bic}, {"lono_whitened_rms", s.cv_rms}});
+  for (const auto& s : d.steps)
+    j["selection"].push_back(
+        {{"added", s.added}, {"bic", s.bic}, {"lono_whitened_rms", s.cv_rms}, {"lopo_whitened_rms", s.cv_plane_rms}});
+  j["selection_rule"] = "accept the best effect by BIC if BIC drops by more than the threshold and both the "
+                        "leave-one-node-out and the leave-one-plane-out (u2 planes, when there are two or more) whitened "
+                        "rms fall";
+  {
+    nlohmann::json w{{"white", d.whiteness.white}, {"alpha_family", d.whiteness.alpha_family},
+                     {"alpha_each", d.whiteness.alpha_each}, {"tests", nlohmann::json::array()}};
+    for (const auto& t : d.whiteness.tests) {
+      nlohmann::json e{{"test", t.test}, {"where", t.where}, {"n", t.n}, {"statistic", t.statistic}, {"expected", t.expected},
+                       {"z", t.z}, {"p_value", t.p_value}, {"passed", t.passed}};
+      if (t.durbin_watson >= 0) e["durbin_watson"] = t.durbin_watson;
+      w["tests"].push_back(e);
+    }
+    j["residual_whiteness"] = w;
+  }
+  j["element_projections"] = nlohmann::json::array();
+  for (const auto& e : d.elements)
+    j["element_projections"].push_back({{"name", e.name},
+                                        {"kind", e.kind},
+                                        {"location", e.location},
+                                        {"cos2", e.cos2},
+                                        {"relative_compliance_increase", e.magnitude},
+                                        {"sigma", std::isfinite(e.sigma) ? nlohmann::json(e.sigma) : nlohmann::json("not seen")}});
+  if (d.has_design) j["design"] = nlohmann::json::parse(design_to_json(d.design));
   j["fit"] = nlohmann::json::parse(fit_to_json(d.final_fit));
   j["explained"] = d.explained;
   j["reduced_chi2"] = d.reduced_chi2_final;

@@ -82,6 +82,73 @@ struct LoadSeries {
   std::vector<double> value, sigma;
 };
 
+// Whiteness of a fit's whitened residual e_i = L_i^-1 (measured - predicted) (components whose sigma exceeds 1 mm are
+// left out). Every test gives a z (or chi2) and a p-value; each is passed at alpha / (number of tests) (Bonferroni), so
+// the whole family falsely flags a white residual at most at `alpha_family`.
+struct WhitenessTest {
+  std::string test;   // "lag1_capture_order", "runs_capture_order", "lag1_neighbouring_nodes", "chi2_plane_axis"
+  std::string where;  // "capture order, u3", "neighbouring nodes, u1", "plane u2 = 220 mm, u2"
+  int n = 0;          // residual components (chi2) or pairs (lag-1) or signs (runs)
+  double statistic = 0;  // lag-1 autocorrelation, runs count, or chi2
+  double expected = 0;   // under a white residual: 0, the mean run count, or the dof
+  double durbin_watson = -1;  // capture order only: sum (e_t - e_t-1)^2 / sum e_t^2 (2 = white)
+  double z = 0, p_value = 1;
+  bool passed = true;
+};
+struct Whiteness {
+  double alpha_family = 0.01, alpha_each = 0.01;
+  std::vector<WhitenessTest> tests;
+  bool white = true;
+};
+Whiteness residual_whiteness(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& params,
+                             double alpha_family = 0.01);
+
+// The nominal residual projected on one structural element's sensitivity: s = d(whitened prediction)/dp with
+// p = relative compliance increase of the element (stiffness x 1/(1+p)); cos2 = (s.r)^2 / (|s|^2 |r|^2) is the share
+// of the whitened residual r it explains alone, magnitude = s.r / s.s its least-squares p, sigma = 1 / |s|.
+struct ElementProjection {
+  std::string name;      // "leg2_j1_rz", "leg1_l31_modulus"
+  std::string kind;      // "joint" or "link"
+  std::string location;  // "leg 2 j1 rz"
+  int leg = 0;           // 0..2
+  int index = 0;         // joint 0..6 or Link
+  int dof = -1;          // joint dof 0..5 (tx..rz), -1 for a link
+  double cos2 = 0, magnitude = 0, sigma = 0;
+};
+// Every finite joint DoF of every leg and every link's modulus per leg (VJM or SMA; empty for the thesis's reduced VJM).
+std::vector<ElementProjection> element_projections(const DiagnosisContext& ctx, const std::vector<Vec3>& residual);
+// The unwhitened sensitivities behind it: per element, per measurement d(predicted displacement)/dp at p = 0 (m).
+std::vector<std::vector<Vec3>> element_sensitivities(const DiagnosisContext& ctx, std::vector<ElementProjection>* elements);
+
+// Design help: which candidate pairs a plan can tell apart, and which additions to it would separate the confounded.
+struct DesignAddition {
+  std::string name;         // "opposite_sign_centre", ...
+  std::string description;  // what is added
+  int extra_measurements = 0;
+};
+struct DesignReport {
+  std::string plan;
+  int n_measurements = 0;
+  int n_pairs = 0, n_separable = 0;  // among the audited candidates (insensitive ones excluded)
+  std::vector<std::string> insensitive;
+  std::vector<DesignAddition> additions;  // cheapest first
+  struct PairHelp {
+    std::string a, b;
+    double cos = 1;                 // with the plan as it is
+    std::vector<double> cos_after;  // per addition
+    int cheapest = -1;              // index into additions; -1: no addition separates them
+    std::string advice;             // the audit's per-pair advice
+  };
+  std::vector<PairHelp> confounded;
+};
+// The plan a campaign was measured with (its nodes, directions, levels, repetitions and capture order).
+Plan plan_of_campaign(const Campaign& c);
+// Audits `plan` and each augmented plan (simulated on the nominal model with isotropic noise sigma) over `library`
+// (empty: the whole library). A pair counts as separated when its principal cosine falls to 0.999 or below.
+DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Plan& plan,
+                         const std::vector<int>& library = {}, double noise_sigma_m = 1e-5);
+std::string design_to_json(const DesignReport& r);
+
 struct Diagnosis {
   std::vector<LoadSeries> load_series;  // every node/axis with at least two load levels
   // Pearson correlation of the nominal residual (rows: displacement axes x, y, z) with, in columns, the node
@@ -95,7 +162,8 @@ struct Diagnosis {
   Identifiability audit;
   struct Step {
     std::string added;
-    double bic, cv_rms;  // cv_rms: whitened leave-one-node-out rms
+    double bic, cv_rms;   // cv_rms: whitened leave-one-node-out rms
+    double cv_plane_rms;  // whitened leave-one-plane-out rms (u2 planes; = cv_rms when the campaign has one plane)
   };
   std::vector<Step> steps;
   FitResult final_fit;
@@ -106,13 +174,20 @@ struct Diagnosis {
   double heldout_rmse_before_m = 0, heldout_rmse_after_m = 0, gap_closed = 0;  // after: leave-one-node-out
   double heldout_plane_rmse_after_m = 0;  // leave-one-plane-out (u2 planes)
   std::vector<PlaneAxisRmse> rmse_heldout_after;
+  Whiteness whiteness;                        // of the final fit's whitened residual
+  std::vector<ElementProjection> elements;    // the nominal residual on each element's sensitivity, ranked
+  bool has_design = false;                    // DiagnoseOptions::design
+  DesignReport design;                        // for the campaign's own plan
 };
 
 struct DiagnoseOptions {
   std::vector<int> library;  // candidate indices; empty = the whole library
   int max_effects = 3;
   double bic_threshold = 10;  // minimum BIC drop to accept an effect
-  bool cross_validate = true;
+  bool cross_validate = true;  // leave-one-node-out (and leave-one-plane-out) must fall to accept an effect
+  bool hold_out_planes = true;  // with cross_validate: also require the leave-one-plane-out whitened rms to fall
+  double whiteness_alpha = 0.01;  // family-wise false-alarm level of the residual whiteness tests
+  bool design = false;            // also run design_plan on the campaign's plan (a few seconds)
 };
 Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt = {});
 
