@@ -267,10 +267,11 @@ Report diagnosis_report(const DiagnosisContext& ctx, const Diagnosis& d, const s
       el.items.push_back(h);
       Table t;
       t.title = "Ranked (first 15): p is the least-squares relative compliance increase (stiffness x 1/(1+p)) it would need alone";
-      t.header = {"rank", "element", "location", "cos^2", "p", "sigma of p"};
+      t.header = {"rank", "element", "location", "cos^2", "p", "sigma of p", "possible (p > -1)"};
       for (size_t i = 0; i < d.elements.size() && i < 15; ++i) {
         const auto& e = d.elements[i];
-        t.rows.push_back({std::to_string(i + 1), e.name, e.location, fmt(e.cos2, 4), fmt(e.magnitude, 4), fmt(e.sigma, 3)});
+        t.rows.push_back({std::to_string(i + 1), e.name, e.location, fmt(e.cos2, 4), fmt(e.magnitude, 4), fmt(e.sigma, 3),
+                    e.magnitude > -1 ? "yes" : "no: needs a negative compliance"});
       }
       el.items.push_back(t);
     }

@@ -1,5 +1,7 @@
 // bench_diagnosis: a full diagnosis (whole library, leave-one-node-out) of a 27-node x 3-direction x 4-level
-// campaign (issue 3 target: <= 10 s), and one VJM-based fit of three shared joint stiffnesses.
+// campaign (issue 3 target: <= 10 s; now with leave-one-plane-out in the selection, the whiteness tests and the element
+// projections), the same with the design help, the design help alone on the thesis plan, and one VJM-based fit of
+// three shared joint stiffnesses.
 #include <benchmark/benchmark.h>
 
 #include "stiffscope/analysis/diagnosis.hpp"
@@ -42,6 +44,22 @@ static void BM_DiagnoseFull27x3x4(benchmark::State& st) {
   st.counters["measurements"] = static_cast<double>(s.c.measurements.size());
 }
 BENCHMARK(BM_DiagnoseFull27x3x4)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+static void BM_DiagnoseFullWithDesign27x3x4(benchmark::State& st) {
+  const Setup& s = setup();
+  const DiagnosisContext ctx{ModelKind::Vjm, &s.m, s.m.joint_set("thesis"), &s.c};
+  DiagnoseOptions o;
+  o.design = true;
+  for (auto _ : st) benchmark::DoNotOptimize(diagnose(ctx, o).design.n_separable);
+}
+BENCHMARK(BM_DiagnoseFullWithDesign27x3x4)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+static void BM_DesignThesisPlan(benchmark::State& st) {
+  const Setup& s = setup();
+  const Plan p = load_plan(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/thesis.yaml", s.m);
+  for (auto _ : st) benchmark::DoNotOptimize(design_plan(ModelKind::Vjm, s.m, s.m.joint_set("thesis"), p).n_separable);
+}
+BENCHMARK(BM_DesignThesisPlan)->Unit(benchmark::kMillisecond);
 
 static void BM_IdentifyThreeJoints(benchmark::State& st) {
   const Setup& s = setup();

@@ -1125,6 +1125,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
     if (!d.explained) v << " The remaining residual is not accounted for by the library.";
   }
   for (const auto& alt : d.confounded_alternatives) v << " Alternative: " << alt << ".";
+  if (d.whiteness.tests.empty()) v << " Residual whiteness not tested: too few residual components per test.";
   if (!d.whiteness.white) {
     v << " Residual not white: structure left at ";
     bool first = true;
@@ -1236,6 +1237,7 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
                                         {"location", e.location},
                                         {"cos2", e.cos2},
                                         {"relative_compliance_increase", e.magnitude},
+                                        {"physically_possible", e.magnitude > -1},
                                         {"sigma", std::isfinite(e.sigma) ? nlohmann::json(e.sigma) : nlohmann::json("not seen")}});
   if (d.has_design) j["design"] = nlohmann::json::parse(design_to_json(d.design));
   j["fit"] = nlohmann::json::parse(fit_to_json(d.final_fit));

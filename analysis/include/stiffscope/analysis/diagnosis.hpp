@@ -106,6 +106,7 @@ Whiteness residual_whiteness(const DiagnosisContext& ctx, const std::vector<int>
 // The nominal residual projected on one structural element's sensitivity: s = d(whitened prediction)/dp with
 // p = relative compliance increase of the element (stiffness x 1/(1+p)); cos2 = (s.r)^2 / (|s|^2 |r|^2) is the share
 // of the whitened residual r it explains alone, magnitude = s.r / s.s its least-squares p, sigma = 1 / |s|.
+// A magnitude <= -1 would need a negative compliance: the element's shape fits, but it cannot be the cause.
 struct ElementProjection {
   std::string name;      // "leg2_j1_rz", "leg1_l31_modulus"
   std::string kind;      // "joint" or "link"
