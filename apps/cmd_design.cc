@@ -28,6 +28,7 @@ int run(const Options& o) {
   std::printf("plan %s: %d measurements; %d of %d candidate pairs separable\n", r.plan.c_str(), r.n_measurements, r.n_separable,
               r.n_pairs);
   for (const auto& s : r.insensitive) std::printf("not seen at all by this plan: %s\n", s.c_str());
+  for (const auto& w : r.weak) std::printf("separable but barely (cos %.4f): %s / %s\n", w.cos, w.a.c_str(), w.b.c_str());
   for (const auto& h : r.confounded) {
     if (h.cheapest >= 0) {
       const DesignAddition& a = r.additions[h.cheapest];

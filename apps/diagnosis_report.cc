@@ -294,6 +294,13 @@ Report diagnosis_report(const DiagnosisContext& ctx, const Diagnosis& d, const s
                         p.cheapest >= 0 ? std::to_string(g.additions[p.cheapest].extra_measurements) : "",
                         p.cheapest >= 0 ? fmt(p.cos_after[p.cheapest], 6) : ""});
     ds.items.push_back(t);
+    if (!g.weak.empty()) {
+      Table w;
+      w.title = "Separable with this plan, but barely (principal cosine 0.99-0.999)";
+      w.header = {"candidate", "candidate", "cos"};
+      for (const auto& p : g.weak) w.rows.push_back({p.a, p.b, fmt(p.cos, 6)});
+      ds.items.push_back(w);
+    }
     Table a;
     a.title = "Additions tried (cheapest first)";
     a.header = {"name", "adds", "extra measurements"};

@@ -726,6 +726,11 @@ DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& j
   const int seen = static_cast<int>(base.names.size() - base.insensitive.size());
   r.n_pairs = seen * (seen - 1) / 2;
   r.n_separable = r.n_pairs - static_cast<int>(base.not_separable.size());
+  for (size_t x = 0; x < base.names.size(); ++x)
+    for (size_t y = x + 1; y < base.names.size(); ++y) {
+      const double c = base.principal_cos(x, y);
+      if (c > 0.99 && c <= 0.999) r.weak.push_back({base.names[x], base.names[y], c, ""});
+    }
 
   // The candidate additions, each built from the plan's own nodes, directions and levels.
   Vec3 centre = Vec3::Zero();
@@ -841,6 +846,8 @@ std::string design_to_json(const DesignReport& r) {
   j["candidate_pairs"] = r.n_pairs;
   j["separable_pairs"] = r.n_separable;
   j["insensitive"] = r.insensitive;
+  j["weakly_separable"] = nlohmann::json::array();
+  for (const auto& w : r.weak) j["weakly_separable"].push_back({{"a", w.a}, {"b", w.b}, {"principal_cos", w.cos}});
   j["separated_when"] = "principal cosine of the two sensitivity subspaces <= 0.999 (nominal model, whitened)";
   j["not_available"] = {"loading/unloading (no hysteresis effect in the twin or the library yet)"};
   j["additions"] = nlohmann::json::array();

@@ -132,6 +132,7 @@ struct DesignReport {
   int n_measurements = 0;
   int n_pairs = 0, n_separable = 0;  // among the audited candidates (insensitive ones excluded)
   std::vector<std::string> insensitive;
+  std::vector<Identifiability::Pair> weak;  // separable but barely: principal cosine in (0.99, 0.999]
   std::vector<DesignAddition> additions;  // cheapest first
   struct PairHelp {
     std::string a, b;
