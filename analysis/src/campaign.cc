@@ -88,10 +88,19 @@ Vec3 PlannedMeasurement::load_n() const {
   return f;
 }
 
+std::vector<size_t> capture_order(const Campaign& c) {
+  std::vector<size_t> o(c.measurements.size());
+  for (size_t i = 0; i < o.size(); ++i) o[i] = i;
+  std::stable_sort(o.begin(), o.end(), [&](size_t a, size_t b) {
+    return c.measurements[a].capture_index < c.measurements[b].capture_index;
+  });
+  return o;
+}
+
 void validate_campaign(const Campaign& c, const DeviceModel& m) {
   const std::string& src = c.source;
   if (c.measurements.empty()) throw err(src, "the campaign holds no measurements");
-  std::set<std::tuple<long, long, long, std::string, long, int>> seen;
+  std::set<std::tuple<long, long, long, std::string, long, int, std::string>> seen;
   std::set<std::string> measured_dirs;
   for (size_t i = 0; i < c.measurements.size(); ++i) {
     const Measurement& x = c.measurements[i];
@@ -132,12 +141,26 @@ void validate_campaign(const Campaign& c, const DeviceModel& m) {
       throw err(src, entry(ii, "covariance_mm2") + " implies a sigma above 10 mm: the units cannot be right (mm^2 expected)");
     const auto key = std::make_tuple(std::lround(x.node_m.x() * 1e6), std::lround(x.node_m.y() * 1e6),
                                      std::lround(x.node_m.z() * 1e6), x.direction, std::lround(x.load_level_n * 1e4),
-                                     x.repetition);
+                                     x.repetition, x.branch);
+    if (x.branch != "loading" && x.branch != "unloading")
+      throw err(src, entry(ii, "branch") + " must be \"loading\" or \"unloading\", not \"" + x.branch + "\"");
     if (!seen.insert(key).second)
       throw err(src, "measurement " + std::to_string(i) + " duplicates an earlier entry (node " + node_str(x.node_m) +
                          ", direction " + x.direction + ", load " + std::to_string(x.load_level_n) + " N, repetition " +
-                         std::to_string(x.repetition) + ")");
+                         std::to_string(x.repetition) + ", branch " + x.branch + ")");
     measured_dirs.insert(x.direction);
+  }
+  // An unloading capture is reached by removing load: the capture before it (capture order) is at the same node and
+  // direction with a larger load (the load path of campaign.hpp).
+  const std::vector<size_t> order = capture_order(c);
+  for (size_t k = 0; k < order.size(); ++k) {
+    const Measurement& x = c.measurements[order[k]];
+    if (x.branch != "unloading") continue;
+    const Measurement* prev = k ? &c.measurements[order[k - 1]] : nullptr;
+    if (!prev || (prev->node_m - x.node_m).norm() > 1e-9 || prev->direction != x.direction ||
+        prev->load_level_n <= x.load_level_n)
+      throw err(src, entry(static_cast<int>(order[k]), "branch") +
+                         " is \"unloading\" but the previous capture is not at the same node and direction with a larger load");
   }
   for (const std::string& d : c.directions) {
     try {
@@ -181,6 +204,10 @@ Campaign parse_campaign(const std::string& text, const std::string& src, const D
     x.direction = e["direction"].get<std::string>();
     x.repetition = static_cast<int>(num(e, "repetition", i, src));
     x.capture_index = static_cast<int>(num(e, "capture_index", i, src));
+    if (e.contains("branch")) {
+      if (!e["branch"].is_string()) throw err(src, entry(i, "branch") + " must be the string \"loading\" or \"unloading\"");
+      x.branch = e["branch"].get<std::string>();
+    }
     x.displacement_m = vec<3>(e, "displacement_mm", i, src) * 1e-3;
     if (e.contains("rotation_mrad")) {
       x.has_rotation = true;
@@ -220,6 +247,7 @@ std::string campaign_to_json(const Campaign& c) {
     e["direction"] = x.direction;
     e["repetition"] = x.repetition;
     e["capture_index"] = x.capture_index;
+    e["branch"] = x.branch;
     e["displacement_mm"] = {x.displacement_m.x() * 1e3, x.displacement_m.y() * 1e3, x.displacement_m.z() * 1e3};
     if (x.has_rotation) e["rotation_mrad"] = {x.rotation_rad.x() * 1e3, x.rotation_rad.y() * 1e3, x.rotation_rad.z() * 1e3};
     std::vector<double> cv(9);
@@ -250,7 +278,7 @@ Plan load_plan(const std::string& path, const DeviceModel& m) {
   if (reps < 1 || reps > 100) throw std::runtime_error(path + ": field 'repetitions' must be between 1 and 100");
   if (!root["series"] || !root["series"].IsSequence() || root["series"].size() == 0)
     throw std::runtime_error(path + ": field 'series' must be a non-empty list");
-  std::set<std::tuple<long, long, long, std::string, long, int>> seen;
+  std::set<std::tuple<long, long, long, std::string, long, int, std::string>> seen;
   std::set<std::string> dirs;
   for (int r = 0; r < reps; ++r) {
     int si = 0;
@@ -288,13 +316,35 @@ Plan load_plan(const std::string& path, const DeviceModel& m) {
       }
       for (double f : loads)
         if (!(f > 0 && f < 1e4)) throw std::runtime_error(where + " field 'loads_n' must hold positive loads in N below 10 kN");
+      bool unloading = false;
+      try {
+        if (s["unloading"]) unloading = s["unloading"].as<bool>();
+      } catch (const YAML::Exception&) {
+        throw std::runtime_error(where + " field 'unloading' must be true or false");
+      }
+      // (level, branch) in capture order: up, then (with unloading) back down without the turning point.
+      std::vector<std::pair<double, std::string>> path;
+      if (unloading) {
+        std::sort(loads.begin(), loads.end());
+        loads.erase(std::unique(loads.begin(), loads.end()), loads.end());
+        if (loads.size() < 2) throw std::runtime_error(where + " field 'loads_n' needs two or more levels for 'unloading: true'");
+        for (double f : loads) path.emplace_back(f, "loading");
+        for (size_t k = loads.size() - 1; k-- > 0;) path.emplace_back(loads[k], "unloading");
+      } else {
+        for (double f : loads) path.emplace_back(f, "loading");
+      }
       for (const Vec3& n : nodes)
         for (const auto& d : ds)
-          for (double f : loads) {
+          for (const auto& [f, branch] : path) {
             const auto key = std::make_tuple(std::lround(n.x() * 1e6), std::lround(n.y() * 1e6), std::lround(n.z() * 1e6),
-                                             d, std::lround(f * 1e4), r);
-            if (!seen.insert(key).second) continue;
-            PlannedMeasurement pm{n, d, f, r, static_cast<int>(p.items.size())};
+                                             d, std::lround(f * 1e4), r, branch);
+            if (!seen.insert(key).second) {
+              if (!unloading) continue;
+              throw std::runtime_error(where + " (unloading) repeats an earlier series' entry (node " + node_str(n) +
+                                       ", direction " + d + ", " + std::to_string(f) +
+                                       " N): a loading/unloading series needs its own nodes, directions or levels");
+            }
+            PlannedMeasurement pm{n, d, f, r, static_cast<int>(p.items.size()), branch};
             p.items.push_back(pm);
             dirs.insert(d);
           }

@@ -44,6 +44,9 @@ std::vector<Candidate> make_library() {
   l.push_back({"encoder", "encoder_error", "crank encoders", {"leg 1 (mrad)", "leg 2 (mrad)", "leg 3 (mrad)"}, {1e-3, 1e-3, 1e-3}, false, true});
   l.push_back({"drift", "drift", "camera (capture order)", {"x (0.1 um/capture)", "y (0.1 um/capture)", "z (0.1 um/capture)"},
                {1e-7, 1e-7, 1e-7}, false, false});
+  // Hysteresis: joint friction lumped at W_r (history-dependent; Engine::predict walks the load path).
+  l.push_back({"friction", "joint_friction", "joint friction (at W_r, base axes)",
+               {"f1 (0.01 N)", "f2 (0.01 N)", "f3 (0.01 N)"}, {1e-2, 1e-2, 1e-2}, true, false});
   return l;
 }
 
@@ -93,12 +96,19 @@ struct Engine {
     } else {
       for (size_t i = 0; i < nodes.size(); ++i) cn[i] = c_nominal[i] * e.compliance_scale;
     }
-    std::vector<Vec3> out;
-    out.reserve(ctx.campaign->measurements.size());
-    for (size_t i = 0; i < ctx.campaign->measurements.size(); ++i) {
-      const Measurement& x = ctx.campaign->measurements[i];
-      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, x.load_n, x.capture_index));
+    const auto& ms = ctx.campaign->measurements;
+    std::vector<Vec3> phi(ms.size(), Vec3::Zero());
+    if (!e.friction_n.isZero()) {  // friction depends on the load path: walk it in capture order
+      std::vector<LoadStep> path;
+      path.reserve(ms.size());
+      for (size_t i = 0; i < ms.size(); ++i)
+        path.push_back({ms[i].node_m, ms[i].direction, ms[i].load_n, ms[i].capture_index, cn[node_of[i]]});
+      phi = friction_forces(path, e);
     }
+    std::vector<Vec3> out;
+    out.reserve(ms.size());
+    for (size_t i = 0; i < ms.size(); ++i)
+      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, ms[i].load_n, ms[i].capture_index, phi[i]));
     return out;
   }
   Vec3 wres(size_t i, const Vec3& pred) const { return whiten[i] * (ctx.campaign->measurements[i].displacement_m - pred); }
@@ -227,6 +237,7 @@ std::string advice_for(const Candidate& a, const Candidate& b) {
   if ((is("camera_scale") || is("compliance_scale") || is("link_modulus") || is("joint_stiffness")) &&
       (a.effect == "camera_scale" || b.effect == "camera_scale"))
     return "no load plan separates them: calibrate the camera-rig scale against an independent length reference";
+  if (is("joint_friction")) return "add loading/unloading series (`unloading: true`): friction is the gap between the branches";
   if (is("drift")) return "repeat nodes in a different capture order (e.g. a reversed second pass)";
   if (is("load_misalignment") || is("camera_axis")) return "add both load signs and rotations (or a second load line)";
   return "add nodes where the two sensitivities differ (more planes, both load signs, all three directions)";
@@ -315,6 +326,8 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
     e.encoder_rad += Vec3(p[0], p[1], p[2]) * 1e-3;
   } else if (c.effect == "drift") {
     e.drift_m_per_capture += Vec3(p[0], p[1], p[2]) * 1e-7;
+  } else if (c.effect == "joint_friction") {
+    e.friction_n += Vec3(p[0], p[1], p[2]) * 1e-2;
   }
 }
 
@@ -484,6 +497,15 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       if (curv) ls.terms.push_back("curvature_m_per_n2");
       const int k = static_cast<int>(ls.terms.size());
       if (static_cast<int>(levels.size()) < k) ls.terms.resize(levels.size());
+      // Hysteresis: unloading minus loading branch along the load (sign(F)) at a level both branches hold.
+      {
+        std::set<long> on_loading, on_unloading;
+        for (size_t i : rows)
+          (ms[i].branch == "unloading" ? on_unloading : on_loading).insert(std::lround(ms[i].load_n[key.second] * 1e4));
+        bool shared = false;
+        for (long l : on_unloading) shared = shared || on_loading.count(l);
+        if (shared) ls.terms.push_back("hysteresis_m");
+      }
       const int kk = static_cast<int>(ls.terms.size());
       Eigen::MatrixXd a(rows.size(), kk);
       Eigen::VectorXd b(rows.size());
@@ -492,7 +514,9 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
         const double f = x.load_n[key.second], w = 1.0 / std::sqrt(x.covariance_m2(key.second, key.second));
         for (int c = 0; c < kk; ++c) {
           const std::string& t = ls.terms[c];
-          a(r, c) = w * (t == "slope_m_per_n" ? f : t == "step_m" ? (f > 0 ? 1.0 : -1.0) : t == "intercept_m" ? 1.0 : f * f);
+          const double sg = f > 0 ? 1.0 : -1.0;
+          a(r, c) = w * (t == "slope_m_per_n" ? f : t == "step_m" ? sg : t == "intercept_m" ? 1.0
+                         : t == "hysteresis_m" ? (x.branch == "unloading" ? sg : 0.0) : f * f);
         }
         b[r] = w * d.residual_nominal[rows[r]][key.second];
       }
@@ -737,7 +761,8 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
     nlohmann::json e{{"node_mm", {ls.node_m.x() * 1e3, ls.node_m.y() * 1e3, ls.node_m.z() * 1e3}},
                      {"axis", "u" + std::to_string(ls.axis + 1)},
                      {"n", ls.n},
-                     {"model", "residual along the axis = intercept + slope F + step sign(F) + curvature F^2 (SI)"}};
+                     {"model", "residual along the axis = intercept + slope F + step sign(F) + curvature F^2 "
+                               "+ hysteresis sign(F) [unloading branch] (SI)"}};
     for (size_t t = 0; t < ls.terms.size(); ++t) e["terms"][ls.terms[t]] = {{"value", ls.value[t]}, {"sigma", ls.sigma[t]}};
     j["load_dimension"].push_back(e);
   }

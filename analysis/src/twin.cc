@@ -3,6 +3,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -102,6 +103,11 @@ Effects load_effects(const std::string& path) {
       e.encoder_rad = vec3(v, path, k) * 1e-3;
     } else if (k == "drift_mm_per_capture") {
       e.drift_m_per_capture = vec3(v, path, k) * 1e-3;
+    } else if (k == "friction_n") {
+      e.friction_n = vec3(v, path, k);
+      if (e.friction_n.minCoeff() < 0) throw std::runtime_error(path + ": field 'friction_n' must not be negative");
+      if (e.friction_n.maxCoeff() > 100)
+        throw std::runtime_error(path + ": field 'friction_n' exceeds 100 N: the units cannot be right (N expected)");
     } else if (k == "noise_sigma_mm") {
       e.noise_sigma_m = scalar(v, path, k) * 1e-3;
       if (!(e.noise_sigma_m > 0 && e.noise_sigma_m < 1e-3))
@@ -172,9 +178,10 @@ Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joi
   return e.compliance_scale * 0.5 * (c.topLeftCorner<3, 3>() + c.topLeftCorner<3, 3>().transpose());
 }
 
-Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture) {
+Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture,
+                                       const Vec3& friction_force) {
   const Vec3 f = rotvec(e.load_tilt_rad) * load_n;
-  Vec3 d = c_device * f + e.base_compliance_m_per_n.cwiseProduct(f);
+  Vec3 d = c_device * (f - friction_force) + e.base_compliance_m_per_n.cwiseProduct(f);
   // Clearance: a gap element per base axis in series at W_r, carrying the same force. Its law
   // u = c tanh(F / F0) + F / k_c is monotone and inverted exactly (no linearisation about the load).
   for (int a = 0; a < 3; ++a)
@@ -188,6 +195,67 @@ Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joi
   return twin_displacement_from_compliance(device_compliance(kind, m, joints, e, believed_node), e, load_n, capture);
 }
 
+Vec3 friction_step(const Mat3& c_device, const Vec3& friction_n, const Vec3& d_prev, const Vec3& load_n) {
+  const Mat3 k = c_device.inverse();
+  const Vec3 fs = friction_n.cwiseAbs();
+  auto energy = [&](const Vec3& d) {
+    return 0.5 * d.dot(k * d) - load_n.dot(d) + fs.dot((d - d_prev).cwiseAbs());
+  };
+  // The minimiser satisfies one pattern's equations exactly (stuck axes: d_a = d_prev_a; slipping axes: row a of
+  // F - K d = f_a s_a), and every pattern's solution is a feasible point, so the lowest energy among them is the minimum.
+  Vec3 best = c_device * load_n;
+  double e_best = energy(best);
+  for (int slip = 0; slip < 8; ++slip) {
+    Mat3 a = Mat3::Identity();
+    for (int r = 0; r < 3; ++r)
+      if (slip >> r & 1) a.row(r) = k.row(r);
+    const Mat3 ai = a.inverse();
+    for (int sg = 0; sg < 8; ++sg) {
+      if (sg & ~slip) continue;  // signs only on slipping axes
+      Vec3 b;
+      for (int r = 0; r < 3; ++r) b[r] = slip >> r & 1 ? load_n[r] - fs[r] * (sg >> r & 1 ? -1.0 : 1.0) : d_prev[r];
+      const Vec3 d = ai * b;
+      const double en = energy(d);
+      if (en < e_best) e_best = en, best = d;
+    }
+  }
+  if ((friction_n.array() >= 0).all()) return best;
+  // mirror image for negative limits: phi_a -> -phi_a on those axes
+  Vec3 phi = load_n - k * best;
+  for (int a = 0; a < 3; ++a)
+    if (friction_n[a] < 0) phi[a] = -phi[a];
+  return c_device * (load_n - phi);
+}
+
+std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effects& e) {
+  std::vector<Vec3> phi(steps.size(), Vec3::Zero());
+  if (e.friction_n.isZero()) return phi;
+  std::vector<size_t> order(steps.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return steps[a].capture_index < steps[b].capture_index; });
+  const Mat3 tilt = rotvec(e.load_tilt_rad);
+  // The state is the physical one (|f|); the mirror of negative limits is applied to each step's output only.
+  const Vec3 fs = e.friction_n.cwiseAbs();
+  Vec3 d = Vec3::Zero();
+  const LoadStep* prev = nullptr;
+  for (size_t i : order) {
+    const LoadStep& s = steps[i];
+    const Vec3 f = tilt * s.load_n;
+    if (!prev || (prev->node_m - s.node_m).norm() > 1e-9) {
+      d = Vec3::Zero();  // arrived at the node unloaded: the reference
+    } else if (prev->direction != s.direction) {
+      d = friction_step(s.c_device, fs, d, Vec3::Zero());  // the previous weight comes off first
+    }
+    d = friction_step(s.c_device, fs, d, f);
+    phi[i] = f - s.c_device.inverse() * d;
+    for (int a = 0; a < 3; ++a)
+      if (e.friction_n[a] < 0) phi[i][a] = -phi[i][a];
+    prev = &s;
+  }
+  return phi;
+}
+
 Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e, const Plan& plan,
                   std::uint64_t seed) {
   const DeviceModel m = apply_modulus(m0, e.modulus_scale);
@@ -198,6 +266,7 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
   c.device = m0.source;
   c.directions = plan.directions;
   std::vector<std::pair<Vec3, Mat3>> cache;
+  std::vector<LoadStep> path;
   for (const PlannedMeasurement& p : plan.items) {
     const Mat3* cd = nullptr;
     for (const auto& [n, cc] : cache)
@@ -206,6 +275,12 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
       cache.emplace_back(p.node_m, device_compliance(kind, m, joints, e, p.node_m));
       cd = &cache.back().second;
     }
+    path.push_back({p.node_m, p.direction, p.load_n(), p.capture_index, *cd});
+  }
+  const std::vector<Vec3> phi = friction_forces(path, e);
+  for (size_t i = 0; i < plan.items.size(); ++i) {
+    const PlannedMeasurement& p = plan.items[i];
+    const Mat3* cd = &path[i].c_device;
     Measurement x;
     x.node_m = p.node_m;
     x.load_level_n = p.load_level_n;
@@ -213,7 +288,8 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
     x.direction = p.direction;
     x.repetition = p.repetition;
     x.capture_index = p.capture_index;
-    x.displacement_m = twin_displacement_from_compliance(*cd, e, x.load_n, p.capture_index);
+    x.branch = p.branch;
+    x.displacement_m = twin_displacement_from_compliance(*cd, e, x.load_n, p.capture_index, phi[i]);
     for (int a = 0; a < 3; ++a) x.displacement_m[a] += e.noise_sigma_m * n01(rng);
     x.covariance_m2 = Mat3::Identity() * e.noise_sigma_m * e.noise_sigma_m;
     c.measurements.push_back(x);

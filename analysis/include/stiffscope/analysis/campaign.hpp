@@ -12,13 +12,19 @@
 //       "load_level_n": 6.867,               // its nominal magnitude, N (must equal |load_n| within 1 %)
 //       "direction": "-u3",                  // sign and axis; the load vector must point that way
 //       "repetition": 0, "capture_index": 17,
+//       "branch": "loading",                 // optional, "loading" (default) or "unloading" (see below)
 //       "displacement_mm": [dx, dy, dz],     // measured translation of W_r
 //       "rotation_mrad": [rx, ry, rz],       // optional
 //       "covariance_mm2": [9 numbers, row-major 3x3, symmetric positive definite] } ] }
 // Validation (load_campaign): every failure is one std::runtime_error sentence naming the file, the entry index and
 // the field: non-finite numbers, a node outside [workspace_min, workspace_max] or unreachable, an unknown direction or
 // one whose load points elsewhere, zero load, a declared direction with no measurements, duplicate entries (same node,
-// direction, load level and repetition), |displacement| > 50 mm ("units cannot be right"), a bad covariance.
+// direction, load level, repetition and branch), |displacement| > 50 mm ("units cannot be right"), a bad covariance,
+// a branch other than "loading"/"unloading", an unloading entry whose previous capture (capture order) is not at the
+// same node and direction with a larger load.
+// Load path (what the twin and the diagnosis assume, analysis/EFFECTS.md): in capture order, the device arrives at a
+// node unloaded (the reference); consecutive captures at the same node and direction change the load directly (weights
+// added or removed); a change of direction removes the load first. "unloading" marks a capture reached by removing load.
 #pragma once
 #include <string>
 #include <vector>
@@ -34,6 +40,7 @@ struct Measurement {
   std::string direction;  // "+u1", "-u3", ...
   int repetition = 0;
   int capture_index = 0;
+  std::string branch = "loading";  // "loading" | "unloading"
   Vec3 displacement_m = Vec3::Zero();
   bool has_rotation = false;
   Vec3 rotation_rad = Vec3::Zero();
@@ -55,6 +62,8 @@ Campaign parse_campaign(const std::string& json_text, const std::string& source,
 Campaign load_campaign(const std::string& path, const DeviceModel& m);
 // Validates an in-memory campaign (the same checks as parse_campaign).
 void validate_campaign(const Campaign& c, const DeviceModel& m);
+// Measurement indices sorted by capture_index (stable).
+std::vector<size_t> capture_order(const Campaign& c);
 std::string campaign_to_json(const Campaign& c);
 
 // A plan (config/plans/*.yaml):
@@ -64,14 +73,19 @@ std::string campaign_to_json(const Campaign& c);
 //     - nodes: grid                    # the 27 thesis nodes, or a list of [u1, u2, u3] in mm
 //       directions: [+u1, +u2, -u3]
 //       loads_n: [6.867]
-// Measurements are expanded series by series, repetition outermost, and duplicates of an earlier series are dropped;
-// capture_index is the order of expansion.
+//       unloading: true                # optional: per node and direction the levels go up, then back down
+// Measurements are expanded series by series, repetition outermost, then node, direction, load; duplicates of an
+// earlier series are dropped; capture_index is the order of expansion. With `unloading: true` the loads are applied in
+// increasing order (branch "loading") and then removed in decreasing order (branch "unloading", the largest level is
+// the turning point and captured once); such a series must not repeat an earlier series' entry (it would break the
+// load path), which is an error.
 struct PlannedMeasurement {
   Vec3 node_m;
   std::string direction;
   double load_level_n = 0;
   int repetition = 0;
   int capture_index = 0;
+  std::string branch = "loading";
   Vec3 load_n() const;
 };
 struct Plan {

@@ -73,12 +73,14 @@ struct PlaneAxisRmse {
 // The load dimension at one node and axis: the nominal residual along the axis against the signed force F, fitted
 // as r = intercept + slope F + step sign(F) + curvature F^2 with whichever terms the levels there can support
 // (step needs both signs, curvature three distinct |F| on one side). A clearance shows as a step, a compliance
-// error as a slope, a drift or zero shift as an intercept.
+// error as a slope, a drift or zero shift as an intercept. Where both branches hold a common level, a term
+// "hysteresis_m" (the unloading branch minus the loading branch along the load, i.e. times sign(F)) is fitted with
+// them; joint friction shows as a positive hysteresis.
 struct LoadSeries {
   Vec3 node_m;
   int axis = 0;
   int n = 0;
-  std::vector<std::string> terms;  // "intercept", "slope_m_per_n", "step_m", "curvature_m_per_n2"
+  std::vector<std::string> terms;  // "intercept_m", "slope_m_per_n", "step_m", "curvature_m_per_n2", "hysteresis_m"
   std::vector<double> value, sigma;
 };
 

@@ -33,6 +33,9 @@ struct Effects {
   Vec3 encoder_rad = Vec3::Zero();           // crank encoder offset per leg: true theta1 = believed + offset
   Vec3 drift_m_per_capture = Vec3::Zero();   // camera drift with capture order
   double noise_sigma_m = 1e-5;               // isotropic measurement noise (the recorded covariance)
+  // Hysteresis: joint friction lumped at W_r, a Coulomb slider per base axis in parallel with the device's elastic
+  // compliance (EFFECTS.md); history-dependent, evaluated along the load path (friction_forces).
+  Vec3 friction_n = Vec3::Zero();            // friction force limit f_a per base axis, N
 };
 
 // Reads config/effects/*.yaml (mm / mrad / mm per N at the edge; documented in EFFECTS.md). Throws one sentence
@@ -54,13 +57,35 @@ Vec3 true_node(const DeviceModel& m, const Vec3& believed, const Effects& e);
 Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
                        const Vec3& believed_node, const Vec3& load_n, int capture_index);
 // The same for a precomputed compliance (3x3 force->translation block at the true node).
-Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture_index);
+// `friction_force` (N, base axes, from friction_forces) is the part of the true load the friction carries.
+Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture_index,
+                                       const Vec3& friction_force = Vec3::Zero());
 
 // The translational 3x3 compliance of the model at the true node (with joint scales and compliance scale).
 Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
                        const Vec3& believed_node);
 
 DeviceModel apply_modulus(const DeviceModel& m, double scale);
+
+// Hysteresis (joint friction, EFFECTS.md). One quasi-static change of the true load to `load_n` from the elastic
+// translation `d_prev` of the device: the new translation d minimises 1/2 d^T C^-1 d - F.d + sum_a f_a |d_a - d_prev_a|,
+// i.e. F = C^-1 d + phi with |phi_a| <= f_a, and phi_a = f_a sign(d_a - d_prev_a) on every axis that moves (Coulomb).
+// Solved exactly over the 27 stick/slip patterns. A negative f_a acts as the mirror image (phi_a of |f_a| with its
+// sign flipped): not physical, only so that central differences at the bound f = 0 see the first-order effect.
+Vec3 friction_step(const Mat3& c_device, const Vec3& friction_n, const Vec3& d_prev, const Vec3& load_n);
+// One capture of a load path: where, along which direction label, the nominal load, its capture index and the device
+// compliance there (3x3 translational block at the true node, as twin_displacement_from_compliance takes it).
+struct LoadStep {
+  Vec3 node_m;
+  std::string direction;
+  Vec3 load_n;
+  int capture_index = 0;
+  Mat3 c_device;
+};
+// The friction force phi per step along the load path of campaign.hpp: in capture order; arriving at another node
+// starts from rest (d = 0, the reference capture); a change of direction first removes the load; the same direction
+// changes the load directly. The true load R(load_tilt) F is used. All zero (and nothing solved) if friction_n is zero.
+std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effects& e);
 
 // Simulates a campaign: the plan's measurements on the twin, noise drawn with `seed`.
 Campaign simulate(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e, const Plan& plan,
