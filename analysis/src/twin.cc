@@ -195,30 +195,55 @@ Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joi
   return twin_displacement_from_compliance(device_compliance(kind, m, joints, e, believed_node), e, load_n, capture);
 }
 
-Vec3 friction_step(const Mat3& c_device, const Vec3& friction_n, const Vec3& d_prev, const Vec3& load_n) {
-  const Mat3 k = c_device.inverse();
-  const Vec3 fs = friction_n.cwiseAbs();
-  auto energy = [&](const Vec3& d) {
-    return 0.5 * d.dot(k * d) - load_n.dot(d) + fs.dot((d - d_prev).cwiseAbs());
-  };
-  // The minimiser satisfies one pattern's equations exactly (stuck axes: d_a = d_prev_a; slipping axes: row a of
-  // F - K d = f_a s_a), and every pattern's solution is a feasible point, so the lowest energy among them is the minimum.
-  Vec3 best = c_device * load_n;
-  double e_best = energy(best);
-  for (int slip = 0; slip < 8; ++slip) {
+namespace {
+// friction_step for limits fs >= 0 and the stiffness k = C^-1.
+Vec3 friction_step_k(const Mat3& k, const Vec3& fs, const Vec3& d_prev, const Vec3& load_n) {
+  // Pattern: axes in `slip` obey row a of F - K d = f_a s_a (s_a = -1 where bit a of `neg` is set), the others d_a = d_prev_a.
+  auto solve = [&](int slip, int neg) {
     Mat3 a = Mat3::Identity();
+    Vec3 b = d_prev;
     for (int r = 0; r < 3; ++r)
-      if (slip >> r & 1) a.row(r) = k.row(r);
-    const Mat3 ai = a.inverse();
+      if (slip >> r & 1) a.row(r) = k.row(r), b[r] = load_n[r] - fs[r] * (neg >> r & 1 ? -1.0 : 1.0);
+    return Vec3(a.inverse() * b);
+  };
+  // The minimum is unique (K is positive definite), so a point satisfying the Coulomb conditions is it.
+  auto coulomb = [&](const Vec3& d, int slip, int neg) {
+    const Vec3 phi = load_n - k * d;
+    for (int r = 0; r < 3; ++r) {
+      const double tol = 1e-12 * (fs[r] + load_n.cwiseAbs().maxCoeff());
+      if (slip >> r & 1) {
+        if ((neg >> r & 1 ? -1.0 : 1.0) * (d[r] - d_prev[r]) < 0) return false;
+      } else if (std::abs(phi[r]) > fs[r] + tol) {
+        return false;
+      }
+    }
+    return true;
+  };
+  // The usual cases first: everything sticks, or everything slips the way the frictionless solution moves.
+  if (coulomb(d_prev, 0, 0)) return d_prev;
+  const Vec3 free = k.inverse() * load_n - d_prev;
+  const int neg = (free[0] < 0) | (free[1] < 0) << 1 | (free[2] < 0) << 2;
+  const Vec3 all = solve(7, neg);
+  if (coulomb(all, 7, neg)) return all;
+  // Otherwise the 27 stick/slip patterns: the minimiser satisfies one pattern's equations and every pattern's
+  // solution is a feasible point, so the lowest energy among them is the minimum.
+  auto energy = [&](const Vec3& d) { return 0.5 * d.dot(k * d) - load_n.dot(d) + fs.dot((d - d_prev).cwiseAbs()); };
+  Vec3 best = all;
+  double e_best = energy(best);
+  for (int slip = 0; slip < 8; ++slip)
     for (int sg = 0; sg < 8; ++sg) {
       if (sg & ~slip) continue;  // signs only on slipping axes
-      Vec3 b;
-      for (int r = 0; r < 3; ++r) b[r] = slip >> r & 1 ? load_n[r] - fs[r] * (sg >> r & 1 ? -1.0 : 1.0) : d_prev[r];
-      const Vec3 d = ai * b;
+      const Vec3 d = solve(slip, sg);
       const double en = energy(d);
       if (en < e_best) e_best = en, best = d;
     }
-  }
+  return best;
+}
+}  // namespace
+
+Vec3 friction_step(const Mat3& c_device, const Vec3& friction_n, const Vec3& d_prev, const Vec3& load_n) {
+  const Mat3 k = c_device.inverse();
+  const Vec3 best = friction_step_k(k, friction_n.cwiseAbs(), d_prev, load_n);
   if ((friction_n.array() >= 0).all()) return best;
   // mirror image for negative limits: phi_a -> -phi_a on those axes
   Vec3 phi = load_n - k * best;
@@ -242,13 +267,14 @@ std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effe
   for (size_t i : order) {
     const LoadStep& s = steps[i];
     const Vec3 f = tilt * s.load_n;
+    const Mat3 k = s.c_device.inverse();
     if (!prev || (prev->node_m - s.node_m).norm() > 1e-9) {
       d = Vec3::Zero();  // arrived at the node unloaded: the reference
     } else if (prev->direction != s.direction) {
-      d = friction_step(s.c_device, fs, d, Vec3::Zero());  // the previous weight comes off first
+      d = friction_step_k(k, fs, d, Vec3::Zero());  // the previous weight comes off first
     }
-    d = friction_step(s.c_device, fs, d, f);
-    phi[i] = f - s.c_device.inverse() * d;
+    d = friction_step_k(k, fs, d, f);
+    phi[i] = f - k * d;
     for (int a = 0; a < 3; ++a)
       if (e.friction_n[a] < 0) phi[i][a] = -phi[i][a];
     prev = &s;

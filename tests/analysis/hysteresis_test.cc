@@ -212,13 +212,14 @@ TEST(HysteresisTwin, CoupledStepMatchesCoordinateDescentOnTheIncrementalEnergy) 
   std::mt19937_64 rng(5);
   std::normal_distribution<double> n01(0, 1);
   Vec3 p = Vec3::Zero();
-  int stuck_axes = 0, slipping_axes = 0;
+  int stuck_axes = 0, slipping_axes = 0, mixed_steps = 0;
   for (int step = 0; step < 12; ++step) {
     const Vec3 f = Vec3(n01(rng), n01(rng), n01(rng)) * (step % 3 == 0 ? 0.3 : 3.0);
     const Vec3 d = friction_step(c, fs, p, f), ref = descent(p, f);
     EXPECT_LT((d - ref).norm(), 1e-9 * ref.norm() + 1e-13) << "step " << step;
     // Coulomb: |phi_a| <= f_a, and phi_a = f_a sign(motion) where the axis moved
     const Vec3 phi = f - k * d;
+    const int stuck_before = stuck_axes;
     for (int a = 0; a < 3; ++a) {
       EXPECT_LE(std::abs(phi[a]), fs[a] * (1 + 1e-9));
       if (std::abs(d[a] - p[a]) > 1e-12) {
@@ -228,10 +229,13 @@ TEST(HysteresisTwin, CoupledStepMatchesCoordinateDescentOnTheIncrementalEnergy) 
         ++stuck_axes;
       }
     }
+    const int stuck_now = stuck_axes - stuck_before;
+    mixed_steps += stuck_now > 0 && stuck_now < 3;
     p = d;
   }
-  EXPECT_GT(stuck_axes, 0);  // both regimes were exercised
+  EXPECT_GT(stuck_axes, 0);  // both regimes were exercised, and steps where some axes stick while others slip
   EXPECT_GT(slipping_axes, 0);
+  EXPECT_GT(mixed_steps, 0);
 }
 
 TEST(HysteresisTwin, ZeroFrictionLeavesTheTwinUnchanged) {
