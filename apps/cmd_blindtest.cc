@@ -18,6 +18,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <stdexcept>
 #include <thread>
 
 #include "command.hpp"
@@ -137,6 +138,8 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
     while (static_cast<int>(tr.set.size()) < n) {
       const int c = drawable[static_cast<size_t>(u01(rng) * drawable.size()) % drawable.size()];
       if (std::find(tr.set.begin(), tr.set.end(), c) != tr.set.end()) continue;
+      // a candidate this plan cannot see at all has no magnitude to scale to
+      if (!(rms_diff(predict_with(ctx0, {c}, std::vector<double>(lib[c].params.size(), 1.0)), nominal) > 0)) continue;
       // no two effects that this plan cannot separate
       bool clash = false;
       for (int x : tr.set) {
@@ -154,7 +157,7 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
       for (double& x : p) x = positive ? std::abs(n01(rng)) + 0.2 : n01(rng);
       double mag = 0.5 + 3.5 * u01(rng);
       const double r1 = rms_diff(predict_with(ctx0, {c}, p), nominal);
-      if (!(r1 > 0)) continue;
+      if (!(r1 > 0)) throw std::logic_error("blindtest: drawn candidate " + cand.name + " changes nothing");
       // scale to the target magnitude (one correction step for the non-linear effects)
       for (double& x : p) x *= mag * sigma / r1;
       const double r2 = rms_diff(predict_with(ctx0, {c}, p), nominal);
