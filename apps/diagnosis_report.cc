@@ -1,3 +1,4 @@
+#include <algorithm>
 #include "diagnosis_report.hpp"
 
 #include <cmath>
@@ -47,9 +48,11 @@ std::vector<std::string> diagnosis_summary(const DiagnosisContext& ctx, const Di
   for (const auto& p : d.audit.not_separable) s.push_back("not separable with this plan: " + p.a + " / " + p.b);
   s.push_back(std::string("final residual ") + (d.whiteness.white ? "white" : "NOT white") + " (" +
               std::to_string(d.whiteness.tests.size()) + " tests, family-wise false-alarm level " + fmt(d.whiteness.alpha_family, 2) + ")");
-  if (!d.elements.empty())
-    s.push_back("element that best absorbs the nominal residual alone: " + d.elements[0].location + " (cos^2 " +
-                fmt(d.elements[0].cos2, 3) + ", p " + fmt(d.elements[0].magnitude, 3) + ")");
+  // the best-ranked element whose least-squares change is physically possible (a compliance cannot fall below zero)
+  const auto e = std::find_if(d.elements.begin(), d.elements.end(), [](const ElementProjection& x) { return x.magnitude > -1; });
+  if (e != d.elements.end())
+    s.push_back("element that best absorbs the nominal residual alone (physically possible): " + e->location + " (cos^2 " +
+                fmt(e->cos2, 3) + ", p " + fmt(e->magnitude, 3) + ")");
   s.push_back("verdict: " + d.verdict);
   return s;
 }
