@@ -37,13 +37,21 @@ std::vector<Candidate> make_library() {
   l.push_back({"compliance_scale", "compliance_scale", "whole device", {"compliance scale - 1"}, {1}, false, false});
   l.push_back({"camera_scale", "camera_scale", "camera rig", {"scale - 1"}, {1}, false, false});
   l.push_back({"camera_rotation", "camera_axis", "camera rig", {"rx (mrad)", "ry (mrad)", "rz (mrad)"}, {1e-3, 1e-3, 1e-3}, false, false});
-  l.push_back({"base_compliance", "base_compliance", "base / fixture (at W_r, base axes)",
+  l.push_back({"base_compliance", "base_compliance", "base / fixture (translation, base axes)",
                {"cx (0.01 mm/N)", "cy (0.01 mm/N)", "cz (0.01 mm/N)"}, {1e-5, 1e-5, 1e-5}, true, false});
   l.push_back({"load_tilt", "load_misalignment", "pulley / load line", {"rx (mrad)", "ry (mrad)", "rz (mrad)"}, {1e-3, 1e-3, 1e-3}, false, false});
   l.push_back({"clearance", "clearance", "gap at W_r (base axes)", {"c1 (0.01 mm)", "c2 (0.01 mm)", "c3 (0.01 mm)"}, {1e-5, 1e-5, 1e-5}, true, false});
   l.push_back({"encoder", "encoder_error", "crank encoders", {"leg 1 (mrad)", "leg 2 (mrad)", "leg 3 (mrad)"}, {1e-3, 1e-3, 1e-3}, false, true});
   l.push_back({"drift", "drift", "camera (capture order)", {"x (0.1 um/capture)", "y (0.1 um/capture)", "z (0.1 um/capture)"},
                {1e-7, 1e-7, 1e-7}, false, false});
+  // Linear effects of issue 3 section 1 (EFFECTS.md).
+  l.push_back({"j1_rz_slope_all", "joint_stiffness_slope", "all legs j1 rz (varies with the crank angle)",
+               {"log of the j1 rz compliance factor at the workspace edge (exp(q s), s linear in the crank angle, 0 at home)"},
+               {1}, false, true});
+  l.push_back({"load_offset", "load_offset", "load attachment point (offset from W_r, base axes)",
+               {"rx (mm)", "ry (mm)", "rz (mm)"}, {1e-3, 1e-3, 1e-3}, false, false});
+  l.push_back({"base_rotation", "base_rotation", "base / fixture rotation (at the bracket centroid, base axes)",
+               {"crx (urad/(N m))", "cry (urad/(N m))", "crz (urad/(N m))"}, {1e-6, 1e-6, 1e-6}, true, false});
   return l;
 }
 
@@ -58,7 +66,8 @@ struct Engine {
   const DiagnosisContext& ctx;
   std::vector<Vec3> nodes;        // unique nodes
   std::vector<int> node_of;       // per measurement
-  std::vector<Mat3> c_nominal;    // device compliance per node (nominal)
+  std::vector<Mat6> c_nominal;    // device compliance per node (nominal, 6x6 at W_r)
+  Vec3 base_point;                // where the base spring acts
   std::vector<Mat3> whiten;       // L^-1 per measurement (cov = L L^T)
   explicit Engine(const DiagnosisContext& c) : ctx(c) {
     for (const Measurement& x : ctx.campaign->measurements) {
@@ -74,7 +83,8 @@ struct Engine {
       whiten.push_back(llt.matrixL().solve(Mat3::Identity()));
     }
     const Effects none;
-    for (const Vec3& n : nodes) c_nominal.push_back(device_compliance(ctx.kind, *ctx.device, ctx.joints, none, n));
+    for (const Vec3& n : nodes) c_nominal.push_back(device_compliance6(ctx.kind, *ctx.device, ctx.joints, none, n));
+    base_point = base_reference_point(*ctx.device);
   }
   std::vector<Vec3> predict(const std::vector<int>& set, const double* p) const {
     Effects e;
@@ -86,13 +96,16 @@ struct Engine {
       o += static_cast<int>(c.params.size());
       model = model || c.touches_stiffness;
     }
-    std::vector<Mat3> cn(nodes.size());
+    std::vector<Mat6> cn(nodes.size());
     if (model) {
       const DeviceModel dm = apply_modulus(*ctx.device, e.modulus_scale);
-      for (size_t i = 0; i < nodes.size(); ++i) cn[i] = device_compliance(ctx.kind, dm, ctx.joints, e, nodes[i]);
+      for (size_t i = 0; i < nodes.size(); ++i) cn[i] = device_compliance6(ctx.kind, dm, ctx.joints, e, nodes[i]);
     } else {
       for (size_t i = 0; i < nodes.size(); ++i) cn[i] = c_nominal[i] * e.compliance_scale;
     }
+    if ((e.base_compliance.array() != 0).any())
+      for (size_t i = 0; i < nodes.size(); ++i)
+        cn[i] = with_base_spring(cn[i], e, true_node(*ctx.device, nodes[i], e) - base_point);
     std::vector<Vec3> out;
     out.reserve(ctx.campaign->measurements.size());
     for (size_t i = 0; i < ctx.campaign->measurements.size(); ++i) {
@@ -182,6 +195,9 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
         } else if (c.effect == "encoder_error") {
           problem.SetParameterLowerBound(f.params.data(), o, -20.0);  // mrad: beyond this the node is elsewhere
           problem.SetParameterUpperBound(f.params.data(), o, 20.0);
+        } else if (c.effect == "joint_stiffness_slope") {
+          problem.SetParameterLowerBound(f.params.data(), o, -5.0);  // as load_effects: a factor e^5 at the edge
+          problem.SetParameterUpperBound(f.params.data(), o, 5.0);
         } else if (c.touches_stiffness) {
           problem.SetParameterLowerBound(f.params.data(), o, -0.9);
         } else if (c.effect == "camera_axis" || c.effect == "load_misalignment") {
@@ -306,7 +322,7 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
   } else if (c.effect == "camera_axis") {
     e.camera_rotation_rad += Vec3(p[0], p[1], p[2]) * 1e-3;
   } else if (c.effect == "base_compliance") {
-    e.base_compliance_m_per_n += Vec3(p[0], p[1], p[2]) * 1e-5;
+    e.base_compliance.diagonal().head<3>() += Vec3(p[0], p[1], p[2]) * 1e-5;
   } else if (c.effect == "load_misalignment") {
     e.load_tilt_rad += Vec3(p[0], p[1], p[2]) * 1e-3;
   } else if (c.effect == "clearance") {
@@ -315,6 +331,12 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
     e.encoder_rad += Vec3(p[0], p[1], p[2]) * 1e-3;
   } else if (c.effect == "drift") {
     e.drift_m_per_capture += Vec3(p[0], p[1], p[2]) * 1e-7;
+  } else if (c.effect == "joint_stiffness_slope") {
+    e.joint_slopes.push_back({0, 5, -1, p[0]});
+  } else if (c.effect == "load_offset") {
+    e.load_offset_m += Vec3(p[0], p[1], p[2]) * 1e-3;
+  } else if (c.effect == "base_rotation") {
+    e.base_compliance.diagonal().tail<3>() += Vec3(p[0], p[1], p[2]) * 1e-6;
   }
 }
 

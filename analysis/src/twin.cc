@@ -3,6 +3,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -38,6 +40,23 @@ double scalar(const YAML::Node& n, const std::string& path, const std::string& f
   }
 }
 
+// joint: j1..j7, dof: tx..rz, leg: 1..3 (omitted = all) of one entry of a joint list `field`.
+void joint_dof_leg(const YAML::Node& js, const std::string& path, const std::string& field, int& joint, int& dof,
+                   int& leg) {
+  static const char* kDof[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+  const std::string j = js["joint"] ? js["joint"].as<std::string>() : "";
+  if (j.size() != 2 || j[0] != 'j' || j[1] < '1' || j[1] > '7')
+    throw std::runtime_error(path + ": field '" + field + ".joint' must be j1..j7");
+  joint = j[1] - '1';
+  const std::string d = js["dof"] ? js["dof"].as<std::string>() : "";
+  dof = -1;
+  for (int q = 0; q < 6; ++q)
+    if (d == kDof[q]) dof = q;
+  if (dof < 0) throw std::runtime_error(path + ": field '" + field + ".dof' must be one of tx ty tz rx ry rz");
+  leg = js["leg"] ? js["leg"].as<int>() - 1 : -1;
+  if (leg < -1 || leg > 2) throw std::runtime_error(path + ": field '" + field + ".leg' must be 1, 2 or 3");
+}
+
 }  // namespace
 
 Effects load_effects(const std::string& path) {
@@ -50,7 +69,6 @@ Effects load_effects(const std::string& path) {
   Effects e;
   if (!r || r.IsNull()) return e;
   if (!r.IsMap()) throw std::runtime_error(path + ": must be a map of effects");
-  static const char* kDof[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
   for (const auto& kv : r) {
     const std::string k = kv.first.as<std::string>();
     const YAML::Node& v = kv.second;
@@ -58,17 +76,7 @@ Effects load_effects(const std::string& path) {
       if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_stiffness' must be a list");
       for (const auto& js : v) {
         JointScale s;
-        const std::string j = js["joint"] ? js["joint"].as<std::string>() : "";
-        if (j.size() != 2 || j[0] != 'j' || j[1] < '1' || j[1] > '7')
-          throw std::runtime_error(path + ": field 'joint_stiffness.joint' must be j1..j7");
-        s.joint = j[1] - '1';
-        const std::string d = js["dof"] ? js["dof"].as<std::string>() : "";
-        s.dof = -1;
-        for (int q = 0; q < 6; ++q)
-          if (d == kDof[q]) s.dof = q;
-        if (s.dof < 0) throw std::runtime_error(path + ": field 'joint_stiffness.dof' must be one of tx ty tz rx ry rz");
-        s.leg = js["leg"] ? js["leg"].as<int>() - 1 : -1;
-        if (s.leg < -1 || s.leg > 2) throw std::runtime_error(path + ": field 'joint_stiffness.leg' must be 1, 2 or 3");
+        joint_dof_leg(js, path, k, s.joint, s.dof, s.leg);
         s.scale = scalar(js["scale"], path, "joint_stiffness.scale");
         if (!(s.scale > 0)) throw std::runtime_error(path + ": field 'joint_stiffness.scale' must be positive");
         e.joint_scales.push_back(s);
@@ -79,9 +87,10 @@ Effects load_effects(const std::string& path) {
     } else if (k == "compliance_scale") {
       e.compliance_scale = scalar(v, path, k);
       if (!(e.compliance_scale > 0.1 && e.compliance_scale < 10)) throw std::runtime_error(path + ": field 'compliance_scale' must be within 0.1-10");
-    } else if (k == "base_compliance_mm_per_n") {
-      e.base_compliance_m_per_n = vec3(v, path, k) * 1e-3;
-      if (e.base_compliance_m_per_n.minCoeff() < 0) throw std::runtime_error(path + ": field '" + k + "' must not be negative");
+    } else if (k == "base_compliance_mm_per_n") {  // the translational diagonal of the base spring
+      const Vec3 c = vec3(v, path, k) * 1e-3;
+      if (c.minCoeff() < 0) throw std::runtime_error(path + ": field '" + k + "' must not be negative");
+      e.base_compliance.diagonal().head<3>() += c;
     } else if (k == "camera_scale") {
       e.camera_scale = scalar(v, path, k);
       if (!(e.camera_scale > 0.5 && e.camera_scale < 2)) throw std::runtime_error(path + ": field 'camera_scale' must be within 0.5-2");
@@ -106,9 +115,46 @@ Effects load_effects(const std::string& path) {
       e.noise_sigma_m = scalar(v, path, k) * 1e-3;
       if (!(e.noise_sigma_m > 0 && e.noise_sigma_m < 1e-3))
         throw std::runtime_error(path + ": field 'noise_sigma_mm' must be positive and below 1 mm");
+    } else if (k == "joint_compliance_slope") {
+      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_compliance_slope' must be a list");
+      for (const auto& js : v) {
+        JointSlope s;
+        joint_dof_leg(js, path, k, s.joint, s.dof, s.leg);
+        s.at_edge = scalar(js["at_edge"], path, "joint_compliance_slope.at_edge");
+        if (!(std::abs(s.at_edge) <= 5))
+          throw std::runtime_error(path + ": field 'joint_compliance_slope.at_edge' must be within -5..5 (a factor e^5 at the edge)");
+        e.joint_slopes.push_back(s);
+      }
+    } else if (k == "load_offset_mm") {
+      e.load_offset_m = vec3(v, path, k) * 1e-3;
+    } else if (k == "base_rotation_mrad_per_nm") {  // the rotational diagonal of the base spring
+      const Vec3 c = vec3(v, path, k) * 1e-3;
+      if (c.minCoeff() < 0) throw std::runtime_error(path + ": field '" + k + "' must not be negative");
+      e.base_compliance.diagonal().tail<3>() += c;
+    } else if (k == "base_compliance_6x6_mm_mrad_per_n_nm") {  // rows [dx dy dz (mm) rx ry rz (mrad)], cols [F (N) M (N m)]
+      Mat6 c;
+      try {
+        const auto rows = v.as<std::vector<std::vector<double>>>();
+        if (rows.size() != 6) throw std::runtime_error(path + ": field '" + k + "' needs six rows of six numbers");
+        for (int a = 0; a < 6; ++a) {
+          if (rows[a].size() != 6) throw std::runtime_error(path + ": field '" + k + "' needs six rows of six numbers");
+          for (int b = 0; b < 6; ++b) c(a, b) = rows[a][b] * 1e-3;
+        }
+      } catch (const YAML::Exception&) {
+        throw std::runtime_error(path + ": field '" + k + "' must be six rows of six numbers");
+      }
+      if (!c.allFinite()) throw std::runtime_error(path + ": field '" + k + "' holds a non-finite number");
+      if ((c - c.transpose()).norm() > 1e-9 * c.norm())
+        throw std::runtime_error(path + ": field '" + k + "' must be symmetric");
+      e.base_compliance += c;
     } else {
       throw std::runtime_error(path + ": field '" + k + "' is not a known effect (see analysis/EFFECTS.md)");
     }
+  }
+  if ((e.base_compliance.array() != 0).any()) {
+    const Eigen::SelfAdjointEigenSolver<Mat6> es(e.base_compliance);
+    if (es.eigenvalues().minCoeff() < -1e-9 * es.eigenvalues().cwiseAbs().maxCoeff())
+      throw std::runtime_error(path + ": the base spring (base_compliance_*, base_rotation_*) is not positive semi-definite");
   }
   return e;
 }
@@ -119,6 +165,31 @@ JointSet scaled_joints(const JointSet& base, const Effects& e, int leg) {
     if (s.leg < 0 || s.leg == leg) {
       double& v = j[s.joint][s.dof];
       if (std::isfinite(v) && v > 0) v *= s.scale;
+    }
+  return j;
+}
+
+double crank_position(const DeviceModel& m, int leg, double theta1) {
+  const double home = inverse_kinematics(m, Vec3::Constant(m.geometry.home_m)).legs[leg].theta1;
+  const double edge = inverse_kinematics(m, Vec3::Constant(m.geometry.workspace_max_m)).legs[leg].theta1;
+  return (theta1 - home) / (edge - home);
+}
+
+Vec3 base_reference_point(const DeviceModel& m) {
+  const DevicePose p = inverse_kinematics(m, Vec3::Constant(m.geometry.home_m));
+  Vec3 c = Vec3::Zero();
+  for (const LegPose& l : p.legs) c += l.ground_wb1 + l.ground_wb2;
+  return c / 6;
+}
+
+JointSet posed_joints(const DeviceModel& m, const JointSet& base, const Effects& e, int leg, double theta1) {
+  JointSet j = scaled_joints(base, e, leg);
+  if (e.joint_slopes.empty()) return j;
+  const double x = crank_position(m, leg, theta1);
+  for (const JointSlope& s : e.joint_slopes)
+    if (s.leg < 0 || s.leg == leg) {
+      double& v = j[s.joint][s.dof];
+      if (std::isfinite(v) && v > 0) v /= std::exp(s.at_edge * x);
     }
   return j;
 }
@@ -154,27 +225,43 @@ Vec3 true_node(const DeviceModel& m, const Vec3& believed, const Effects& e) {
   return wrist_from_actuators(m, th);
 }
 
-Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
-                       const Vec3& believed_node) {
+Mat6 device_compliance6(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                        const Vec3& believed_node) {
   const DevicePose pose = inverse_kinematics(m, true_node(m, believed_node, e));
   Mat6 k;
-  if (e.joint_scales.empty() || kind == ModelKind::VjmThesis) {
+  if (e.joint_slopes.empty() && (e.joint_scales.empty() || kind == ModelKind::VjmThesis)) {
     k = kind == ModelKind::VjmThesis ? wrist_stiffness(kind, m, pose, scaled_joints(joints, e, 0))
                                      : wrist_stiffness(kind, m, pose, joints);
   } else {
-    k = wrist_stiffness_per_leg(kind, m, pose,
-                                {scaled_joints(joints, e, 0), scaled_joints(joints, e, 1), scaled_joints(joints, e, 2)});
+    if (kind == ModelKind::VjmThesis)
+      throw std::runtime_error("the vjm-thesis model has one joint set for all legs: a joint compliance slope needs vjm or sma");
+    std::array<JointSet, 3> js;
+    for (int i = 0; i < 3; ++i) js[i] = posed_joints(m, joints, e, i, pose.legs[i].theta1);
+    k = wrist_stiffness_per_leg(kind, m, pose, js);
   }
   Eigen::LDLT<Mat6> ldlt(k);
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
     throw std::runtime_error("the stiffness matrix is not positive definite at this node");
   const Mat6 c = ldlt.solve(Mat6::Identity());
-  return e.compliance_scale * 0.5 * (c.topLeftCorner<3, 3>() + c.topLeftCorner<3, 3>().transpose());
+  return e.compliance_scale * 0.5 * (c + c.transpose());
 }
 
-Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture) {
+Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                       const Vec3& believed_node) {
+  return device_compliance6(kind, m, joints, e, believed_node).topLeftCorner<3, 3>();
+}
+
+Mat6 with_base_spring(const Mat6& c_device, const Effects& e, const Vec3& wrist_minus_base) {
+  if ((e.base_compliance.array() == 0).all()) return c_device;  // exact: tiny trial values in numeric differences count
+  const Mat6 t = twist_transport(wrist_minus_base);
+  return c_device + t * e.base_compliance * t.transpose();
+}
+
+Vec3 twin_displacement_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n, int capture) {
   const Vec3 f = rotvec(e.load_tilt_rad) * load_n;
-  Vec3 d = c_device * f + e.base_compliance_m_per_n.cwiseProduct(f);
+  Vec6 w;
+  w << f, e.load_offset_m.cross(f);
+  Vec3 d = (c_wrist * w).head<3>();
   // Clearance: a gap element per base axis in series at W_r, carrying the same force. Its law
   // u = c tanh(F / F0) + F / k_c is monotone and inverted exactly (no linearisation about the load).
   for (int a = 0; a < 3; ++a)
@@ -185,7 +272,9 @@ Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, c
 
 Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
                        const Vec3& believed_node, const Vec3& load_n, int capture) {
-  return twin_displacement_from_compliance(device_compliance(kind, m, joints, e, believed_node), e, load_n, capture);
+  const Mat6 c = with_base_spring(device_compliance6(kind, m, joints, e, believed_node), e,
+                                  true_node(m, believed_node, e) - base_reference_point(m));
+  return twin_displacement_from_compliance(c, e, load_n, capture);
 }
 
 Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e, const Plan& plan,
@@ -197,13 +286,15 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
   c.source = "simulated";
   c.device = m0.source;
   c.directions = plan.directions;
-  std::vector<std::pair<Vec3, Mat3>> cache;
+  const Vec3 base_point = base_reference_point(m);
+  std::vector<std::pair<Vec3, Mat6>> cache;
   for (const PlannedMeasurement& p : plan.items) {
-    const Mat3* cd = nullptr;
+    const Mat6* cd = nullptr;
     for (const auto& [n, cc] : cache)
       if ((n - p.node_m).norm() < 1e-9) cd = &cc;
     if (!cd) {
-      cache.emplace_back(p.node_m, device_compliance(kind, m, joints, e, p.node_m));
+      cache.emplace_back(p.node_m, with_base_spring(device_compliance6(kind, m, joints, e, p.node_m), e,
+                                                    true_node(m, p.node_m, e) - base_point));
       cd = &cache.back().second;
     }
     Measurement x;

@@ -105,7 +105,7 @@ TEST(Twin, PerLegJointScaleAgreesWithAnEditedJointSet) {
 
 TEST(Twin, BaseComplianceAddsItsDiagonal) {
   Effects e;
-  e.base_compliance_m_per_n = Vec3(1e-5, 2e-5, 3e-5);
+  e.base_compliance.diagonal().head<3>() = Vec3(1e-5, 2e-5, 3e-5);  // base_compliance_mm_per_n in the YAML
   const Vec3 f(1.0, -2.0, 3.0);
   EXPECT_LT((disp(e, kNode, f) - nominal(kNode, f) - Vec3(1e-5, -4e-5, 9e-5)).norm(), 1e-15);
 }

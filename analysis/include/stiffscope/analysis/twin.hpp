@@ -19,11 +19,23 @@ struct JointScale {
   double scale = 1;
 };
 
+// A joint DoF whose compliance varies with the crank angle of its leg (a brake or bearing whose stiffness depends
+// on where the crank stands, thesis ch. 6): compliance x exp(at_edge s), s = (theta_i1 - theta_home) /
+// (theta_edge - theta_home) with theta_home, theta_edge the leg's crank angle at the home node and at the node
+// workspace_max_m on every axis (s = -1..1 over the workspace). To first order the factor is 1 + at_edge s (the
+// gradient); the exponential keeps it positive for any at_edge. The stiffness is divided by the factor (after any
+// JointScale); rigid and free DoFs are unchanged.
+struct JointSlope {
+  int joint = 0;
+  int dof = 5;
+  int leg = -1;
+  double at_edge = 0;
+};
+
 struct Effects {
   std::vector<JointScale> joint_scales;
   double modulus_scale = 1;                  // link Young's and shear modulus multiplier
   double compliance_scale = 1;               // global multiplier of the model's compliance K^-1
-  Vec3 base_compliance_m_per_n = Vec3::Zero();  // diagonal translational compliance in series at W_r (base axes)
   double camera_scale = 1;                   // measured = s R_cam d
   Vec3 camera_rotation_rad = Vec3::Zero();   // rotation vector of the camera-rig axis error
   Vec3 load_tilt_rad = Vec3::Zero();         // rotation vector applied to the applied load direction
@@ -33,6 +45,10 @@ struct Effects {
   Vec3 encoder_rad = Vec3::Zero();           // crank encoder offset per leg: true theta1 = believed + offset
   Vec3 drift_m_per_capture = Vec3::Zero();   // camera drift with capture order
   double noise_sigma_m = 1e-5;               // isotropic measurement noise (the recorded covariance)
+  // Linear effects of issue 3 section 1 (EFFECTS.md): position-dependent joints, load offset, 6x6 base spring.
+  std::vector<JointSlope> joint_slopes;      // joint compliance linear in the leg's crank angle
+  Vec3 load_offset_m = Vec3::Zero();         // the load acts at W_r + r (base axes): it adds the moment r x F
+  Mat6 base_compliance = Mat6::Zero();       // base/fixture spring at base_reference_point(), [m; rad] per [N; N m]
 };
 
 // Reads config/effects/*.yaml (mm / mrad / mm per N at the edge; documented in EFFECTS.md). Throws one sentence
@@ -42,6 +58,14 @@ Effects load_effects(const std::string& path);
 // The joint set with the effects' joint scales applied for one leg.
 JointSet scaled_joints(const JointSet& base, const Effects& e, int leg);
 
+// The joint set of one leg at a crank angle theta1: scaled_joints plus the joint slopes.
+JointSet posed_joints(const DeviceModel& m, const JointSet& base, const Effects& e, int leg, double theta1);
+
+// The normalised crank angle s of leg `leg` (JointSlope): 0 at the home node, 1 at workspace_max_m on every axis.
+double crank_position(const DeviceModel& m, int leg, double theta1);
+// Where the base spring acts: the centroid of the six clamped bracket ends (Wb1, Wb2 of every leg), base frame.
+Vec3 base_reference_point(const DeviceModel& m);
+
 // Wrist stiffness with per-leg joint sets (legs assembled at W_r exactly as wrist_stiffness does).
 Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
                              const std::array<JointSet, 3>& joints);
@@ -49,16 +73,24 @@ Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DeviceP
 // Where the node really is when the device believes it is at `believed` (encoder error).
 Vec3 true_node(const DeviceModel& m, const Vec3& believed, const Effects& e);
 
-// The twin's noise-free measured displacement for one measurement (what the cameras would see).
+// The twin's noise-free measured displacement of W_r for one measurement (what the cameras would see).
 // `m` must already carry the modulus effect (apply_modulus).
 Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
                        const Vec3& believed_node, const Vec3& load_n, int capture_index);
-// The same for a precomputed compliance (3x3 force->translation block at the true node).
-Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture_index);
+// The same for a precomputed 6x6 compliance at W_r (with_base_spring(device_compliance6(...))): the wrench at W_r
+// is [F; r x F] with F the tilted load and r the load offset.
+Vec3 twin_displacement_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n, int capture_index);
 
-// The translational 3x3 compliance of the model at the true node (with joint scales and compliance scale).
+// The 6x6 compliance K^-1 of the model at W_r at the true node (joint scales, joint slopes, compliance scale).
+Mat6 device_compliance6(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                        const Vec3& believed_node);
+// Its translational 3x3 block.
 Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
                        const Vec3& believed_node);
+// c_device in series with the base spring, transported from the base reference point to W_r:
+// c + T C_b T^T with T = twist_transport(wrist_minus_base) (the wrist moves by the base's translation plus its
+// rotation x (W_r - base point)).
+Mat6 with_base_spring(const Mat6& c_device, const Effects& e, const Vec3& wrist_minus_base);
 
 DeviceModel apply_modulus(const DeviceModel& m, double scale);
 
