@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <unistd.h>
 
 #include "stiffscope/analysis/diagnosis.hpp"
@@ -247,5 +248,29 @@ TEST(TwinLinear, DiagnosisCandidatesRecoverWhatTheTwinWasGiven) {
       EXPECT_LT(f.sigma[q], 0.3 * std::abs(k.truth[q])) << k.candidate << " " << q;
     }
     EXPECT_LT(f.chi2 / f.n_residuals, 1.3) << k.candidate;
+  }
+}
+
+TEST(TwinLinear, DiagnosisSeparatesTheThreeInTheShippedFixtureFile) {
+  // config/effects/fixture.yaml holds all three at once; the whole-library diagnosis must name exactly them and
+  // recover the file's values (converted to candidate units by hand here) within 3 sigma
+  const Effects e = load_effects(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/effects/fixture.yaml");
+  const Plan plan = load_plan(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/extended.yaml", dev());
+  const Campaign c = simulate(ModelKind::Vjm, dev(), thesis(), e, plan, 5);
+  const DiagnosisContext ctx{ModelKind::Vjm, &dev(), thesis(), &c};
+  DiagnoseOptions opt;
+  opt.cross_validate = false;
+  const Diagnosis d = diagnose(ctx, opt);
+  EXPECT_TRUE(d.explained) << d.verdict;
+  const std::map<std::string, std::vector<double>> truth{
+      {"j1_rz_slope_all", {0.26}}, {"load_offset", {3, 0, -2}}, {"base_rotation", {100, 100, 50}}};
+  ASSERT_EQ(d.final_fit.candidates.size(), truth.size()) << d.verdict;
+  size_t o = 0;
+  for (int ci : d.final_fit.candidates) {
+    const Candidate& cand = candidate_library()[ci];
+    ASSERT_TRUE(truth.count(cand.name)) << d.verdict;
+    const std::vector<double>& t = truth.at(cand.name);
+    for (size_t q = 0; q < t.size(); ++q, ++o)
+      EXPECT_LT(std::abs(d.final_fit.params[o] - t[q]), 3 * d.final_fit.sigma[o]) << cand.name << " " << q;
   }
 }
