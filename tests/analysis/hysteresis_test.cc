@@ -182,8 +182,10 @@ TEST(HysteresisTwin, LoopMatchesTheClosedFormOfASpringWithACoulombSlider) {
   std::vector<Vec3> ph = phi;
   std::swap(ph[2], ph[5]);
   std::vector<double> dx;
+  Mat6 c6 = Mat6::Zero();  // the twin takes the 6x6 compliance at W_r; with no load offset only its 3x3 block acts
+  c6.topLeftCorner<3, 3>() = c;
   for (size_t i = 0; i < path.size(); ++i) {
-    const Vec3 d = twin_displacement_from_compliance(c, e, steps[i].load_n, steps[i].capture_index, ph[i]);
+    const Vec3 d = twin_displacement_from_compliance(c6, e, steps[i].load_n, steps[i].capture_index, ph[i]);
     EXPECT_NEAR(d.x(), path[i].want_x, 1e-15) << "step " << i;
     EXPECT_NEAR(d.y(), 0, 1e-18);
     EXPECT_NEAR(d.z(), 0, 1e-18);

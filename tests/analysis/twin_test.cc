@@ -105,7 +105,7 @@ TEST(Twin, PerLegJointScaleAgreesWithAnEditedJointSet) {
 
 TEST(Twin, BaseComplianceAddsItsDiagonal) {
   Effects e;
-  e.base_compliance_m_per_n = Vec3(1e-5, 2e-5, 3e-5);
+  e.base_compliance.diagonal().head<3>() = Vec3(1e-5, 2e-5, 3e-5);  // base_compliance_mm_per_n in the YAML
   const Vec3 f(1.0, -2.0, 3.0);
   EXPECT_LT((disp(e, kNode, f) - nominal(kNode, f) - Vec3(1e-5, -4e-5, 9e-5)).norm(), 1e-15);
 }
@@ -159,9 +159,13 @@ TEST(Twin, SimulatedNoiseHasTheRequestedSigmaAndTheRightMean) {
 
 TEST(Twin, EffectsFileIsReadAndBadFieldsNamed) {
   const Effects e = load_effects(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/effects/realistic.yaml");
-  ASSERT_EQ(e.joint_scales.size(), 1u);
+  ASSERT_EQ(e.joint_scales.size(), 3u);  // j1 rz x5, j6 rx and ry x6
   EXPECT_EQ(e.joint_scales[0].joint, 0);
   EXPECT_EQ(e.joint_scales[0].dof, 5);
-  EXPECT_DOUBLE_EQ(e.camera_scale, 1.01);
-  EXPECT_NEAR(e.clearance_m.z(), 50e-6, 1e-18);
+  EXPECT_DOUBLE_EQ(e.joint_scales[0].scale, 5.0);
+  EXPECT_EQ(e.joint_scales[2].joint, 5);
+  EXPECT_EQ(e.joint_scales[2].dof, 4);
+  EXPECT_DOUBLE_EQ(e.joint_scales[2].scale, 6.0);
+  EXPECT_DOUBLE_EQ(e.camera_scale, 1.0);  // not in the file: no effect
+  EXPECT_NEAR(e.clearance_m.z(), 30e-6, 1e-18);
 }
