@@ -19,7 +19,7 @@ struct Options {
 auto opts = std::make_shared<Options>();
 
 int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::model_option(o.model);
+  const ModelKind kind = stiffscope::app::full_model_option(o.model);
   if (!(o.noise_sigma_mm > 0)) throw CLI::ValidationError("--noise-sigma-mm", "must be positive");
   const DeviceModel m = stiffscope::app::device_option(o.device);
   const Plan p = load_plan(o.plan, m);

@@ -148,7 +148,7 @@ std::string corrected_device_yaml(const DeviceModel& m, const JointSet& nominal,
 }
 
 int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::model_option(o.model);
+  const ModelKind kind = stiffscope::app::full_model_option(o.model);
   const DeviceModel m = stiffscope::app::device_option(o.device);
   if (o.measured.empty() == o.thesis_csv.empty())
     throw CLI::ValidationError("--measured", "give either --measured CAMPAIGN.json or --thesis-extremes CSV");

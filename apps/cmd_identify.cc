@@ -20,7 +20,7 @@ struct Options {
 auto opts = std::make_shared<Options>();
 
 int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::model_option(o.model);
+  const ModelKind kind = stiffscope::app::full_model_option(o.model);
   std::vector<int> set;
   std::string item;
   std::istringstream in(o.effects);

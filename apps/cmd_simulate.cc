@@ -18,7 +18,7 @@ struct Options {
 auto opts = std::make_shared<Options>();
 
 int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::model_option(o.model);
+  const ModelKind kind = stiffscope::app::full_model_option(o.model);
   const DeviceModel m = stiffscope::app::device_option(o.device);
   const Effects e = o.effects.empty() ? Effects{} : load_effects(o.effects);
   const Plan p = load_plan(o.plan, m);

@@ -171,3 +171,15 @@ TEST_F(DiagnoseCli, CorrectedDeviceFilePredictsTheTwinsTruth) {
   EXPECT_LT(std::sqrt(s2a / k), 0.02);
   EXPECT_GT(std::sqrt(s2n / k), 0.2);
 }
+
+TEST_F(DiagnoseCli, ReducedThesisModelIsRefusedWhereJointEffectsArePerLeg) {
+  const std::string csv = std::string(STIFFSCOPE_SHARED_DIR) + "/data/thesis/measured_extremes.csv";
+  for (const std::string cmd : {"diagnose --thesis-extremes " + csv, "simulate --plan " + std::string(STIFFSCOPE_SOURCE_DIR) +
+                                                                         "/config/plans/thesis.yaml --json " + p("never.json")}) {
+    const CliRun r = run(cmd + " --model vjm-thesis");
+    EXPECT_EQ(r.code, 2) << cmd;
+    EXPECT_NE(r.err.find("--model"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("vjm or sma"), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(p("never.json")));
+}
