@@ -59,6 +59,10 @@ joint_sets:
     j5: {rx: 99.25, ry: 99.25}
     j6: {rx: 99.25, ry: 99.25}
 
+# Link masses are not separate entries: every segment weighs density * A * L of Table 3.7 (2700 kg/m^3), lumped
+# half at each end node (sma_gravity_wrench, build_sma_structure). Per leg: Wb1 116.6 g, Wb2 61.6 g, l11 = l12
+# 19.7 g, l21 = l22 40.2 g, link 3 23.8 g, link 4 77.0 g (398.8 g, of which the grounded brackets carry half to the
+# ground). Joint hardware (bearings, pins, screws) is not in this file: the twin's `preload_mass_scale` stands for it.
 # chosen: 0.15 kg mobile platform with handle (the thesis's GE is not given); used by the gravity load case.
 platform_mass: 0.15
 gravity: [0, 0, -9.81]       # u3 is vertical: the hung weight pulls along -u3 (section 5.1)

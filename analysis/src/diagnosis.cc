@@ -42,6 +42,9 @@ std::vector<Candidate> make_library() {
   l.push_back({"load_tilt", "load_misalignment", "pulley / load line", {"rx (mrad)", "ry (mrad)", "rz (mrad)"}, {1e-3, 1e-3, 1e-3}, false, false});
   l.push_back({"clearance", "clearance", "gap at W_r (base axes)", {"c1 (0.01 mm)", "c2 (0.01 mm)", "c3 (0.01 mm)"}, {1e-5, 1e-5, 1e-5}, true, false});
   l.push_back({"encoder", "encoder_error", "crank encoders", {"leg 1 (mrad)", "leg 2 (mrad)", "leg 3 (mrad)"}, {1e-3, 1e-3, 1e-3}, false, true});
+  for (int leg = 0; leg < 3; ++leg)
+    l.push_back({"backlash_j1_leg" + std::to_string(leg + 1), "joint_backlash",
+                 std::string(kLegName[leg]) + " j1 rz (braked actuator dead zone)", {"half-gap (mrad)"}, {1e-3}, true, false});
   l.push_back({"drift", "drift", "camera (capture order)", {"x (0.1 um/capture)", "y (0.1 um/capture)", "z (0.1 um/capture)"},
                {1e-7, 1e-7, 1e-7}, false, false});
   return l;
@@ -87,19 +90,43 @@ struct Engine {
       model = model || c.touches_stiffness;
     }
     std::vector<Mat3> cn(nodes.size());
+    const bool nonlinear = !e.joint_gaps.empty() || e.gravity_preload;
+    std::vector<NodeResponse> nr(nonlinear ? nodes.size() : 0);
     if (model) {
       const DeviceModel dm = apply_modulus(*ctx.device, e.modulus_scale);
       for (size_t i = 0; i < nodes.size(); ++i) cn[i] = device_compliance(ctx.kind, dm, ctx.joints, e, nodes[i]);
+      if (nonlinear && ctx.kind != ModelKind::VjmThesis)
+        for (size_t i = 0; i < nodes.size(); ++i) nr[i] = node_response(ctx.kind, dm, ctx.joints, e, nodes[i]);
     } else {
       for (size_t i = 0; i < nodes.size(); ++i) cn[i] = c_nominal[i] * e.compliance_scale;
     }
+    if (nonlinear && (!model || ctx.kind == ModelKind::VjmThesis))
+      for (const JointGap& g : e.joint_gaps) {
+        const auto& resp = nominal_gap(g);
+        for (size_t i = 0; i < nodes.size(); ++i) nr[i].gaps.push_back(resp[i]);
+      }
     std::vector<Vec3> out;
     out.reserve(ctx.campaign->measurements.size());
     for (size_t i = 0; i < ctx.campaign->measurements.size(); ++i) {
       const Measurement& x = ctx.campaign->measurements[i];
-      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, x.load_n, x.capture_index));
+      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, x.load_n, x.capture_index,
+                                                      nonlinear ? &nr[node_of[i]] : nullptr));
     }
     return out;
+  }
+  // The nominal model's response of one joint gap at every node (it does not depend on the gap's size), computed
+  // on first use. vjm-thesis has no per-leg joints: the gap has no effect there (the audit calls it insensitive).
+  mutable std::map<std::array<int, 3>, std::vector<JointGapResponse>> gap_cache;
+  const std::vector<JointGapResponse>& nominal_gap(const JointGap& g) const {
+    auto& v = gap_cache[{g.joint, g.dof, g.leg}];
+    if (v.empty()) {
+      Effects one;
+      one.joint_gaps = {g};
+      for (const Vec3& n : nodes)
+        v.push_back(ctx.kind == ModelKind::VjmThesis ? JointGapResponse{}
+                                                     : node_response(ctx.kind, *ctx.device, ctx.joints, one, n).gaps[0]);
+    }
+    return v;
   }
   Vec3 wres(size_t i, const Vec3& pred) const { return whiten[i] * (ctx.campaign->measurements[i].displacement_m - pred); }
 };
@@ -223,6 +250,8 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
 
 std::string advice_for(const Candidate& a, const Candidate& b) {
   auto is = [&](const std::string& e) { return a.effect == e || b.effect == e; };
+  if (is("joint_backlash"))
+    return "add nodes at several u_i levels (a backlash step follows cos theta_i1 over the workspace) and both load signs";
   if (is("clearance")) return "add both load signs and a second load level at every node (the gap is a force-independent step)";
   if ((is("camera_scale") || is("compliance_scale") || is("link_modulus") || is("joint_stiffness")) &&
       (a.effect == "camera_scale" || b.effect == "camera_scale"))
@@ -313,6 +342,8 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
     e.clearance_m += Vec3(p[0], p[1], p[2]) * 1e-5;
   } else if (c.effect == "encoder_error") {
     e.encoder_rad += Vec3(p[0], p[1], p[2]) * 1e-3;
+  } else if (c.effect == "joint_backlash") {
+    e.joint_gaps.push_back({0, 5, c.name.back() - '1', p[0] * 1e-3});
   } else if (c.effect == "drift") {
     e.drift_m_per_capture += Vec3(p[0], p[1], p[2]) * 1e-7;
   }

@@ -435,9 +435,13 @@ Mat6 wrist_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pos
 }
 
 Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
+  return sma_gravity_wrench(m, pose, std::array<JointSet, 3>{joints, joints, joints});
+}
+
+Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const std::array<JointSet, 3>& joints) {
   Vec6 f = Vec6::Zero();
   for (int i = 0; i < 3; ++i) {
-    const Condensed c = sma_leg(m, pose.legs[i], joints, true);
+    const Condensed c = sma_leg(m, pose.legs[i], joints[i], true);
     f += twist_transport(pose.legs[i].tip() - pose.wrist).transpose() * c.f;
   }
   f.head<3>() += m.platform_mass_kg * m.gravity_m_s2;

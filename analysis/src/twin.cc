@@ -3,6 +3,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -38,6 +39,24 @@ double scalar(const YAML::Node& n, const std::string& path, const std::string& f
   }
 }
 
+const char* kDofName[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+
+// The `joint`, `dof` and `leg` fields of one list entry of `field` (joint_stiffness, joint_gaps).
+void joint_dof_leg(const YAML::Node& js, const std::string& path, const std::string& field, int& joint, int& dof,
+                   int& leg) {
+  const std::string j = js["joint"] ? js["joint"].as<std::string>() : "";
+  if (j.size() != 2 || j[0] != 'j' || j[1] < '1' || j[1] > '7')
+    throw std::runtime_error(path + ": field '" + field + ".joint' must be j1..j7");
+  joint = j[1] - '1';
+  const std::string d = js["dof"] ? js["dof"].as<std::string>() : "";
+  dof = -1;
+  for (int q = 0; q < 6; ++q)
+    if (d == kDofName[q]) dof = q;
+  if (dof < 0) throw std::runtime_error(path + ": field '" + field + ".dof' must be one of tx ty tz rx ry rz");
+  leg = js["leg"] ? js["leg"].as<int>() - 1 : -1;
+  if (leg < -1 || leg > 2) throw std::runtime_error(path + ": field '" + field + ".leg' must be 1, 2 or 3");
+}
+
 }  // namespace
 
 Effects load_effects(const std::string& path) {
@@ -50,7 +69,6 @@ Effects load_effects(const std::string& path) {
   Effects e;
   if (!r || r.IsNull()) return e;
   if (!r.IsMap()) throw std::runtime_error(path + ": must be a map of effects");
-  static const char* kDof[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
   for (const auto& kv : r) {
     const std::string k = kv.first.as<std::string>();
     const YAML::Node& v = kv.second;
@@ -58,17 +76,7 @@ Effects load_effects(const std::string& path) {
       if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_stiffness' must be a list");
       for (const auto& js : v) {
         JointScale s;
-        const std::string j = js["joint"] ? js["joint"].as<std::string>() : "";
-        if (j.size() != 2 || j[0] != 'j' || j[1] < '1' || j[1] > '7')
-          throw std::runtime_error(path + ": field 'joint_stiffness.joint' must be j1..j7");
-        s.joint = j[1] - '1';
-        const std::string d = js["dof"] ? js["dof"].as<std::string>() : "";
-        s.dof = -1;
-        for (int q = 0; q < 6; ++q)
-          if (d == kDof[q]) s.dof = q;
-        if (s.dof < 0) throw std::runtime_error(path + ": field 'joint_stiffness.dof' must be one of tx ty tz rx ry rz");
-        s.leg = js["leg"] ? js["leg"].as<int>() - 1 : -1;
-        if (s.leg < -1 || s.leg > 2) throw std::runtime_error(path + ": field 'joint_stiffness.leg' must be 1, 2 or 3");
+        joint_dof_leg(js, path, k, s.joint, s.dof, s.leg);
         s.scale = scalar(js["scale"], path, "joint_stiffness.scale");
         if (!(s.scale > 0)) throw std::runtime_error(path + ": field 'joint_stiffness.scale' must be positive");
         e.joint_scales.push_back(s);
@@ -106,6 +114,30 @@ Effects load_effects(const std::string& path) {
       e.noise_sigma_m = scalar(v, path, k) * 1e-3;
       if (!(e.noise_sigma_m > 0 && e.noise_sigma_m < 1e-3))
         throw std::runtime_error(path + ": field 'noise_sigma_mm' must be positive and below 1 mm");
+    // ---- non-linear effects: joint dead zones, gravity preload ----
+    } else if (k == "joint_gaps") {
+      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_gaps' must be a list");
+      for (const auto& js : v) {
+        JointGap g;
+        joint_dof_leg(js, path, k, g.joint, g.dof, g.leg);
+        if (g.leg < 0) throw std::runtime_error(path + ": field 'joint_gaps.leg' must be given (1, 2 or 3)");
+        const bool rot = g.dof >= 3;
+        const std::string unit = rot ? "half_gap_mrad" : "half_gap_mm";
+        if (!js[unit]) throw std::runtime_error(path + ": field 'joint_gaps." + unit + "' must be given for dof " + kDofName[g.dof]);
+        g.half_gap = scalar(js[unit], path, "joint_gaps." + unit) * 1e-3;
+        if (g.half_gap < 0) throw std::runtime_error(path + ": field 'joint_gaps." + unit + "' must not be negative");
+        e.joint_gaps.push_back(g);
+      }
+    } else if (k == "gravity_preload") {
+      try {
+        e.gravity_preload = v.as<bool>();
+      } catch (const YAML::Exception&) {
+        throw std::runtime_error(path + ": field 'gravity_preload' must be true or false");
+      }
+    } else if (k == "preload_mass_scale") {
+      e.preload_mass_scale = scalar(v, path, k);
+      if (!(e.preload_mass_scale >= 0 && e.preload_mass_scale <= 10))
+        throw std::runtime_error(path + ": field 'preload_mass_scale' must be within 0-10");
     } else {
       throw std::runtime_error(path + ": field '" + k + "' is not a known effect (see analysis/EFFECTS.md)");
     }
@@ -172,20 +204,117 @@ Mat3 device_compliance(ModelKind kind, const DeviceModel& m, const JointSet& joi
   return e.compliance_scale * 0.5 * (c.topLeftCorner<3, 3>() + c.topLeftCorner<3, 3>().transpose());
 }
 
-Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture) {
+// ---- non-linear effects: joint dead zones and gravity preload (EFFECTS.md) ----
+namespace {
+
+// The SMA wrist compliance with one joint set per leg and, with a gravity model, the weight's wrist wrench and
+// the wrist twist it causes.
+struct LinearState {
+  Mat6 c;
+  Vec6 gravity_wrench = Vec6::Zero(), gravity_twist = Vec6::Zero();
+};
+LinearState linear_state(const DeviceModel& m, const DeviceModel* gravity, const DevicePose& pose,
+                         const std::array<JointSet, 3>& js) {
+  Eigen::LDLT<Mat6> ldlt(wrist_stiffness_per_leg(ModelKind::Sma, m, pose, js));
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
+    throw std::runtime_error("the stiffness matrix is not positive definite at this node");
+  LinearState s;
+  s.c = ldlt.solve(Mat6::Identity());
+  if (gravity) {
+    s.gravity_wrench = sma_gravity_wrench(*gravity, pose, js);
+    s.gravity_twist = s.c * s.gravity_wrench;
+  }
+  return s;
+}
+
+// sat_c(phi) at the solution phi of phi - beta sat_c(phi) = a (c < 0, met only by numeric differences, continues
+// the crossed branch linearly).
+double gap_saturation(double a, double beta, double c) {
+  if (a == 0) return 0;
+  if (std::abs(a) >= (1 - beta) * c) return a > 0 ? c : -c;
+  return a / (1 - beta);
+}
+
+}  // namespace
+
+NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                           const Vec3& believed_node) {
+  NodeResponse r;
+  if (e.joint_gaps.empty() && !e.gravity_preload) return r;
+  if (kind == ModelKind::VjmThesis)
+    throw std::runtime_error("joint gaps and the gravity preload need the vjm or sma model (vjm-thesis has neither per-leg joints nor link weights)");
+  const DevicePose pose = inverse_kinematics(m, true_node(m, believed_node, e));
+  const std::array<JointSet, 3> js{scaled_joints(joints, e, 0), scaled_joints(joints, e, 1), scaled_joints(joints, e, 2)};
+  DeviceModel mg = m;
+  mg.gravity_m_s2 *= e.preload_mass_scale;
+  const DeviceModel* g = e.gravity_preload ? &mg : nullptr;
+  const LinearState s0 = linear_state(m, g, pose, js);
+  r.gravity_force_n = s0.gravity_wrench.head<3>();
+  for (const JointGap& gap : e.joint_gaps) {
+    const double k0 = js[gap.leg][gap.joint][gap.dof];
+    if (!(std::isfinite(k0) && k0 > 0))
+      throw std::runtime_error("joint gap at leg " + std::to_string(gap.leg + 1) + " j" + std::to_string(gap.joint + 1) +
+                               " " + kDofName[gap.dof] +
+                               ": the joint set gives that direction no finite spring (it is rigid or free), so the dead zone has no contact stiffness");
+    // Sherman-Morrison on the joint's spring k: C(k) = C0 - (k - k0) g0 u u^T g0 / (1 + (k - k0) g0), so
+    // C0 - C(inf) = g0 u u^T and C0 - C(2 k0) = beta / (1 + beta) (C0 - C(inf)); gravity likewise gives u a_g.
+    auto with = [&](double k) {
+      std::array<JointSet, 3> j = js;
+      j[gap.leg][gap.joint][gap.dof] = k;
+      return j;
+    };
+    const LinearState si = linear_state(m, g, pose, with(kRigid));
+    const Mat6 mm = s0.c - si.c, nn = s0.c - linear_state(m, nullptr, pose, with(2 * k0)).c;
+    int q = 0;
+    for (int i = 1; i < 6; ++i)
+      if (mm(i, i) / s0.c(i, i) > mm(q, q) / s0.c(q, q)) q = i;
+    JointGapResponse x;
+    x.k0 = k0;
+    if (mm(q, q) > 1e-12 * s0.c(q, q)) {  // else the joint does not move the wrist: no effect
+      const double rho = nn(q, q) / mm(q, q);
+      x.beta = std::clamp(rho / (1 - rho), 0.0, 1.0);
+      x.twist_per_rad = mm.col(q) / std::sqrt(x.beta / k0 * mm(q, q));
+      if (g) x.preload_rad = (s0.gravity_twist - si.gravity_twist)[q] / x.twist_per_rad[q];
+    }
+    r.gaps.push_back(x);
+  }
+  return r;
+}
+
+double joint_gap_rotation(double a, double beta, double c) { return a + beta * gap_saturation(a, beta, c); }
+
+Vec3 joint_gap_displacement(const JointGapResponse& r, double c, const Vec3& f) {
+  if (r.beta == 0) return Vec3::Zero();
+  // A joint torque below 1e-7 of what the load would give along u is no torque at all (the joint stays where it
+  // is): the Sherman-Morrison extraction of u carries ~1e-10 relative noise off its axis.
+  const double tol = 1e-7 * r.beta / r.k0 * r.twist_per_rad.head<3>().norm() * std::max(f.norm(), 1.0);
+  auto sat = [&](double a) { return std::abs(a) <= tol ? 0.0 : gap_saturation(a, r.beta, c); };
+  return r.beta * r.twist_per_rad.head<3>() * (sat(r.preload_rad + r.load_rad(f)) - sat(r.preload_rad));
+}
+
+Vec3 twin_displacement_from_compliance(const Mat3& c_device, const Effects& e, const Vec3& load_n, int capture,
+                                       const NodeResponse* nl) {
   const Vec3 f = rotvec(e.load_tilt_rad) * load_n;
   Vec3 d = c_device * f + e.base_compliance_m_per_n.cwiseProduct(f);
-  // Clearance: a gap element per base axis in series at W_r, carrying the same force. Its law
+  if ((!e.joint_gaps.empty() || e.gravity_preload) && (!nl || nl->gaps.size() != e.joint_gaps.size()))
+    throw std::logic_error("twin_displacement_from_compliance: joint gaps or gravity preload need the node's response");
+  // Clearance: a gap element per base axis in series at W_r, carrying the same force (plus, with the gravity
+  // preload, the wrist-equivalent weight; the displacement is measured from the preloaded state). Its law
   // u = c tanh(F / F0) + F / k_c is monotone and inverted exactly (no linearisation about the load).
+  const Vec3 fg = e.gravity_preload ? nl->gravity_force_n : Vec3::Zero();
+  auto gap = [&](int a, double force) {
+    return e.clearance_m[a] * std::tanh(force / e.clearance_breakaway_n) + force / e.clearance_contact_n_per_m;
+  };
   for (int a = 0; a < 3; ++a)
-    if (e.clearance_m[a] != 0)
-      d[a] += e.clearance_m[a] * std::tanh(f[a] / e.clearance_breakaway_n) + f[a] / e.clearance_contact_n_per_m;
+    if (e.clearance_m[a] != 0) d[a] += gap(a, fg[a] + f[a]) - gap(a, fg[a]);
+  for (size_t i = 0; i < e.joint_gaps.size(); ++i) d += joint_gap_displacement(nl->gaps[i], e.joint_gaps[i].half_gap, f);
   return e.camera_scale * (rotvec(e.camera_rotation_rad) * d) + e.drift_m_per_capture * capture;
 }
 
 Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
                        const Vec3& believed_node, const Vec3& load_n, int capture) {
-  return twin_displacement_from_compliance(device_compliance(kind, m, joints, e, believed_node), e, load_n, capture);
+  const NodeResponse nl = node_response(kind, m, joints, e, believed_node);
+  return twin_displacement_from_compliance(device_compliance(kind, m, joints, e, believed_node), e, load_n, capture, &nl);
 }
 
 Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e, const Plan& plan,
@@ -197,14 +326,19 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
   c.source = "simulated";
   c.device = m0.source;
   c.directions = plan.directions;
-  std::vector<std::pair<Vec3, Mat3>> cache;
+  struct Cached {
+    Vec3 node;
+    Mat3 c;
+    NodeResponse nl;
+  };
+  std::vector<Cached> cache;
   for (const PlannedMeasurement& p : plan.items) {
-    const Mat3* cd = nullptr;
-    for (const auto& [n, cc] : cache)
-      if ((n - p.node_m).norm() < 1e-9) cd = &cc;
+    const Cached* cd = nullptr;
+    for (const Cached& cc : cache)
+      if ((cc.node - p.node_m).norm() < 1e-9) cd = &cc;
     if (!cd) {
-      cache.emplace_back(p.node_m, device_compliance(kind, m, joints, e, p.node_m));
-      cd = &cache.back().second;
+      cache.push_back({p.node_m, device_compliance(kind, m, joints, e, p.node_m), node_response(kind, m, joints, e, p.node_m)});
+      cd = &cache.back();
     }
     Measurement x;
     x.node_m = p.node_m;
@@ -213,7 +347,7 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
     x.direction = p.direction;
     x.repetition = p.repetition;
     x.capture_index = p.capture_index;
-    x.displacement_m = twin_displacement_from_compliance(*cd, e, x.load_n, p.capture_index);
+    x.displacement_m = twin_displacement_from_compliance(cd->c, e, x.load_n, p.capture_index, &cd->nl);
     for (int a = 0; a < 3; ++a) x.displacement_m[a] += e.noise_sigma_m * n01(rng);
     x.covariance_m2 = Mat3::Identity() * e.noise_sigma_m * e.noise_sigma_m;
     c.measurements.push_back(x);

@@ -49,6 +49,8 @@ std::array<Mat6, 3> leg_stiffness(ModelKind kind, const DeviceModel& m, const De
 // Gravity: the wrench at W_r equivalent to the links' and platform's weight (SMA condensation of the nodal
 // loads, eq 2.25 F_E). With it the gravity displacement is K^-1 * gravity_wrench.
 Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const JointSet& joints);
+// The same with one joint set per leg.
+Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const std::array<JointSet, 3>& joints);
 
 // Compliant displacement for a wrench at W_r; throws if K is not positive definite.
 Vec6 compliant_displacement(const Mat6& k, const Vec6& wrench);
