@@ -90,21 +90,20 @@ struct Engine {
       model = model || c.touches_stiffness;
     }
     std::vector<Mat3> cn(nodes.size());
-    const bool nonlinear = !e.joint_gaps.empty() || e.gravity_preload;
-    std::vector<NodeResponse> nr(nonlinear ? nodes.size() : 0);
     if (model) {
       const DeviceModel dm = apply_modulus(*ctx.device, e.modulus_scale);
       for (size_t i = 0; i < nodes.size(); ++i) cn[i] = device_compliance(ctx.kind, dm, ctx.joints, e, nodes[i]);
-      if (nonlinear && ctx.kind != ModelKind::VjmThesis)
-        for (size_t i = 0; i < nodes.size(); ++i) nr[i] = node_response(ctx.kind, dm, ctx.joints, e, nodes[i]);
     } else {
       for (size_t i = 0; i < nodes.size(); ++i) cn[i] = c_nominal[i] * e.compliance_scale;
     }
-    if (nonlinear && (!model || ctx.kind == ModelKind::VjmThesis))
-      for (const JointGap& g : e.joint_gaps) {
-        const auto& resp = nominal_gap(g);
-        for (size_t i = 0; i < nodes.size(); ++i) nr[i].gaps.push_back(resp[i]);
-      }
+    // Joint gaps use the nominal model's response even beside stiffness candidates: exact for the braked-actuator
+    // gaps of the library (beta = 1, their step is kinematic), except for the pose change of an encoder offset.
+    const bool nonlinear = !e.joint_gaps.empty() || e.gravity_preload;
+    std::vector<NodeResponse> nr(nonlinear ? nodes.size() : 0);
+    for (const JointGap& g : e.joint_gaps) {
+      const auto& resp = nominal_gap(g);
+      for (size_t i = 0; i < nodes.size(); ++i) nr[i].gaps.push_back(resp[i]);
+    }
     std::vector<Vec3> out;
     out.reserve(ctx.campaign->measurements.size());
     for (size_t i = 0; i < ctx.campaign->measurements.size(); ++i) {

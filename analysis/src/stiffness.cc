@@ -393,6 +393,11 @@ std::array<Mat6, 3> leg_stiffness(ModelKind kind, const DeviceModel& m, const De
   return k;
 }
 
+Mat6 leg_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pose, const JointSet& joints, int leg) {
+  if (kind == ModelKind::Sma) return sma_leg(m, pose.legs[leg], joints, false).k;
+  return vjm_leg(m, link_compliances(m), pose.legs[leg], joints);
+}
+
 Mat6 vjm_stiffness(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
   return platform_sum(pose, leg_stiffness(ModelKind::Vjm, m, pose, joints));
 }

@@ -155,20 +155,27 @@ JointSet scaled_joints(const JointSet& base, const Effects& e, int leg) {
   return j;
 }
 
-Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
-                             const std::array<JointSet, 3>& joints) {
-  std::array<Mat6, 3> kl;
-  if (joints[0] == joints[1] && joints[1] == joints[2]) {
-    kl = leg_stiffness(kind, m, pose, joints[0]);
-  } else {
-    for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(kind, m, pose, joints[i])[i];
-  }
+namespace {
+// The legs' stiffness at T_i assembled at W_r (the same transport as wrist_stiffness).
+Mat6 assemble_legs(const DevicePose& pose, const std::array<Mat6, 3>& kl) {
   Mat6 k = Mat6::Zero();
   for (int i = 0; i < 3; ++i) {
     const Mat6 t = twist_transport(pose.legs[i].tip() - pose.wrist);
     k += t.transpose() * kl[i] * t;
   }
   return 0.5 * (k + k.transpose());
+}
+}  // namespace
+
+Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
+                             const std::array<JointSet, 3>& joints) {
+  std::array<Mat6, 3> kl;
+  if (joints[0] == joints[1] && joints[1] == joints[2]) {
+    kl = leg_stiffness(kind, m, pose, joints[0]);
+  } else {
+    for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(kind, m, pose, joints[i], i);
+  }
+  return assemble_legs(pose, kl);
 }
 
 DeviceModel apply_modulus(const DeviceModel& m, double scale) {
@@ -213,9 +220,9 @@ struct LinearState {
   Mat6 c;
   Vec6 gravity_wrench = Vec6::Zero(), gravity_twist = Vec6::Zero();
 };
-LinearState linear_state(const DeviceModel& m, const DeviceModel* gravity, const DevicePose& pose,
-                         const std::array<JointSet, 3>& js) {
-  Eigen::LDLT<Mat6> ldlt(wrist_stiffness_per_leg(ModelKind::Sma, m, pose, js));
+LinearState linear_state(const DeviceModel* gravity, const DevicePose& pose, const std::array<JointSet, 3>& js,
+                         const std::array<Mat6, 3>& kl) {
+  Eigen::LDLT<Mat6> ldlt(assemble_legs(pose, kl));
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
     throw std::runtime_error("the stiffness matrix is not positive definite at this node");
   LinearState s;
@@ -248,7 +255,9 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
   DeviceModel mg = m;
   mg.gravity_m_s2 *= e.preload_mass_scale;
   const DeviceModel* g = e.gravity_preload ? &mg : nullptr;
-  const LinearState s0 = linear_state(m, g, pose, js);
+  std::array<Mat6, 3> kl;
+  for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(ModelKind::Sma, m, pose, js[i], i);
+  const LinearState s0 = linear_state(g, pose, js, kl);
   r.gravity_force_n = s0.gravity_wrench.head<3>();
   for (const JointGap& gap : e.joint_gaps) {
     const double k0 = js[gap.leg][gap.joint][gap.dof];
@@ -258,13 +267,15 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
                                ": the joint set gives that direction no finite spring (it is rigid or free), so the dead zone has no contact stiffness");
     // Sherman-Morrison on the joint's spring k: C(k) = C0 - (k - k0) g0 u u^T g0 / (1 + (k - k0) g0), so
     // C0 - C(inf) = g0 u u^T and C0 - C(2 k0) = beta / (1 + beta) (C0 - C(inf)); gravity likewise gives u a_g.
-    auto with = [&](double k) {
+    auto with = [&](double k, const DeviceModel* grav) {
       std::array<JointSet, 3> j = js;
       j[gap.leg][gap.joint][gap.dof] = k;
-      return j;
+      std::array<Mat6, 3> kk = kl;
+      kk[gap.leg] = leg_stiffness(ModelKind::Sma, m, pose, j[gap.leg], gap.leg);
+      return linear_state(grav, pose, j, kk);
     };
-    const LinearState si = linear_state(m, g, pose, with(kRigid));
-    const Mat6 mm = s0.c - si.c, nn = s0.c - linear_state(m, nullptr, pose, with(2 * k0)).c;
+    const LinearState si = with(kRigid, g);
+    const Mat6 mm = s0.c - si.c, nn = s0.c - with(2 * k0, nullptr).c;
     int q = 0;
     for (int i = 1; i < 6; ++i)
       if (mm(i, i) / s0.c(i, i) > mm(q, q) / s0.c(q, q)) q = i;

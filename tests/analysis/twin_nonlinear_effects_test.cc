@@ -39,6 +39,23 @@ Effects with_gap(int joint, int dof, int leg, double c) {
   e.joint_gaps.push_back({joint, dof, leg, c});
   return e;
 }
+// One joint of the literal structure: its two global nodes and the direction of one DoF (a 6-vector).
+struct LiteralJoint {
+  int a = -1, b = -1;
+  Vec6 axis;
+  double rotation(const Eigen::VectorXd& x) const { return axis.dot(x.segment<6>(6 * b) - x.segment<6>(6 * a)); }
+};
+LiteralJoint literal_joint(const DeviceStructure& ds, int leg, int joint, int dof) {
+  const auto& topo = leg_topology();
+  int a = -1, b = -1;
+  for (const auto* steps : {&topo.branch_a, &topo.branch_b, &topo.chain})
+    for (const LegStep& s : *steps)
+      if (s.kind == LegStep::kJoint && s.index == joint) a = s.a, b = s.b;
+  LiteralJoint lj;
+  for (const auto& j : ds.structure.joints)  // build_sma_structure adds 18 nodes per leg, in order
+    if (j.a == 18 * leg + a && j.b == 18 * leg + b) lj = {j.a, j.b, block_rotation(j.frame).col(dof)};
+  return lj;
+}
 }  // namespace
 
 // (a) The converged state, put back into the literal structure (3 x 17 nodes + platform, KKT solve) as the joint's
@@ -56,7 +73,6 @@ TEST(JointGap, ConvergedStateSatisfiesTheLawInTheLiteralStructure) {
       {4, 3, 1, 2e-3, Vec3(1.0, -6.867, 2.0), true},   // W_p tilt of leg 2 (other joints also hold it)
       {5, 4, 2, 20e-3, Vec3(0.0, 0.5, -0.3), false},   // elbow tilt of leg 3, a small load: stays in the gap
   };
-  const auto& topo = leg_topology();
   for (const Case& cs : cases) {
     const Effects e = with_gap(cs.joint, cs.dof, cs.leg, cs.c);
     const JointGapResponse r = node_response(ModelKind::Sma, dev(), thesis(), e, kNode).gaps.at(0);
@@ -65,22 +81,13 @@ TEST(JointGap, ConvergedStateSatisfiesTheLawInTheLiteralStructure) {
     EXPECT_EQ(std::abs(phi) > cs.c, cs.crosses) << cs.joint;
     const double pair = k0 * phi - law(phi, k0, cs.c);  // what the structure must carry besides the law
 
-    const DevicePose pose = inverse_kinematics(dev(), kNode);
-    const DeviceStructure ds = build_sma_structure(dev(), pose, thesis());
-    int a = -1, b = -1;
-    for (const auto* steps : {&topo.branch_a, &topo.branch_b, &topo.chain})
-      for (const LegStep& s : *steps)
-        if (s.kind == LegStep::kJoint && s.index == cs.joint) a = s.a, b = s.b;
-    const int ga = 18 * cs.leg + a, gb = 18 * cs.leg + b;  // build_sma_structure adds 18 nodes per leg, in order
-    const Structure::Joint* jt = nullptr;
-    for (const auto& j : ds.structure.joints)
-      if (j.a == ga && j.b == gb) jt = &j;
-    ASSERT_NE(jt, nullptr);
-    const Vec6 axis = block_rotation(jt->frame).col(cs.dof);
+    const DeviceStructure ds = build_sma_structure(dev(), inverse_kinematics(dev(), kNode), thesis());
+    const LiteralJoint lj = literal_joint(ds, cs.leg, cs.joint, cs.dof);
+    ASSERT_GE(lj.a, 0);
     Vec6 w = Vec6::Zero();
     w.head<3>() = cs.f;
-    const Eigen::VectorXd x = solve_static(ds.structure, {{ds.wrist_node, w}, {gb, pair * axis}, {ga, -pair * axis}});
-    const double phi_s = axis.dot(x.segment<6>(6 * gb) - x.segment<6>(6 * ga));
+    const Eigen::VectorXd x = solve_static(ds.structure, {{ds.wrist_node, w}, {lj.b, pair * lj.axis}, {lj.a, -pair * lj.axis}});
+    const double phi_s = lj.rotation(x);
     EXPECT_NEAR(phi_s, phi, 1e-8 * std::abs(phi)) << cs.joint;
     // law residual: the torque the joint carries (spring minus pair) against tau(phi), relative to k0 c
     EXPECT_LT(std::abs(k0 * phi_s - pair - law(phi_s, k0, cs.c)), 1e-9 * k0 * cs.c) << cs.joint;
@@ -88,6 +95,35 @@ TEST(JointGap, ConvergedStateSatisfiesTheLawInTheLiteralStructure) {
     EXPECT_LT((d - d_s).norm(), 1e-8 * d_s.norm()) << cs.joint << ": " << d.transpose() << " vs " << d_s.transpose();
     EXPECT_GT((d - linear(cs.f)).norm(), 1e-7) << "the gap changes the displacement measurably";
   }
+}
+
+// Gaps in two braked actuators at once: each pair torque moves the mechanism rigidly and loads no other joint, so
+// solving them one at a time is exact. The literal structure with both pair torques satisfies both laws.
+TEST(JointGap, TwoBrakedActuatorGapsAreIndependentInTheLiteralStructure) {
+  Effects e = with_gap(0, 5, 0, 0.7e-3);
+  e.joint_gaps.push_back({0, 5, 2, 1.2e-3});
+  const Vec3 f(-4.0, 1.5, 5.0);
+  const NodeResponse nr = node_response(ModelKind::Sma, dev(), thesis(), e, kNode);
+  const DeviceStructure ds = build_sma_structure(dev(), inverse_kinematics(dev(), kNode), thesis());
+  Vec6 w = Vec6::Zero();
+  w.head<3>() = f;
+  NodalWrenches loads{{ds.wrist_node, w}};
+  std::vector<LiteralJoint> lj;
+  std::vector<double> phi;
+  const double k0 = thesis()[0][5];
+  for (size_t g = 0; g < 2; ++g) {
+    const JointGap& gap = e.joint_gaps[g];
+    const JointGapResponse& r = nr.gaps[g];
+    phi.push_back(joint_gap_rotation(r.load_rad(f), r.beta, gap.half_gap));
+    lj.push_back(literal_joint(ds, gap.leg, 0, 5));
+    const double pair = k0 * phi.back() - law(phi.back(), k0, gap.half_gap);
+    loads.push_back({lj.back().b, pair * lj.back().axis});
+    loads.push_back({lj.back().a, -pair * lj.back().axis});
+  }
+  const Eigen::VectorXd x = solve_static(ds.structure, loads);
+  for (size_t g = 0; g < 2; ++g) EXPECT_NEAR(lj[g].rotation(x), phi[g], 1e-8 * std::abs(phi[g])) << g;
+  const Vec3 d_s = x.segment<3>(6 * ds.wrist_node);
+  EXPECT_LT((twin(e, f) - d_s).norm(), 1e-8 * d_s.norm());
 }
 
 // (b) Closed form: backlash c in leg i's braked actuator is the crank turning by c once the torque reverses the

@@ -45,6 +45,8 @@ Mat6 vjm_thesis_stiffness(const DeviceModel& m, const DevicePose& pose, const Jo
 // The stiffness of each leg at its platform joint T_i (before the platform sum), SMA or VJM.
 std::array<Mat6, 3> leg_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
                                   const JointSet& joints);
+// The same for one leg (0..2) only.
+Mat6 leg_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pose, const JointSet& joints, int leg);
 
 // Gravity: the wrench at W_r equivalent to the links' and platform's weight (SMA condensation of the nodal
 // loads, eq 2.25 F_E). With it the gravity displacement is K^-1 * gravity_wrench.
