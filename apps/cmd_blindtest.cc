@@ -71,6 +71,8 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
     while (static_cast<int>(tr.set.size()) < n) {
       const int c = drawable[static_cast<size_t>(u01(rng) * drawable.size()) % drawable.size()];
       if (std::find(tr.set.begin(), tr.set.end(), c) != tr.set.end()) continue;
+      // nothing to draw for a candidate this plan cannot see (gravity_backlash_j1_leg3 under -u3 loads only)
+      if (!audit_identifiability(ctx0, {c}).insensitive.empty()) continue;
       // no two effects that this plan cannot separate
       bool clash = false;
       for (int x : tr.set) {

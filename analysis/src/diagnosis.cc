@@ -45,6 +45,10 @@ std::vector<Candidate> make_library() {
   for (int leg = 0; leg < 3; ++leg)
     l.push_back({"backlash_j1_leg" + std::to_string(leg + 1), "joint_backlash",
                  std::string(kLegName[leg]) + " j1 rz (braked actuator dead zone)", {"half-gap (mrad)"}, {1e-3}, true, false});
+  for (int leg = 0; leg < 3; ++leg)  // the same, measured from the state under the device's weight (EFFECTS.md)
+    l.push_back({"gravity_backlash_j1_leg" + std::to_string(leg + 1), "joint_backlash_preloaded",
+                 std::string(kLegName[leg]) + " j1 rz (braked actuator dead zone, gravity-preloaded)", {"half-gap (mrad)"},
+                 {1e-3}, true, false});
   l.push_back({"drift", "drift", "camera (capture order)", {"x (0.1 um/capture)", "y (0.1 um/capture)", "z (0.1 um/capture)"},
                {1e-7, 1e-7, 1e-7}, false, false});
   return l;
@@ -115,9 +119,9 @@ struct Engine {
   }
   // The nominal model's response of one joint gap at every node (it does not depend on the gap's size), computed
   // on first use. vjm-thesis has no per-leg joints: the gap has no effect there (the audit calls it insensitive).
-  mutable std::map<std::array<int, 3>, std::vector<JointGapResponse>> gap_cache;
+  mutable std::map<std::array<int, 4>, std::vector<JointGapResponse>> gap_cache;
   const std::vector<JointGapResponse>& nominal_gap(const JointGap& g) const {
-    auto& v = gap_cache[{g.joint, g.dof, g.leg}];
+    auto& v = gap_cache[{g.joint, g.dof, g.leg, g.preloaded ? 1 : 0}];
     if (v.empty()) {
       Effects one;
       one.joint_gaps = {g};
@@ -249,7 +253,7 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
 
 std::string advice_for(const Candidate& a, const Candidate& b) {
   auto is = [&](const std::string& e) { return a.effect == e || b.effect == e; };
-  if (is("joint_backlash"))
+  if (is("joint_backlash") || is("joint_backlash_preloaded"))
     return "add nodes at several u_i levels (a backlash step follows cos theta_i1 over the workspace) and both load signs";
   if (is("clearance")) return "add both load signs and a second load level at every node (the gap is a force-independent step)";
   if ((is("camera_scale") || is("compliance_scale") || is("link_modulus") || is("joint_stiffness")) &&
@@ -341,8 +345,8 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
     e.clearance_m += Vec3(p[0], p[1], p[2]) * 1e-5;
   } else if (c.effect == "encoder_error") {
     e.encoder_rad += Vec3(p[0], p[1], p[2]) * 1e-3;
-  } else if (c.effect == "joint_backlash") {
-    e.joint_gaps.push_back({0, 5, c.name.back() - '1', p[0] * 1e-3});
+  } else if (c.effect == "joint_backlash" || c.effect == "joint_backlash_preloaded") {
+    e.joint_gaps.push_back({0, 5, c.name.back() - '1', p[0] * 1e-3, c.effect == "joint_backlash_preloaded"});
   } else if (c.effect == "drift") {
     e.drift_m_per_capture += Vec3(p[0], p[1], p[2]) * 1e-7;
   }

@@ -254,7 +254,9 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
   const std::array<JointSet, 3> js{scaled_joints(joints, e, 0), scaled_joints(joints, e, 1), scaled_joints(joints, e, 2)};
   DeviceModel mg = m;
   mg.gravity_m_s2 *= e.preload_mass_scale;
-  const DeviceModel* g = e.gravity_preload ? &mg : nullptr;
+  bool any_preloaded = e.gravity_preload;
+  for (const JointGap& gap : e.joint_gaps) any_preloaded = any_preloaded || gap.preloaded;
+  const DeviceModel* g = any_preloaded ? &mg : nullptr;
   std::array<Mat6, 3> kl;
   for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(ModelKind::Sma, m, pose, js[i], i);
   const LinearState s0 = linear_state(g, pose, js, kl);
@@ -285,7 +287,7 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
       const double rho = nn(q, q) / mm(q, q);
       x.beta = std::clamp(rho / (1 - rho), 0.0, 1.0);
       x.twist_per_rad = mm.col(q) / std::sqrt(x.beta / k0 * mm(q, q));
-      if (g) x.preload_rad = (s0.gravity_twist - si.gravity_twist)[q] / x.twist_per_rad[q];
+      if (e.gravity_preload || gap.preloaded) x.preload_rad = (s0.gravity_twist - si.gravity_twist)[q] / x.twist_per_rad[q];
     }
     r.gaps.push_back(x);
   }

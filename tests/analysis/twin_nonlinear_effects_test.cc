@@ -333,3 +333,33 @@ TEST(JointGap, FitRecoversTheBacklashHalfGap) {
   const FitResult g = fit_candidates(ctx, {find_candidate("backlash_j1_leg1")});
   EXPECT_GT(g.chi2, f.chi2 + 100);
 }
+
+// The real device always hangs under its weight: a campaign simulated with braked-actuator backlash and the
+// gravity preload is recovered by the preloaded candidates (the truth within 3 sigma) and fitted far better by them
+// than by the centred ones, which cannot produce the preloaded pattern (no step on one side, 2c on the other).
+TEST(GravityPreload, PreloadedBacklashCandidateRecoversThePreloadedTruth) {
+  Effects truth = with_gap(0, 5, 2, 0.4e-3);
+  truth.gravity_preload = true;
+  truth.noise_sigma_m = 1e-5;
+  const Campaign c = simulate(ModelKind::Vjm, dev(), thesis(), truth, plan("extended"), 5);
+  const DiagnosisContext ctx{ModelKind::Vjm, &dev(), thesis(), &c};
+  const FitResult f = fit_candidates(ctx, {find_candidate("gravity_backlash_j1_leg3")});
+  ASSERT_TRUE(f.converged);
+  EXPECT_NEAR(f.params[0], 0.4, 3 * f.sigma[0]);
+  EXPECT_LT(f.sigma[0], 0.04);
+  EXPECT_LT(f.chi2 / f.n_residuals, 1.2);
+  const FitResult centred = fit_candidates(ctx, {find_candidate("backlash_j1_leg3")});
+  EXPECT_GT(centred.chi2, f.chi2 + 100);
+  // the candidate's prediction is the twin's: the same effect through apply_candidate
+  Effects e;
+  const double p = 0.4;
+  apply_candidate(candidate_library()[find_candidate("gravity_backlash_j1_leg3")], &p, e);
+  ASSERT_EQ(e.joint_gaps.size(), 1u);
+  EXPECT_TRUE(e.joint_gaps[0].preloaded);
+  const std::vector<Vec3> pred = predict_with(ctx, {find_candidate("gravity_backlash_j1_leg3")}, {0.4});
+  for (size_t i = 0; i < c.measurements.size(); i += 37) {
+    const Measurement& x = c.measurements[i];
+    const Vec3 d = twin_displacement(ModelKind::Vjm, dev(), thesis(), truth, x.node_m, x.load_n, x.capture_index);
+    EXPECT_LT((pred[i] - d).norm(), 1e-12 + 1e-9 * d.norm()) << i;
+  }
+}

@@ -26,6 +26,7 @@ struct JointGap {
   int dof = 5;    // 0..5 = tx ty tz rx ry rz
   int leg = 0;    // 0..2
   double half_gap = 0;  // c, rad (m for a translational DoF)
+  bool preloaded = false;  // measured from the state under gravity even without Effects::gravity_preload
 };
 
 struct Effects {
