@@ -393,6 +393,11 @@ std::array<Mat6, 3> leg_stiffness(ModelKind kind, const DeviceModel& m, const De
   return k;
 }
 
+Mat6 leg_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pose, const JointSet& joints, int leg) {
+  if (kind == ModelKind::Sma) return sma_leg(m, pose.legs[leg], joints, false).k;
+  return vjm_leg(m, link_compliances(m), pose.legs[leg], joints);
+}
+
 Mat6 vjm_stiffness(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
   return platform_sum(pose, leg_stiffness(ModelKind::Vjm, m, pose, joints));
 }
@@ -435,9 +440,13 @@ Mat6 wrist_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pos
 }
 
 Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const JointSet& joints) {
+  return sma_gravity_wrench(m, pose, std::array<JointSet, 3>{joints, joints, joints});
+}
+
+Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const std::array<JointSet, 3>& joints) {
   Vec6 f = Vec6::Zero();
   for (int i = 0; i < 3; ++i) {
-    const Condensed c = sma_leg(m, pose.legs[i], joints, true);
+    const Condensed c = sma_leg(m, pose.legs[i], joints[i], true);
     f += twist_transport(pose.legs[i].tip() - pose.wrist).transpose() * c.f;
   }
   f.head<3>() += m.platform_mass_kg * m.gravity_m_s2;

@@ -32,6 +32,16 @@ struct JointSlope {
   double at_edge = 0;
 };
 
+// A dead zone (backlash) in one joint DoF of one leg: the joint law is tau(phi) = 0 for |phi| < c and
+// k0 (|phi| - c) sign(phi) beyond, k0 = that DoF's spring in the twin's joint set (the contact stiffness).
+struct JointGap {
+  int joint = 0;  // 0..6 = j1..j7
+  int dof = 5;    // 0..5 = tx ty tz rx ry rz
+  int leg = 0;    // 0..2
+  double half_gap = 0;  // c, rad (m for a translational DoF)
+  bool preloaded = false;  // measured from the state under gravity even without Effects::gravity_preload
+};
+
 struct Effects {
   std::vector<JointScale> joint_scales;
   double modulus_scale = 1;                  // link Young's and shear modulus multiplier
@@ -52,7 +62,37 @@ struct Effects {
   // Hysteresis: joint friction lumped at W_r, a Coulomb slider per base axis in parallel with the device's elastic
   // compliance (EFFECTS.md); history-dependent, evaluated along the load path (friction_forces).
   Vec3 friction_n = Vec3::Zero();            // friction force limit f_a per base axis, N
+  // Non-linear effects (EFFECTS.md): joint dead zones solved exactly, and the gravity preload that decides on
+  // which side of each gap (joint dead zones and the lumped clearance) the device rests before the test load.
+  std::vector<JointGap> joint_gaps;
+  bool gravity_preload = false;              // displacements are measured from the state under gravity
+  double preload_mass_scale = 1;             // multiplies every mass of the device file (links, platform)
 };
+
+// What the exact dead-zone solve needs of the linear model (SMA, at one node) for one joint DoF. With a pair
+// torque r across the joint the linear model (spring k0) turns the joint by g0 r and the wrist by g0 r u; a wrist
+// force f turns it by a = g0 u_t . f (reciprocity). Then the joint rotation phi solves phi - beta sat_c(phi) = a
+// with beta = g0 k0 (1: nothing but the joint's spring holds that DoF, as for the braked actuator).
+struct JointGapResponse {
+  Vec6 twist_per_rad = Vec6::Zero();  // u
+  double beta = 0;                    // g0 k0 in [0, 1]
+  double k0 = 0;                      // N m/rad (or N/m for a translational DoF)
+  double preload_rad = 0;             // the linear model's joint rotation under gravity (0 without preload)
+  double load_rad(const Vec3& f) const { return beta / k0 * twist_per_rad.head<3>().dot(f); }
+};
+// Per-node data of the non-linear effects (empty when there are none).
+struct NodeResponse {
+  Vec3 gravity_force_n = Vec3::Zero();  // wrist-equivalent weight (with gravity_preload): the lumped gap's preload
+  std::vector<JointGapResponse> gaps;   // one per Effects::joint_gaps, same order
+};
+// Computes it at the true node. Throws one sentence if a gap's DoF has no finite spring or the model is vjm-thesis.
+NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                           const Vec3& believed_node);
+// The exact solution phi of phi - beta sat_c(phi) = a (the dead-zone joint in the linear structure).
+double joint_gap_rotation(double a, double beta, double c);
+// The wrist displacement the gap adds to the linear model's under the wrist force f, from the reference state
+// (gravity alone with preload, else the centred joint at zero load).
+Vec3 joint_gap_displacement(const JointGapResponse& r, double c, const Vec3& f);
 
 // Reads config/effects/*.yaml (mm / mrad / mm per N at the edge; documented in EFFECTS.md). Throws one sentence
 // naming the file and field.
@@ -82,9 +122,10 @@ Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joi
                        const Vec3& believed_node, const Vec3& load_n, int capture_index);
 // The same for a precomputed 6x6 compliance at W_r (with_base_spring(device_compliance6(...))): the wrench at W_r
 // is [F - friction_force; r x F] with F the tilted load and r the load offset. `friction_force` (N, base axes, from
-// friction_forces) is the part of the load the friction slider at W_r carries.
+// friction_forces) is the part of the load the friction slider at W_r carries. `nl`: node_response at that node
+// (needed when e has joint gaps or gravity preload).
 Vec3 twin_displacement_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n, int capture_index,
-                                       const Vec3& friction_force = Vec3::Zero());
+                                       const Vec3& friction_force = Vec3::Zero(), const NodeResponse* nl = nullptr);
 
 // The 6x6 compliance K^-1 of the model at W_r at the true node (joint scales, joint slopes, compliance scale).
 Mat6 device_compliance6(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
