@@ -6,16 +6,14 @@
 
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "fixtures.hpp"
 
 using namespace stiffscope::analysis;
 using nlohmann::json;
 
 namespace {
-const DeviceModel& dev() {
-  static const DeviceModel m = load_device(default_device_path());
-  return m;
-}
-std::string plan_path(const std::string& n) { return std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + n + ".yaml"; }
+using stiffscope_test::dev;
+using stiffscope_test::plan_path;
 
 json good() {
   json e = {{"node_mm", {220, 220, 220}}, {"load_n", {0, 0, -6.867}}, {"load_level_n", 6.867}, {"direction", "-u3"},

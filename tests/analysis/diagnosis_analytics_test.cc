@@ -10,14 +10,12 @@
 
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "fixtures.hpp"
 
 using namespace stiffscope::analysis;
 
 namespace {
-const DeviceModel& dev() {
-  static const DeviceModel m = load_device(default_device_path());
-  return m;
-}
+using stiffscope_test::dev;
 Plan plan(const std::string& n) { return load_plan(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + n + ".yaml", dev()); }
 Campaign sim(const Effects& e, const std::string& p, std::uint64_t seed) {
   return simulate(ModelKind::Vjm, dev(), dev().joint_set("thesis"), e, plan(p), seed);

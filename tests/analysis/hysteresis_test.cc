@@ -13,16 +13,14 @@
 
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "fixtures.hpp"
 
 using namespace stiffscope::analysis;
 using nlohmann::json;
 
 namespace {
-const DeviceModel& dev() {
-  static const DeviceModel m = load_device(default_device_path());
-  return m;
-}
-std::string plan_path(const std::string& n) { return std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + n + ".yaml"; }
+using stiffscope_test::dev;
+using stiffscope_test::plan_path;
 Plan plan(const std::string& n) { return load_plan(plan_path(n), dev()); }
 DiagnosisContext ctx(const Campaign& c) { return {ModelKind::Vjm, &dev(), dev().joint_set("thesis"), &c}; }
 // A scratch file of this process (ctest runs tests of one executable as parallel processes).

@@ -13,15 +13,13 @@
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
+#include "fixtures.hpp"
 
 using namespace stiffscope::analysis;
 
 namespace {
-const DeviceModel& dev() {
-  static const DeviceModel m = load_device(default_device_path());
-  return m;
-}
-const JointSet& thesis() { return dev().joint_set("thesis"); }
+using stiffscope_test::dev;
+using stiffscope_test::thesis;
 const Vec3 kHome(0.22, 0.22, 0.22);
 const Vec3 kNode(0.16, 0.22, 0.28);
 const Vec3 kLoad(2.0, -3.0, -6.867);

@@ -10,15 +10,13 @@
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
+#include "fixtures.hpp"
 
 using namespace stiffscope::analysis;
 
 namespace {
-const DeviceModel& dev() {
-  static const DeviceModel m = load_device(default_device_path());
-  return m;
-}
-const JointSet& thesis() { return dev().joint_set("thesis"); }
+using stiffscope_test::dev;
+using stiffscope_test::thesis;
 const Vec3 kNode(0.25, 0.19, 0.24);
 
 Vec3 twin(const Effects& e, const Vec3& f, const Vec3& node = kNode) {

@@ -5,15 +5,13 @@
 
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
+#include "fixtures.hpp"
 
 using namespace stiffscope::analysis;
 
 namespace {
-const DeviceModel& dev() {
-  static const DeviceModel m = load_device(default_device_path());
-  return m;
-}
-const JointSet& thesis() { return dev().joint_set("thesis"); }
+using stiffscope_test::dev;
+using stiffscope_test::thesis;
 const Vec3 kNode(0.16, 0.22, 0.28);
 const Vec3 kLoad(0, 0, -6.867);
 Vec3 disp(const Effects& e, const Vec3& node = kNode, const Vec3& f = kLoad, int capture = 0) {
