@@ -145,11 +145,25 @@ Report diagnosis_report(const DiagnosisContext& ctx, const Diagnosis& d, const s
     }
     load.series.push_back(s);
   }
-  ReportSection loads{"Load dimension: slope, force-independent intercept, curvature", {}};
+  ReportSection loads{"Load dimension: slope, force-independent intercept, step, curvature, hysteresis", {}};
   if (load.series.empty())
     loads.items.push_back(recordings::Paragraph{"No node was measured at more than one load level."});
   else
     loads.items.push_back(load);
+  if (!d.load_series.empty()) {
+    // the fitted terms (slope, step, intercept, curvature, hysteresis) per node and axis, in mm and N
+    Table terms;
+    terms.title = "Fitted load-dimension terms of the nominal residual (value +- sigma; mm, mm/N, mm/N^2)";
+    terms.header = {"node (mm)", "axis", "n", "term", "value", "sigma"};
+    for (const auto& ls : d.load_series)
+      for (size_t t = 0; t < ls.terms.size(); ++t) {
+        char node[64];
+        std::snprintf(node, sizeof node, "(%.0f, %.0f, %.0f)", ls.node_m.x() * 1e3, ls.node_m.y() * 1e3, ls.node_m.z() * 1e3);
+        terms.rows.push_back({node, "u" + std::to_string(ls.axis + 1), std::to_string(ls.n), ls.terms[t],
+                              fmt(ls.value[t] * 1e3, 4), fmt(ls.sigma[t] * 1e3, 3)});
+      }
+    loads.items.push_back(terms);
+  }
   r.sections.push_back(loads);
 
   // ---- identifiability -----------------------------------------------------------------------------------------

@@ -36,6 +36,9 @@ TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
   EXPECT_LE(std::count(out.begin(), out.end(), '\n'), 12);
   const std::string html = slurp(dir / "report.html");
   EXPECT_NE(html.find("<svg"), std::string::npos);
+  // the thesis plan's load series at the centre node gives the load-dimension terms their table
+  EXPECT_NE(html.find("Fitted load-dimension terms"), std::string::npos);
+  EXPECT_NE(html.find("slope_m_per_n"), std::string::npos);
   EXPECT_TRUE(fs::exists(dir / "report_figures"));
   EXPECT_GE(std::distance(fs::directory_iterator(dir / "report_figures"), fs::directory_iterator{}), 30);
   // The diagnosis file records what it found; the truth lies apart in truth/.
