@@ -63,6 +63,7 @@ struct Verdict {
   std::vector<std::string> found;        // candidate names, in selection order
   std::vector<std::vector<double>> params, sigma;  // per found effect (sigma NaN where not identifiable)
   bool explained = false;
+  bool white = true;  // the diagnosing process's residual whiteness verdict
   double heldout_after_m = 0, gap_closed = 0;
   std::string text;
 };
@@ -106,6 +107,7 @@ Verdict diagnose_in_child(const std::filesystem::path& dir, const std::string& d
     }
   }
   v.explained = d["explained"];
+  if (d.contains("residual_whiteness")) v.white = d["residual_whiteness"]["white"];
   v.heldout_after_m = d["heldout"]["rmse_after_mm"].get<double>() * 1e-3;
   v.gap_closed = d["heldout"]["gap_closed"];
   v.text = d["verdict"];
@@ -260,6 +262,7 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
             {"location_top1", top1},
             {"false_alarm", tr.kind == "null" && (!found_names.empty() || !d.explained)},
             {"outside_left_unexplained", tr.kind == "outside" && !d.explained},
+            {"residual_not_white", !d.white},
             {"heldout_rmse_over_sigma", d.heldout_after_m / sigma},
             {"gap_closed", d.gap_closed},
             {"params", cover}}}};
@@ -300,6 +303,7 @@ int run(const Options& o) {
   if (!err.empty()) throw stiffscope::app::RunError(err);
 
   int n_lib = 0, n_1 = 0, ok_1 = 0, n_2 = 0, ok_2 = 0, n_null = 0, fa = 0, top1 = 0, n_out = 0, out_ok = 0, cov_n = 0, cov_in = 0;
+  int nw_null = 0, nw_out = 0, nw_lib = 0;  // final residual called not white
   std::vector<double> heldout;
   for (const json& r : records) {
     const std::string kind = r["truth"]["kind"];
@@ -307,9 +311,11 @@ int run(const Options& o) {
     if (kind == "null") {
       ++n_null;
       fa += s["false_alarm"].get<bool>();
+      nw_null += s["residual_not_white"].get<bool>();
     } else if (kind == "outside") {
       ++n_out;
       out_ok += s["outside_left_unexplained"].get<bool>();
+      nw_out += s["residual_not_white"].get<bool>();
     } else {
       ++n_lib;
       double mmin = 1e9;
@@ -318,6 +324,7 @@ int run(const Options& o) {
       if (mmin >= 1) ++n_1, ok_1 += a;
       if (mmin >= 2) ++n_2, ok_2 += a;
       top1 += s["location_top1"].get<bool>();
+      nw_lib += s["residual_not_white"].get<bool>();
       if (a) heldout.push_back(s["heldout_rmse_over_sigma"].get<double>());
       for (const json& p : s["params"]) ++cov_n, cov_in += p["inside_90"].get<bool>();
     }
@@ -337,6 +344,7 @@ int run(const Options& o) {
       {"heldout_rmse_over_sigma", "median leave-one-node-out RMSE / sigma over correctly attributed library trials"},
       {"interval_coverage_90", "share of true parameters inside estimate +- 1.645 sigma, correctly attributed trials"},
       {"out_of_library_unexplained_rate", "out-of-library trials whose verdict is 'not explained by any candidate'"},
+      {"residual_not_white_rate", "per truth kind: trials whose final residual the whiteness tests call not white (family-wise level 0.01); not used by the other rates"},
       {"diagnosis_isolation", "each campaign is diagnosed by a separate `stiffscope diagnose` process that is given only the campaign file; the keys stay in this process and go to a separate file at the end"}};
   out["summary"] = {{"attribution_rate_1sigma", rate(ok_1, n_1)},
                     {"attribution_rate_2sigma", rate(ok_2, n_2)},
@@ -345,6 +353,7 @@ int run(const Options& o) {
                     {"heldout_rmse_over_sigma", heldout.empty() ? json(nullptr) : json(heldout[heldout.size() / 2])},
                     {"interval_coverage_90", rate(cov_in, cov_n)},
                     {"out_of_library_unexplained_rate", rate(out_ok, n_out)},
+                    {"residual_not_white_rate", {{"null", rate(nw_null, n_null)}, {"library", rate(nw_lib, n_lib)}, {"outside", rate(nw_out, n_out)}}},
                     {"counts", {{"library", n_lib}, {"library_ge_1sigma", n_1}, {"library_ge_2sigma", n_2}, {"null", n_null},
                                 {"outside", n_out}, {"parameters", cov_n}}}};
   {

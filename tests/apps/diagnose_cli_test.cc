@@ -114,6 +114,7 @@ TEST_F(DiagnoseCli, BlindtestWritesSummaryAndASeparateKeyFile) {
     EXPECT_EQ(campaign.find("library1"), std::string::npos);
     const json d = json::parse(slurp(dir + "/diagnosis.json"));
     EXPECT_EQ(d["verdict"], b["records"][t]["verdict"]);
+    EXPECT_EQ(b["records"][t]["scores"]["residual_not_white"].get<bool>(), !d["residual_whiteness"]["white"].get<bool>());
     for (const auto& e : keys[t].value("effects", json::array()))
       EXPECT_EQ(campaign.find(e["name"].get<std::string>()), std::string::npos);
   }
