@@ -59,9 +59,9 @@ int run(const Options& o) {
   stiffscope::recordings::write_report(stiffscope::app::diagnosis_report(ctx, d, "stiffscope demo: the HIPHAD twin, thesis plan"), report);
   stiffscope::recordings::write_file_atomically(fs::path(o.out) / "diagnosis.json", diagnosis_to_json(ctx, d));
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "stiffscope demo: twin with " << effects_path << ", plan " << plan.name << ", seed " << o.seed << "\n";
+  std::cout << "stiffscope demo: twin with " << effects_path << " (kept in " << (fs::path(o.out) / "truth").string()
+            << ", not read by the diagnosis), plan " << plan.name << ", seed " << o.seed << "\n";
   for (const auto& line : stiffscope::app::diagnosis_summary(ctx, d)) std::cout << "  " << line << "\n";
-  std::cout << "  truth (not read by the diagnosis): " << (fs::path(o.out) / "truth" / "effects.yaml").string() << "\n";
   std::cout << "  report: " << report.string() << " (figures as CSV in " << (fs::path(o.out) / "report_figures").string()
             << "), " << secs << " s\n";
   return 0;

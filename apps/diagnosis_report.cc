@@ -45,7 +45,11 @@ std::vector<std::string> diagnosis_summary(const DiagnosisContext& ctx, const Di
               fmt(d.rmse_axis_nominal.y() * 1e3, 3) + " / " + fmt(d.rmse_axis_nominal.z() * 1e3, 3) + " mm");
   s.push_back("held-out RMSE before -> after: " + fmt(d.heldout_rmse_before_m * 1e3, 3) + " -> " +
               fmt(d.heldout_rmse_after_m * 1e3, 3) + " mm; share of the gap closed " + fmt(100 * d.gap_closed, 3) + " %");
-  for (const auto& p : d.audit.not_separable) s.push_back("not separable with this plan: " + p.a + " / " + p.b);
+  if (!d.audit.not_separable.empty()) {
+    std::string pairs;
+    for (const auto& p : d.audit.not_separable) pairs += (pairs.empty() ? "" : "; ") + p.a + " / " + p.b;
+    s.push_back("not separable with this plan: " + pairs);
+  }
   s.push_back(std::string("final residual ") + (d.whiteness.white ? "white" : "NOT white") + " (" +
               std::to_string(d.whiteness.tests.size()) + " tests, family-wise false-alarm level " + fmt(d.whiteness.alpha_family, 2) + ")");
   // the best-ranked element whose least-squares change is physically possible (a compliance cannot fall below zero)

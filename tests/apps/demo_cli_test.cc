@@ -33,7 +33,7 @@ TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
       << verdict;
   EXPECT_EQ(verdict.find("j5_tilt"), std::string::npos) << verdict;
   EXPECT_NE(out.find("not separable with this plan: compliance_scale / camera_scale"), std::string::npos) << out;
-  EXPECT_LE(std::count(out.begin(), out.end(), '\n'), 12);
+  EXPECT_LE(std::count(out.begin(), out.end(), '\n'), 10);  // the issue asks for a ten-line summary
   const std::string html = slurp(dir / "report.html");
   EXPECT_NE(html.find("<svg"), std::string::npos);
   // the thesis plan's load series at the centre node gives the load-dimension terms their table
