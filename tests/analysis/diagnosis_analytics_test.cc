@@ -16,11 +16,9 @@ using namespace stiffscope::analysis;
 
 namespace {
 using stiffscope_test::dev;
-Plan plan(const std::string& n) { return load_plan(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + n + ".yaml", dev()); }
-Campaign sim(const Effects& e, const std::string& p, std::uint64_t seed) {
-  return simulate(ModelKind::Vjm, dev(), dev().joint_set("thesis"), e, plan(p), seed);
-}
-DiagnosisContext ctx(const Campaign& c) { return {ModelKind::Vjm, &dev(), dev().joint_set("thesis"), &c}; }
+using stiffscope_test::plan;
+using stiffscope_test::sim;
+using stiffscope_test::ctx;
 std::vector<Vec3> nominal_residual(const Campaign& c) {
   const std::vector<Vec3> nom = predict_with(ctx(c), {}, {});
   std::vector<Vec3> r;

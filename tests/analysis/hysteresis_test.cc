@@ -20,9 +20,9 @@ using nlohmann::json;
 
 namespace {
 using stiffscope_test::dev;
+using stiffscope_test::plan;
+using stiffscope_test::ctx;
 using stiffscope_test::plan_path;
-Plan plan(const std::string& n) { return load_plan(plan_path(n), dev()); }
-DiagnosisContext ctx(const Campaign& c) { return {ModelKind::Vjm, &dev(), dev().joint_set("thesis"), &c}; }
 // A scratch file of this process (ctest runs tests of one executable as parallel processes).
 std::string scratch(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() / ("stiffscope_hysteresis_" + std::to_string(getpid()));

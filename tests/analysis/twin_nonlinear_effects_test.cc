@@ -16,6 +16,7 @@ using namespace stiffscope::analysis;
 
 namespace {
 using stiffscope_test::dev;
+using stiffscope_test::plan;
 using stiffscope_test::thesis;
 const Vec3 kNode(0.25, 0.19, 0.24);
 
@@ -276,10 +277,6 @@ TEST(JointGap, EffectsFileAndRefusals) {
   // No gap is exactly the linear model, through the simulator's path too.
   EXPECT_LT((twin(with_gap(0, 5, 1, 0.0), Vec3(1, 2, 3)) - linear(Vec3(1, 2, 3))).norm(), 1e-12 * linear(Vec3(1, 2, 3)).norm());
 }
-
-namespace {
-Plan plan(const std::string& n) { return load_plan(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + n + ".yaml", dev()); }
-}  // namespace
 
 // The audit of backlash_j1_leg1 against the lumped clearance. Both are force-independent steps along u1 with the
 // load's sign; they differ only through the size of the backlash step, c l cos(theta_11), which follows the node's
