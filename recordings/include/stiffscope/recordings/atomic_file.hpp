@@ -11,6 +11,17 @@ namespace stiffscope::recordings {
 // "-" writes to standard output. Throws std::runtime_error naming the path on failure.
 void write_file_atomically(const std::filesystem::path& path, std::string_view contents);
 
+// write_file_atomically, made durable: the temporary file is fsync'ed before the rename and the folder after it,
+// so that once this returns the new contents survive a crash or a power cut. No "-".
+void write_file_durably(const std::filesystem::path& path, std::string_view contents);
+
+// Creates `path` (which must not exist) with `contents` and fsyncs it; no rename (for files inside a folder that is
+// itself renamed into place once complete). Throws std::runtime_error naming the path on failure.
+void write_new_file_synced(const std::filesystem::path& path, std::string_view contents);
+
+// fsync of a folder: makes the creation, renaming and removal of its entries durable.
+void sync_folder(const std::filesystem::path& dir);
+
 // Reads a whole text file; throws std::runtime_error naming the path if it cannot be read.
 std::string read_text_file(const std::filesystem::path& path);
 
