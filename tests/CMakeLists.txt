@@ -14,6 +14,10 @@ function(stiffscope_module_test module)
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endfunction()
 stiffscope_module_test(recordings stiffscope_recordings ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
+# The session writer that session_crash_test.cc kills at random moments.
+add_executable(session_crash_writer recordings/helpers/session_crash_writer.cc)
+target_link_libraries(session_crash_writer PRIVATE stiffscope_recordings)
+add_dependencies(test_recordings session_crash_writer)
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration)
