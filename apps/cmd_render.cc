@@ -66,8 +66,8 @@ stiffscope::app::Register reg(
         } catch (const std::exception& e) {
           throw stiffscope::app::RunError(e.what());
         }
-        acq::CameraModel cam = acq::genie_c1600();
-        cam.k1 = a->k1;
+        acq::CameraModel cam = stiffscope::vision::genie_c1600_16mm();
+        cam.params[stiffscope::vision::BrownConrady::kK1] = a->k1;
         std::mt19937_64 g(a->seed);
         std::uniform_real_distribution<double> U(0, 1);
         for (int k = 0; k < a->count; ++k) {
@@ -77,8 +77,8 @@ stiffscope::app::Register reg(
             const double tilt = a->max_tilt_deg * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
             const double dist = (a->min_distance_mm + (a->max_distance_mm - a->min_distance_mm) * U(g)) * 1e-3;
             const double rz = M_PI * (2 * U(g) - 1);
-            const double fov = dist / cam.f_px();  // m per px
-            const double ox = (2 * U(g) - 1) * 0.3 * cam.width * fov, oy = (2 * U(g) - 1) * 0.25 * cam.height * fov;
+            const double fov = dist / cam.fx();  // m per px
+            const double ox = (2 * U(g) - 1) * 0.3 * cam.width_px * fov, oy = (2 * U(g) - 1) * 0.25 * cam.height_px * fov;
             pose = acq::make_pose(t, dist, tilt * std::cos(az), tilt * std::sin(az), rz, ox, oy);
           } else {
             pose = acq::make_pose(t, a->distance_mm * 1e-3, a->rx_deg * kDeg, a->ry_deg * kDeg, a->rz_deg * kDeg,
@@ -91,7 +91,7 @@ stiffscope::app::Register reg(
           o.motion_px = {a->motion_x, a->motion_y};
           o.seed = a->seed * 1000003ULL + k;
           for (int s = 0; s < a->dust; ++s)
-            o.specks.push_back({{U(g) * (cam.width - 1), U(g) * (cam.height - 1)}, 2 + 6 * U(g), 0.3 + 0.7 * U(g)});
+            o.specks.push_back({{U(g) * (cam.width_px - 1), U(g) * (cam.height_px - 1)}, 2 + 6 * U(g), 0.3 + 0.7 * U(g)});
           acq::Rendered r;
           try {
             r = acq::render(t, pose, cam, o);
@@ -117,8 +117,8 @@ stiffscope::app::Register reg(
           for (const auto& s : o.specks) specks.push_back({{"center_px", {s.center_px.x(), s.center_px.y()}}, {"diameter_px", s.diameter_px}});
           json truth = {{"image", png},
                         {"target", a->target},
-                        {"camera", {{"width", cam.width}, {"height", cam.height}, {"f_px", cam.f_px()}, {"cx_px", cam.cx_px},
-                                    {"cy_px", cam.cy_px}, {"k1", cam.k1}, {"k2", cam.k2}, {"k3", cam.k3}, {"p1", cam.p1}, {"p2", cam.p2}}},
+                        {"camera", {{"width", cam.width_px}, {"height", cam.height_px}, {"f_px", cam.fx()}, {"cx_px", cam.cx()},
+                                    {"cy_px", cam.cy()}, {"k1", cam.params[4]}, {"k2", cam.params[5]}, {"p1", cam.params[6]}, {"p2", cam.params[7]}, {"k3", cam.params[8]}}},
                         {"pose", {{"R_plate_to_camera", R}, {"t_mm", {pose.t_m.x() * 1e3, pose.t_m.y() * 1e3, pose.t_m.z() * 1e3}}}},
                         {"imaging", {{"white_dn8", o.white_dn8}, {"contrast_dn8", o.contrast_dn8}, {"read_noise_dn8", o.read_noise_dn8},
                                      {"full_well_e", o.full_well_e}, {"blur_sigma_px", o.blur_sigma_px}, {"bits", o.bits},

@@ -26,7 +26,7 @@ acq::RenderOptions reference_options(uint64_t seed, double full_well = 0) {
 const cv::Mat& reference_image() {
   static const cv::Mat img = [] {
     const auto t = vision::hiphad_four_circle_target();
-    return acq::render(t, acq::make_pose(t, 0.35, 10 * kDeg, -6 * kDeg, 0.4, 0.01, -0.005), acq::genie_c1600(),
+    return acq::render(t, acq::make_pose(t, 0.35, 10 * kDeg, -6 * kDeg, 0.4, 0.01, -0.005), stiffscope::vision::genie_c1600_16mm(),
                        reference_options(1)).image;
   }();
   return img;
@@ -82,7 +82,7 @@ static void BM_RenderImage(benchmark::State& state) {
   const auto t = vision::hiphad_four_circle_target();
   const auto pose = acq::make_pose(t, 0.35, 10 * kDeg, -6 * kDeg, 0.4);
   uint64_t seed = 1;
-  for (auto _ : state) benchmark::DoNotOptimize(acq::render(t, pose, acq::genie_c1600(), reference_options(seed++)));
+  for (auto _ : state) benchmark::DoNotOptimize(acq::render(t, pose, stiffscope::vision::genie_c1600_16mm(), reference_options(seed++)));
 }
 BENCHMARK(BM_RenderImage)->Unit(benchmark::kMillisecond);
 
@@ -91,7 +91,7 @@ BENCHMARK(BM_RenderImage)->Unit(benchmark::kMillisecond);
 // the covariance-normalised errors, time per image (ms). Arg: full well (0 = read noise only, the case).
 static void BM_AccuracyReport(benchmark::State& state) {
   const auto t = vision::hiphad_four_circle_target();
-  const auto cam = acq::genie_c1600();
+  const auto cam = stiffscope::vision::genie_c1600_16mm();
   auto sbd = simple_blob_detector();
   for (auto _ : state) {
     std::mt19937 g(2024);

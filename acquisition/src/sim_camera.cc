@@ -10,29 +10,6 @@
 
 namespace stiffscope::acquisition {
 
-Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& xn) const {
-  const double x = xn.x(), y = xn.y(), r2 = x * x + y * y;
-  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
-}
-
-Eigen::Vector2d CameraModel::undistort(const Eigen::Vector2d& xd) const {
-  if (k1 == 0 && k2 == 0 && k3 == 0 && p1 == 0 && p2 == 0) return xd;
-  Eigen::Vector2d x = xd;
-  for (int i = 0; i < 20; ++i) {
-    const Eigen::Vector2d e = distort(x) - xd;
-    x -= e;
-    if (e.squaredNorm() < 1e-26) break;
-  }
-  return x;
-}
-
-CameraModel genie_c1600() {
-  CameraModel c;
-  c.k1 = -0.05;  // mild barrel, typical of a 16 mm C-mount lens; an assumption until calibrated
-  return c;
-}
-
 Pose make_pose(const vision::Target& t, double distance_m, double rx, double ry, double rz, double ox, double oy) {
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
   for (const auto& c : t.circles) centroid += c.center_m;
@@ -172,7 +149,7 @@ void add_shape(cv::Mat& dark, int x0, int x1, int y0, int y1, double darkness, i
 
 Eigen::Vector2d conic_center_px(const vision::TargetCircle& c, const Pose& pose, const CameraModel& cam) {
   Eigen::Matrix3d K;
-  K << cam.f_px(), 0, cam.cx_px, 0, cam.f_px(), cam.cy_px, 0, 0, 1;
+  K << cam.fx(), 0, cam.cx(), 0, cam.fy(), cam.cy(), 0, 0, 1;
   const Eigen::Matrix3d H = K * plate_to_normalised(pose);
   const double cx = c.center_m.x(), cy = c.center_m.y(), r = c.diameter_m / 2;
   Eigen::Matrix3d C;
@@ -206,7 +183,7 @@ std::vector<CircleTruth> project_truth(const vision::Target& target, const Pose&
 
 Rendered render(const vision::Target& target, const Pose& pose, const CameraModel& cam, const RenderOptions& opt) {
   if (opt.bits != 8 && opt.bits != 12 && opt.bits != 16) throw std::invalid_argument("render: bits must be 8, 12 or 16.");
-  if (cam.width < 1 || cam.height < 1) throw std::invalid_argument("render: the image size must be positive.");
+  if (cam.width_px < 1 || cam.height_px < 1) throw std::invalid_argument("render: the image size must be positive.");
   if (opt.supersampling < 1 || opt.supersampling > 64) throw std::invalid_argument("render: supersampling must be 1..64.");
   if (!(opt.blur_sigma_px >= 0)) throw std::invalid_argument("render: blur must be >= 0.");
   for (const auto& c : target.circles) {
@@ -215,7 +192,7 @@ Rendered render(const vision::Target& target, const Pose& pose, const CameraMode
   }
   Rendered out;
   out.truth = project_truth(target, pose, cam);
-  cv::Mat dark(cam.height, cam.width, CV_32F, cv::Scalar(0));
+  cv::Mat dark(cam.height_px, cam.width_px, CV_32F, cv::Scalar(0));
   const double margin = 4 * opt.blur_sigma_px + 2.5;
   const Eigen::Matrix3d Hinv = plate_to_normalised(pose).inverse();
   const int ss = opt.supersampling;
@@ -225,7 +202,7 @@ Rendered render(const vision::Target& target, const Pose& pose, const CameraMode
     const double r = c.diameter_m / 2;
     const double m_per_px = c.diameter_m / t.diameter_px;
     auto sd = [&](double u, double v) {
-      const Eigen::Vector2d xn = cam.undistort(cam.from_pixel({u, v}));
+      const Eigen::Vector2d xn = cam.normalized_from_pixel({u, v});
       const Eigen::Vector3d ph = Hinv * Eigen::Vector3d(xn.x(), xn.y(), 1);
       return ((ph.head<2>() / ph.z() - c.center_m).norm() - r) / m_per_px;
     };
@@ -264,18 +241,18 @@ Rendered render(const vision::Target& target, const Pose& pose, const CameraMode
   const double s8 = fs / 255.0;
   const double white = opt.white_dn8 * s8, contrast = opt.contrast_dn8 * s8, read = opt.read_noise_dn8 * s8;
   const double gain = opt.full_well_e > 0 ? opt.full_well_e / fs : 0;  // e- per DN
-  const double f2 = cam.f_px() * cam.f_px();
+  const double f2 = cam.fx() * cam.fy();
   out.full_scale = fs;
-  out.image.create(cam.height, cam.width, opt.bits == 8 ? CV_8U : CV_16U);
+  out.image.create(cam.height_px, cam.width_px, opt.bits == 8 ? CV_8U : CV_16U);
   cv::RNG rng(opt.seed);
-  for (int y = 0; y < cam.height; ++y) {
+  for (int y = 0; y < cam.height_px; ++y) {
     const float* d = dark.ptr<float>(y);
     uint8_t* o8 = opt.bits == 8 ? out.image.ptr<uint8_t>(y) : nullptr;
     uint16_t* o16 = opt.bits == 8 ? nullptr : out.image.ptr<uint16_t>(y);
-    const double dy = y - cam.cy_px;
-    for (int x = 0; x < cam.width; ++x) {
-      const double dx = x - cam.cx_px;
-      double L = 1 + opt.illumination_gradient.x() * dx / cam.width + opt.illumination_gradient.y() * dy / cam.height;
+    const double dy = y - cam.cy();
+    for (int x = 0; x < cam.width_px; ++x) {
+      const double dx = x - cam.cx();
+      double L = 1 + opt.illumination_gradient.x() * dx / cam.width_px + opt.illumination_gradient.y() * dy / cam.height_px;
       if (opt.vignetting != 0) L *= std::pow(1 + (dx * dx + dy * dy) / f2, -2 * opt.vignetting);
       double S = std::max(0.0, L * (white - contrast * d[x]));
       if (opt.noise) {

@@ -15,7 +15,7 @@ const vision::Target kTarget = vision::hiphad_four_circle_target();
 const Pose kPose = make_pose(kTarget, 0.35, 6 * kDeg, -4 * kDeg, 0.3);
 
 Rendered render_with(RenderOptions o, const vision::Target& scene = kTarget, const Pose& pose = kPose) {
-  return render(scene, pose, genie_c1600(), o);
+  return render(scene, pose, vision::genie_c1600_16mm(), o);
 }
 void expect_error(const cv::Mat& img, const std::string& needle) {
   const auto d = vision::detect_target(img, kTarget);
@@ -81,7 +81,7 @@ TEST(DetectorBadInput, SmallSpecksAwayFromTheCirclesAreHarmless) {
 }
 
 TEST(DetectorBadInput, DustOnACircleEdge) {
-  const auto truth = project_truth(kTarget, kPose, genie_c1600());
+  const auto truth = project_truth(kTarget, kPose, vision::genie_c1600_16mm());
   RenderOptions o;
   const Eigen::Vector2d edge = truth[2].ellipse_center_px + Eigen::Vector2d(truth[2].a_px, 0);
   o.specks.push_back({edge, 5, 1.0});
@@ -90,9 +90,9 @@ TEST(DetectorBadInput, DustOnACircleEdge) {
 
 TEST(DetectorBadInput, CircleCutByTheBorder) {
   // shift the plate so that the 4 mm circle is half outside the image
-  const auto truth = project_truth(kTarget, kPose, genie_c1600());
+  const auto truth = project_truth(kTarget, kPose, vision::genie_c1600_16mm());
   const double shift_px = 1599 - truth[3].ellipse_center_px.x();
-  const Pose p = make_pose(kTarget, 0.35, 6 * kDeg, -4 * kDeg, 0.3, shift_px * 0.35 / genie_c1600().f_px(), 0);
+  const Pose p = make_pose(kTarget, 0.35, 6 * kDeg, -4 * kDeg, 0.3, shift_px * 0.35 / vision::genie_c1600_16mm().fx(), 0);
   expect_error(render_with({}, kTarget, p).image, "cut by the image border");
 }
 

@@ -59,7 +59,7 @@ std::vector<Eigen::Vector2d> simple_blob_centres(const cv::Mat& img, const std::
 
 TEST(DetectorOnSim, AccuracyAndCovarianceHonestyOver200RandomPoses) {
   const auto tgt = vision::hiphad_four_circle_target();
-  const CameraModel cam = genie_c1600();
+  const CameraModel cam = vision::genie_c1600_16mm();
   std::mt19937 g(2024);
   double se = 0, se_proj = 0, sbd_se = 0, t_ours = 0, t_sbd = 0;
   int n = 0, sbd_n = 0, sbd_missing = 0;
@@ -120,7 +120,7 @@ TEST(DetectorOnSim, AccuracyAndCovarianceHonestyOver200RandomPoses) {
 
 TEST(DetectorOnSim, DiameterRepeatabilityOverTwentyStaticFrames) {
   const auto tgt = vision::hiphad_four_circle_target();
-  const CameraModel cam = genie_c1600();
+  const CameraModel cam = vision::genie_c1600_16mm();
   const Pose pose = make_pose(tgt, 0.35, 8 * kDeg, -5 * kDeg, 0.2, 0.01, 0.005);
   std::vector<double> d0, d1;
   double truth0 = 0;
@@ -149,7 +149,7 @@ TEST(DetectorOnSim, DiameterRepeatabilityOverTwentyStaticFrames) {
 
 TEST(DetectorOnSim, TwelveAndSixteenBitImagesAndShotNoise) {
   const auto tgt = vision::hiphad_four_circle_target();
-  const CameraModel cam = genie_c1600();
+  const CameraModel cam = vision::genie_c1600_16mm();
   const Pose pose = make_pose(tgt, 0.33, -12 * kDeg, 9 * kDeg, 1.0);
   for (int bits : {12, 16}) {
     RenderOptions o = reference_options(7);
@@ -167,12 +167,12 @@ TEST(DetectorOnSim, TwelveAndSixteenBitImagesAndShotNoise) {
 
 TEST(DetectorOnSim, ScaleFromTheRectangleSides) {
   const auto tgt = vision::hiphad_four_circle_target();
-  CameraModel cam;  // no distortion: the fronto-parallel scale is exactly distance / f
+  CameraModel cam = vision::genie_c1600_16mm_no_distortion();  // no distortion: the fronto-parallel scale is exactly distance / f
   for (double dist : {0.30, 0.35, 0.40}) {
     const Pose pose = make_pose(tgt, dist, 0, 0, 0.4);
     const Rendered r = render(tgt, pose, cam, reference_options(3));
     const auto d = vision::detect_target(r.image, tgt);
     ASSERT_TRUE(d.ok) << d.error;
-    EXPECT_NEAR(d.scale_m_per_px / (dist / cam.f_px()), 1.0, 1e-4) << dist;
+    EXPECT_NEAR(d.scale_m_per_px / (dist / cam.fx()), 1.0, 1e-4) << dist;
   }
 }

@@ -19,7 +19,7 @@ RenderOptions clean() {
 }  // namespace
 
 TEST(SimCamera, EllipseCentreFromBoundaryFitEqualsClosedFormConic) {
-  CameraModel cam;  // no distortion: the projected circle is exactly a conic
+  CameraModel cam = vision::genie_c1600_16mm_no_distortion();  // no distortion: the projected circle is exactly a conic
   const auto tgt = vision::hiphad_four_circle_target();
   for (double tilt : {0.0, 10.0, 20.0}) {
     const Pose pose = make_pose(tgt, 0.32, tilt * kDeg, -0.5 * tilt * kDeg, 0.3, 0.02, -0.01);
@@ -34,8 +34,9 @@ TEST(SimCamera, EllipseCentreFromBoundaryFitEqualsClosedFormConic) {
 }
 
 TEST(SimCamera, DistortionRoundTrips) {
-  CameraModel cam = genie_c1600();
-  cam.k2 = 0.02, cam.p1 = 1e-4, cam.p2 = -2e-4;
+  CameraModel cam = vision::genie_c1600_16mm();
+  cam.params[vision::BrownConrady::kK2] = 0.02, cam.params[vision::BrownConrady::kP1] = 1e-4,
+  cam.params[vision::BrownConrady::kP2] = -2e-4;
   for (double x : {-0.25, 0.0, 0.1, 0.22})
     for (double y : {-0.17, 0.05, 0.16}) {
       const Eigen::Vector2d p(x, y);
@@ -44,7 +45,7 @@ TEST(SimCamera, DistortionRoundTrips) {
 }
 
 TEST(SimCamera, AreaCoverageIsExactAndBlurConservesIt) {
-  CameraModel cam;
+  CameraModel cam = vision::genie_c1600_16mm_no_distortion();
   const auto tgt = vision::hiphad_four_circle_target();
   const Pose pose = make_pose(tgt, 0.35, 0, 0, 0.1, 0.00123, 0.00077);
   for (double blur : {0.0, 1.0}) {
@@ -68,7 +69,7 @@ TEST(SimCamera, AreaCoverageIsExactAndBlurConservesIt) {
 }
 
 TEST(SimCamera, NoiseIsSeededAndHasTheRequestedLevels) {
-  CameraModel cam;
+  CameraModel cam = vision::genie_c1600_16mm_no_distortion();
   const auto tgt = vision::hiphad_four_circle_target();
   const Pose pose = make_pose(tgt, 0.35, 0, 0, 0);
   RenderOptions o;
@@ -97,7 +98,7 @@ TEST(SimCamera, NoiseIsSeededAndHasTheRequestedLevels) {
 }
 
 TEST(SimCamera, VignettingAndGradientShapeTheBackground) {
-  CameraModel cam;
+  CameraModel cam = vision::genie_c1600_16mm_no_distortion();
   vision::Target empty;
   RenderOptions o = clean();
   o.bits = 16;
@@ -105,10 +106,10 @@ TEST(SimCamera, VignettingAndGradientShapeTheBackground) {
   o.illumination_gradient = {0.1, 0};
   const Rendered r = render(empty, Pose{}, cam, o);
   const double s = 65535.0 / 255;
-  const double f = cam.f_px();
+  const double f = cam.fx();
   auto expect = [&](int x, int y) {
-    const double dx = x - cam.cx_px, dy = y - cam.cy_px;
-    return 220 * s * (1 + 0.1 * dx / cam.width) * std::pow(1 + (dx * dx + dy * dy) / (f * f), -2);
+    const double dx = x - cam.cx(), dy = y - cam.cy();
+    return 220 * s * (1 + 0.1 * dx / cam.width_px) * std::pow(1 + (dx * dx + dy * dy) / (f * f), -2);
   };
   for (auto [x, y] : {std::pair{0, 0}, {1599, 1199}, {800, 600}, {1500, 100}})
     EXPECT_NEAR(r.image.at<uint16_t>(y, x), expect(x, y), 0.51);

@@ -7,36 +7,18 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "stiffscope/vision/camera.hpp"
 #include "stiffscope/vision/target.hpp"
 
 namespace stiffscope::acquisition {
 
-// Pinhole + Brown-Conrady distortion on normalised coordinates (x, y) = (X/Z, Y/Z):
-//   r2 = x^2 + y^2, x_d = x (1 + k1 r2 + k2 r2^2 + k3 r2^3) + 2 p1 x y + p2 (r2 + 2 x^2), y_d likewise;
-//   u = cx + f x_d / pitch, v = cy + f y_d / pitch. Pixel (i, j) has its centre at (u, v) = (i, j).
-struct CameraModel {
-  int width = 1600, height = 1200;     // Teledyne Dalsa Genie C1600
-  double pixel_pitch_m = 4.4e-6;
-  double focal_length_m = 16e-3;        // Fujinon HF16HA-1B
-  double cx_px = 799.5, cy_px = 599.5;
-  double k1 = 0, k2 = 0, k3 = 0, p1 = 0, p2 = 0;
+// The camera model is vision's (vision/camera.hpp): the renderer projects through exactly the geometry that
+// calibration fits and measurement uses.
+using vision::CameraModel;
 
-  double f_px() const { return focal_length_m / pixel_pitch_m; }
-  Eigen::Vector2d distort(const Eigen::Vector2d& xn) const;
-  Eigen::Vector2d undistort(const Eigen::Vector2d& xd) const;  // inverse of distort (fixed point iteration)
-  Eigen::Vector2d to_pixel(const Eigen::Vector2d& xd) const { return {cx_px + f_px() * xd.x(), cy_px + f_px() * xd.y()}; }
-  Eigen::Vector2d from_pixel(const Eigen::Vector2d& u) const { return {(u.x() - cx_px) / f_px(), (u.y() - cy_px) / f_px()}; }
-  Eigen::Vector2d project(const Eigen::Vector3d& p_cam_m) const { return to_pixel(distort(p_cam_m.hnormalized())); }
-};
-
-// The C1600 with the 16 mm lens and a mild barrel distortion (an assumed value; calibrate the real one).
-CameraModel genie_c1600();
-
-// Plate -> camera: p_cam = R p_plate + t (plate frame: see config/four_circle.yaml; z away from the camera).
-struct Pose {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t_m{0, 0, 0.35};
-};
+// Plate -> camera (cam_from_plate): p_cam = R p_plate + t (plate frame: see config/four_circle.yaml; z away from
+// the camera).
+using Pose = vision::Rigid3;
 // A pose with the target's centroid at (offset_x, offset_y, distance) in the camera frame, rotated by
 // R = Rz(rz) Ry(ry) Rx(rx) about its centroid (rx, ry are the tilts).
 Pose make_pose(const vision::Target& t, double distance_m, double rx_rad, double ry_rad, double rz_rad,
