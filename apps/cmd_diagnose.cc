@@ -82,8 +82,9 @@ Campaign thesis_campaign(const std::string& path, double sigma_mm, const DeviceM
       x.load_n[axis] = sign * x.load_level_n;
       x.displacement_m = Vec3::Zero();
       x.displacement_m[axis] = std::stod(col("displacement_mm")) * 1e-3;
-      x.covariance_m2 = Mat3::Identity() * 25e-6;
-      x.covariance_m2(axis, axis) = sigma_mm * sigma_mm * 1e-6;
+      Mat3 cv = Mat3::Identity() * 25e-6;
+      cv(axis, axis) = sigma_mm * sigma_mm * 1e-6;
+      x.set_translation_covariance(cv);
     } catch (const std::invalid_argument&) {
       throw stiffscope::app::RunError(path + ": row " + std::to_string(row) + " holds a value that is not a number or a direction");
     }

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -50,6 +52,27 @@ double num(const json& e, const std::string& field, int i, const std::string& sr
   if (!a.is_number()) throw err(src, entry(i, field) + " must be a number");
   const double v = a.get<double>();
   if (!std::isfinite(v)) throw err(src, entry(i, field) + " is not finite");
+  return v;
+}
+
+// 36 numbers (mm, mrad) row-major -> SI 6x6 and back.
+Mat6 mat6_from_mm_mrad(const Eigen::Matrix<double, 36, 1>& v) {
+  Mat6 c;
+  for (int a = 0; a < 6; ++a)
+    for (int b = 0; b < 6; ++b) c(a, b) = v[6 * a + b] * 1e-6;  // mm^2, mm mrad, mrad^2 -> m^2, m rad, rad^2
+  return c;
+}
+// The translation block only (9 numbers, mm^2).
+std::vector<double> mm2_from_mat6(const Mat6& c) {
+  std::vector<double> v(9);
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) v[3 * a + b] = c(a, b) * 1e6;
+  return v;
+}
+std::vector<double> mm_mrad_from_mat6(const Mat6& c) {
+  std::vector<double> v(36);
+  for (int a = 0; a < 6; ++a)
+    for (int b = 0; b < 6; ++b) v[6 * a + b] = c(a, b) * 1e6;
   return v;
 }
 
@@ -109,7 +132,6 @@ void validate_campaign(const Campaign& c, const DeviceModel& m) {
     if (!x.load_n.allFinite()) throw err(src, entry(ii, "load_n") + " holds a non-finite number");
     if (!x.displacement_m.allFinite()) throw err(src, entry(ii, "displacement_mm") + " holds a non-finite number");
     if (!x.rotation_rad.allFinite()) throw err(src, entry(ii, "rotation_mrad") + " holds a non-finite number");
-    if (!x.covariance_m2.allFinite()) throw err(src, entry(ii, "covariance_mm2") + " holds a non-finite number");
     if (!std::isfinite(x.load_level_n)) throw err(src, entry(ii, "load_level_n") + " is not finite");
     check_node(x.node_m, m, src + ": measurement " + std::to_string(i));
     std::pair<int, double> d;
@@ -131,14 +153,27 @@ void validate_campaign(const Campaign& c, const DeviceModel& m) {
                          " exceeds 50 mm: the units cannot be right for a compliant displacement (mm expected)");
     if (x.has_rotation && x.rotation_rad.norm() > 0.5)
       throw err(src, entry(ii, "rotation_mrad") + " exceeds 500 mrad: the units cannot be right (mrad expected)");
-    const Mat3& cv = x.covariance_m2;
-    if ((cv - cv.transpose()).norm() > 1e-9 * cv.norm() + 1e-30)
-      throw err(src, entry(ii, "covariance_mm2") + " is not symmetric");
-    Eigen::LLT<Mat3> llt(cv);
+    const bool six = x.has_rotation;
+    const std::string cov_field = six ? "covariance_mm_mrad" : "covariance_mm2";
+    const Eigen::MatrixXd cv = six ? Eigen::MatrixXd(x.covariance) : Eigen::MatrixXd(x.translation_covariance());
+    if (!cv.allFinite()) throw err(src, entry(ii, cov_field) + " holds a non-finite number");
+    if ((cv - cv.transpose()).norm() > 1e-9 * cv.norm() + 1e-30) throw err(src, entry(ii, cov_field) + " is not symmetric");
+    Eigen::LLT<Eigen::MatrixXd> llt(cv);
     if (llt.info() != Eigen::Success || cv.diagonal().minCoeff() <= 0)
-      throw err(src, entry(ii, "covariance_mm2") + " is not positive definite");
-    if (cv.diagonal().maxCoeff() > 1e-4)
-      throw err(src, entry(ii, "covariance_mm2") + " implies a sigma above 10 mm: the units cannot be right (mm^2 expected)");
+      throw err(src, entry(ii, cov_field) + " is not positive definite");
+    if (cv.diagonal().head<3>().maxCoeff() > 1e-4)
+      throw err(src, entry(ii, cov_field) + " implies a sigma above 10 mm: the units cannot be right (mm^2 expected)");
+    if (six && cv.diagonal().tail<3>().maxCoeff() > 0.25)
+      throw err(src, entry(ii, cov_field) + " implies a rotation sigma above 500 mrad: the units cannot be right (mrad^2 expected)");
+    if (x.time_s == x.time_s || x.reference_time_s == x.reference_time_s) {
+      if (!std::isfinite(x.time_s) || !std::isfinite(x.reference_time_s))
+        throw err(src, entry(ii, "time_s") + " and 'reference_time_s' must both be given as finite seconds");
+      if (x.reference_time_s > x.time_s)
+        throw err(src, entry(ii, "reference_time_s") + " is later than the capture's own time_s");
+    }
+    if (x.reference_capture >= 0 && x.reference_capture >= x.capture_index)
+      throw err(src, entry(ii, "reference_capture") + " must be a capture before this one (capture_index " +
+                         std::to_string(x.capture_index) + ")");
     const auto key = std::make_tuple(std::lround(x.node_m.x() * 1e6), std::lround(x.node_m.y() * 1e6),
                                      std::lround(x.node_m.z() * 1e6), x.direction, std::lround(x.load_level_n * 1e4),
                                      x.repetition, x.branch);
@@ -149,6 +184,53 @@ void validate_campaign(const Campaign& c, const DeviceModel& m) {
                          ", direction " + x.direction + ", load " + std::to_string(x.load_level_n) + " N, repetition " +
                          std::to_string(x.repetition) + ", branch " + x.branch + ")");
     measured_dirs.insert(x.direction);
+  }
+  // Time stamps: all measurements or none; references: an unloaded capture of its own, at one node.
+  {
+    size_t timed = 0;
+    for (const Measurement& x : c.measurements) timed += std::isfinite(x.time_s);
+    if (timed != 0 && timed != c.measurements.size())
+      throw err(src, "field 'time_s' is given for " + std::to_string(timed) + " of " + std::to_string(c.measurements.size()) +
+                         " measurements (all or none)");
+    std::map<int, size_t> loaded, ref_node;
+    for (size_t i = 0; i < c.measurements.size(); ++i) loaded[c.measurements[i].capture_index] = i;
+    for (size_t i = 0; i < c.measurements.size(); ++i) {
+      const Measurement& x = c.measurements[i];
+      if (x.reference_capture < 0) continue;
+      if (loaded.count(x.reference_capture))
+        throw err(src, entry(static_cast<int>(i), "reference_capture") + " is the capture of measurement " +
+                           std::to_string(loaded[x.reference_capture]) + ", not an unloaded reference");
+      auto [it, fresh] = ref_node.emplace(x.reference_capture, i);
+      if (!fresh && (c.measurements[it->second].node_m - x.node_m).norm() > 1e-9)
+        throw err(src, entry(static_cast<int>(i), "reference_capture") + " is shared with measurement " +
+                           std::to_string(it->second) + " at another node");
+    }
+  }
+  {
+    std::set<std::pair<int, int>> pairs;
+    const int n = static_cast<int>(c.measurements.size());
+    for (size_t k = 0; k < c.cross_covariances.size(); ++k) {
+      const CrossCovariance& x = c.cross_covariances[k];
+      const std::string where = "cross_covariances entry " + std::to_string(k);
+      if (x.a < 0 || x.b >= n || x.a >= x.b)
+        throw err(src, where + " field 'a'/'b' must be measurement indices a < b below " + std::to_string(n));
+      if (!x.covariance.allFinite()) throw err(src, where + " holds a non-finite number");
+      const Measurement &ma = c.measurements[x.a], &mb = c.measurements[x.b];
+      if (ma.reference_capture < 0 || ma.reference_capture != mb.reference_capture)
+        throw err(src, where + " joins measurements " + std::to_string(x.a) + " and " + std::to_string(x.b) +
+                           " that do not share a reference capture");
+      if (!pairs.insert({x.a, x.b}).second) throw err(src, where + " repeats the pair " + std::to_string(x.a) + ", " + std::to_string(x.b));
+    }
+    for (const std::vector<int>& g : correlated_groups(c)) {
+      if (g.size() < 2) continue;
+      bool rot = true;
+      for (int i : g) rot = rot && c.measurements[i].has_rotation;
+      Eigen::LLT<Eigen::MatrixXd> llt(joint_covariance(c, g, rot));
+      if (llt.info() != Eigen::Success)
+        throw err(src, "field 'cross_covariances': the joint covariance of measurements " + std::to_string(g.front()) + " to " +
+                           std::to_string(g.back()) + " (sharing reference capture " +
+                           std::to_string(c.measurements[g.front()].reference_capture) + ") is not positive definite");
+    }
   }
   // An unloading capture is reached by removing load: the capture before it (capture order) is at the same node and
   // direction with a larger load (the load path of campaign.hpp).
@@ -180,11 +262,31 @@ Campaign parse_campaign(const std::string& text, const std::string& src, const D
     throw err(src, std::string("is not valid JSON (") + e.what() + ")");
   }
   if (!j.is_object()) throw err(src, "must hold a JSON object");
-  if (j.value("format", std::string()) != "stiffscope-campaign-1")
-    throw err(src, "field 'format' must be \"stiffscope-campaign-1\"");
+  const std::string format = j.value("format", std::string());
+  if (format != "stiffscope-campaign-1" && format != "stiffscope-campaign-2")
+    throw err(src, "field 'format' must be \"stiffscope-campaign-2\" (or the older \"stiffscope-campaign-1\")");
+  const bool v2 = format == "stiffscope-campaign-2";
   Campaign c;
   c.source = src;
-  c.device = j.value("device", std::string());
+  auto str = [&](const json& o, const std::string& field, const std::string& where) -> std::string {
+    if (!o.contains(field) || o[field].is_null()) return "";
+    if (!o[field].is_string()) throw err(src, where + "field '" + field + "' must be a string");
+    return o[field].get<std::string>();
+  };
+  if (v2 && j.contains("provenance")) {
+    const json& p = j["provenance"];
+    if (!p.is_object()) throw err(src, "field 'provenance' must be an object");
+    Provenance& pv = c.provenance;
+    pv.device = str(p, "device", "provenance ");
+    pv.device_sha256 = str(p, "device_sha256", "provenance ");
+    pv.rig = str(p, "rig", "provenance ");
+    pv.rig_sha256 = str(p, "rig_sha256", "provenance ");
+    pv.session = str(p, "session", "provenance ");
+    pv.software_version = str(p, "software_version", "provenance ");
+    pv.produced_by = str(p, "produced_by", "provenance ");
+  } else if (!v2) {
+    c.provenance.device = str(j, "device", "");
+  }
   if (j.contains("directions")) {
     if (!j["directions"].is_array()) throw err(src, "field 'directions' must be an array of labels");
     for (const auto& d : j["directions"]) {
@@ -213,11 +315,72 @@ Campaign parse_campaign(const std::string& text, const std::string& src, const D
       x.has_rotation = true;
       x.rotation_rad = vec<3>(e, "rotation_mrad", i, src) * 1e-3;
     }
-    const Eigen::Matrix<double, 9, 1> cv = vec<9>(e, "covariance_mm2", i, src) * 1e-6;
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) x.covariance_m2(a, b) = cv[3 * a + b];
+    if (v2 && e.contains("covariance_mm_mrad")) {
+      if (!x.has_rotation) throw err(src, entry(i, "covariance_mm_mrad") + " needs 'rotation_mrad' (use 'covariance_mm2' without rotations)");
+      x.covariance = mat6_from_mm_mrad(vec<36>(e, "covariance_mm_mrad", i, src));
+    } else {
+      const Eigen::Matrix<double, 9, 1> cv = vec<9>(e, "covariance_mm2", i, src) * 1e-6;
+      Mat3 t;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) t(a, b) = cv[3 * a + b];
+      x.set_translation_covariance(t);
+      if (x.has_rotation)
+        throw err(src, entry(i, "covariance_mm_mrad") + " is missing: a measurement with 'rotation_mrad' needs the 6x6 covariance");
+    }
+    if (v2) {
+      if (e.contains("reference_capture")) x.reference_capture = static_cast<int>(num(e, "reference_capture", i, src));
+      if (e.contains("time_s")) x.time_s = num(e, "time_s", i, src);
+      if (e.contains("reference_time_s")) x.reference_time_s = num(e, "reference_time_s", i, src);
+      if (e.contains("flags")) {
+        if (!e["flags"].is_array()) throw err(src, entry(i, "flags") + " must be an array of strings");
+        for (const auto& f : e["flags"]) {
+          if (!f.is_string()) throw err(src, entry(i, "flags") + " must hold strings");
+          x.flags.push_back(f.get<std::string>());
+        }
+      }
+    }
     c.measurements.push_back(x);
     ++i;
+  }
+  if (v2 && j.contains("cross_covariances")) {
+    if (!j["cross_covariances"].is_array()) throw err(src, "field 'cross_covariances' must be an array");
+    int k = 0;
+    for (const json& e : j["cross_covariances"]) {
+      const std::string where = "cross_covariances entry " + std::to_string(k);
+      if (!e.is_object()) throw err(src, where + " must be an object");
+      CrossCovariance x;
+      for (const char* f : {"a", "b"}) {
+        if (!e.contains(f) || !e[f].is_number_integer()) throw err(src, where + " field '" + f + "' must be a measurement index");
+      }
+      x.a = e["a"].get<int>();
+      x.b = e["b"].get<int>();
+      const int n = static_cast<int>(c.measurements.size());
+      if (x.a < 0 || x.b >= n || x.a >= x.b)
+        throw err(src, where + " field 'a'/'b' must be measurement indices a < b below " + std::to_string(n));
+      auto arr = [&](const char* f, int len) {
+        const json& a = e[f];
+        if (!a.is_array() || static_cast<int>(a.size()) != len)
+          throw err(src, where + " field '" + f + "' must be an array of " + std::to_string(len) + " numbers");
+        std::vector<double> v;
+        for (const auto& q : a) {
+          if (!q.is_number()) throw err(src, where + " field '" + f + "' holds NaN, null or a non-number");
+          v.push_back(q.get<double>());
+        }
+        return v;
+      };
+      if (e.contains("covariance_mm_mrad")) {
+        const auto v = arr("covariance_mm_mrad", 36);
+        x.covariance = mat6_from_mm_mrad(Eigen::Map<const Eigen::Matrix<double, 36, 1>>(v.data()));
+      } else if (e.contains("covariance_mm2")) {
+        const auto v = arr("covariance_mm2", 9);
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) x.covariance(a, b) = v[3 * a + b] * 1e-6;
+      } else {
+        throw err(src, where + " needs 'covariance_mm_mrad' (36 numbers) or 'covariance_mm2' (9)");
+      }
+      c.cross_covariances.push_back(x);
+      ++k;
+    }
   }
   validate_campaign(c, m);
   return c;
@@ -233,30 +396,108 @@ Campaign load_campaign(const std::string& path, const DeviceModel& m) {
 
 std::string campaign_to_json(const Campaign& c) {
   json j;
-  j["format"] = "stiffscope-campaign-1";
-  j["device"] = c.device;
+  j["format"] = "stiffscope-campaign-2";
+  json pv = json::object();
+  auto put = [&](const char* k, const std::string& v) {
+    if (!v.empty()) pv[k] = v;
+  };
+  put("device", portable_path(c.provenance.device));
+  put("device_sha256", c.provenance.device_sha256);
+  put("rig", portable_path(c.provenance.rig));
+  put("rig_sha256", c.provenance.rig_sha256);
+  put("session", portable_path(c.provenance.session));
+  put("software_version", c.provenance.software_version);
+  put("produced_by", c.provenance.produced_by);
+  j["provenance"] = pv;
   j["directions"] = c.directions;
   j["units"] = {{"node_mm", "mm"}, {"load_n", "N"}, {"displacement_mm", "mm"}, {"rotation_mrad", "mrad"},
-                {"covariance_mm2", "mm^2, row-major 3x3"}};
+                {"covariance_mm_mrad", "row-major 6x6 over (dx dy dz mm, rx ry rz mrad): mm^2, mm mrad, mrad^2"},
+                {"covariance_mm2", "mm^2, row-major 3x3 (measurements without rotation)"},
+                {"time_s", "s since the session start"}};
   j["measurements"] = json::array();
+  auto mm3 = [](const Vec3& v) { return json{v.x() * 1e3, v.y() * 1e3, v.z() * 1e3}; };
   for (const Measurement& x : c.measurements) {
     json e;
-    e["node_mm"] = {x.node_m.x() * 1e3, x.node_m.y() * 1e3, x.node_m.z() * 1e3};
+    e["node_mm"] = mm3(x.node_m);
     e["load_n"] = {x.load_n.x(), x.load_n.y(), x.load_n.z()};
     e["load_level_n"] = x.load_level_n;
     e["direction"] = x.direction;
     e["repetition"] = x.repetition;
     e["capture_index"] = x.capture_index;
     e["branch"] = x.branch;
-    e["displacement_mm"] = {x.displacement_m.x() * 1e3, x.displacement_m.y() * 1e3, x.displacement_m.z() * 1e3};
-    if (x.has_rotation) e["rotation_mrad"] = {x.rotation_rad.x() * 1e3, x.rotation_rad.y() * 1e3, x.rotation_rad.z() * 1e3};
-    std::vector<double> cv(9);
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) cv[3 * a + b] = x.covariance_m2(a, b) * 1e6;
-    e["covariance_mm2"] = cv;
+    e["displacement_mm"] = mm3(x.displacement_m);
+    if (x.has_rotation) {
+      e["rotation_mrad"] = mm3(x.rotation_rad);
+      e["covariance_mm_mrad"] = mm_mrad_from_mat6(x.covariance);
+    } else {
+      e["covariance_mm2"] = mm2_from_mat6(x.covariance);
+    }
+    if (x.reference_capture >= 0) e["reference_capture"] = x.reference_capture;
+    if (std::isfinite(x.time_s)) {
+      e["time_s"] = x.time_s;
+      e["reference_time_s"] = x.reference_time_s;
+    }
+    e["flags"] = x.flags;
     j["measurements"].push_back(e);
   }
+  j["cross_covariances"] = json::array();
+  for (const CrossCovariance& x : c.cross_covariances) {
+    json e{{"a", x.a}, {"b", x.b}};
+    if (c.measurements[x.a].has_rotation && c.measurements[x.b].has_rotation) {
+      e["covariance_mm_mrad"] = mm_mrad_from_mat6(x.covariance);
+    } else {
+      e["covariance_mm2"] = mm2_from_mat6(x.covariance);
+    }
+    j["cross_covariances"].push_back(e);
+  }
   return j.dump(1) + "\n";
+}
+
+bool Campaign::has_time() const {
+  if (measurements.empty()) return false;
+  for (const Measurement& x : measurements)
+    if (!std::isfinite(x.time_s) || !std::isfinite(x.reference_time_s)) return false;
+  return true;
+}
+
+std::string portable_path(const std::string& path) {
+  if (path.empty() || path[0] != '/') return path;
+  const auto k = path.rfind("/config/");
+  if (k != std::string::npos) return path.substr(k + 1);
+  const auto s = path.rfind('/');
+  return path.substr(s + 1);
+}
+
+std::vector<std::vector<int>> correlated_groups(const Campaign& c) {
+  const int n = static_cast<int>(c.measurements.size());
+  std::vector<int> parent(n);
+  for (int i = 0; i < n; ++i) parent[i] = i;
+  std::function<int(int)> root = [&](int i) { return parent[i] == i ? i : parent[i] = root(parent[i]); };
+  for (const CrossCovariance& x : c.cross_covariances)
+    if (x.a >= 0 && x.b < n && x.a < x.b) parent[root(x.a)] = root(x.b);
+  std::map<int, std::vector<int>> g;
+  for (int i = 0; i < n; ++i) g[root(i)].push_back(i);
+  std::vector<std::vector<int>> out;
+  for (auto& [k, v] : g) out.push_back(std::move(v));
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+Eigen::MatrixXd joint_covariance(const Campaign& c, const std::vector<int>& group, bool with_rotation) {
+  const int d = with_rotation ? 6 : 3, m = static_cast<int>(group.size());
+  Eigen::MatrixXd s = Eigen::MatrixXd::Zero(d * m, d * m);
+  std::map<int, int> pos;
+  for (int k = 0; k < m; ++k) {
+    pos[group[k]] = k;
+    s.block(d * k, d * k, d, d) = c.measurements[group[k]].covariance.topLeftCorner(d, d);
+  }
+  for (const CrossCovariance& x : c.cross_covariances) {
+    const auto a = pos.find(x.a), b = pos.find(x.b);
+    if (a == pos.end() || b == pos.end()) continue;
+    s.block(d * a->second, d * b->second, d, d) = x.covariance.topLeftCorner(d, d);
+    s.block(d * b->second, d * a->second, d, d) = x.covariance.topLeftCorner(d, d).transpose();
+  }
+  return s;
 }
 
 Plan load_plan(const std::string& path, const DeviceModel& m) {
@@ -351,7 +592,29 @@ Plan load_plan(const std::string& path, const DeviceModel& m) {
     }
   }
   p.directions.assign(dirs.begin(), dirs.end());
+  try {
+    if (root["capture_interval_s"]) p.capture_interval_s = root["capture_interval_s"].as<double>();
+  } catch (const YAML::Exception&) {
+    throw std::runtime_error(path + ": field 'capture_interval_s' must be a number of seconds");
+  }
+  if (!(p.capture_interval_s > 0 && p.capture_interval_s < 86400))
+    throw std::runtime_error(path + ": field 'capture_interval_s' must be positive seconds below a day");
+  number_captures(p);
   return p;
+}
+
+void number_captures(Plan& p) {
+  int k = 0;
+  const PlannedMeasurement* prev = nullptr;
+  int reference = -1;
+  for (PlannedMeasurement& x : p.items) {
+    if (!prev || (prev->node_m - x.node_m).norm() > 1e-9 || prev->repetition != x.repetition) reference = k++;
+    x.reference_capture = reference;
+    x.capture_index = k++;
+    x.time_s = p.timed ? x.capture_index * p.capture_interval_s : kNoTime;
+    x.reference_time_s = p.timed ? reference * p.capture_interval_s : kNoTime;
+    prev = &x;
+  }
 }
 
 }  // namespace stiffscope::analysis

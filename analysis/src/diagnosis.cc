@@ -51,8 +51,8 @@ std::vector<Candidate> make_library() {
     l.push_back({"gravity_backlash_j1_leg" + std::to_string(leg + 1), "joint_backlash_preloaded",
                  std::string(kLegName[leg]) + " j1 rz (braked actuator dead zone, gravity-preloaded)", {"half-gap (mrad)"},
                  {1e-3}, true, false});
-  l.push_back({"drift", "drift", "camera (capture order)", {"x (0.1 um/capture)", "y (0.1 um/capture)", "z (0.1 um/capture)"},
-               {1e-7, 1e-7, 1e-7}, false, false});
+  l.push_back({"drift", "drift", "cameras (between each reference and loaded capture)",
+               {"x (um/min)", "y (um/min)", "z (um/min)"}, {1e-6 / 60, 1e-6 / 60, 1e-6 / 60}, false, false});
   // Linear effects of issue 3 section 1 (EFFECTS.md).
   l.push_back({"j1_rz_slope_all", "joint_stiffness_slope", "all legs j1 rz (varies with the crank angle)",
                {"log of the j1 rz compliance factor at the workspace edge (exp(q s), s linear in the crank angle, 0 at home)"},
@@ -80,7 +80,11 @@ struct Engine {
   std::vector<int> node_of;       // per measurement
   std::vector<Mat6> c_nominal;    // device compliance per node (nominal, 6x6 at W_r)
   Vec3 base_point;                // where the base spring acts
-  std::vector<Mat3> whiten;       // L^-1 per measurement (cov = L L^T)
+  // Whitening: per group of correlated measurements (campaign.hpp correlated_groups) L^-1 of the joint translation
+  // covariance (cov = L L^T, block Cholesky per group).
+  std::vector<std::vector<int>> groups;
+  std::vector<int> group_of;
+  std::vector<Eigen::MatrixXd> linv;
   explicit Engine(const DiagnosisContext& c) : ctx(c) {
     for (const Measurement& x : ctx.campaign->measurements) {
       int id = -1;
@@ -91,8 +95,12 @@ struct Engine {
         nodes.push_back(x.node_m);
       }
       node_of.push_back(id);
-      const Eigen::LLT<Mat3> llt(x.covariance_m2);
-      whiten.push_back(llt.matrixL().solve(Mat3::Identity()));
+    }
+    groups = correlated_groups(*ctx.campaign);
+    group_of.assign(ctx.campaign->measurements.size(), -1);
+    for (size_t g = 0; g < groups.size(); ++g) {
+      for (int i : groups[g]) group_of[i] = static_cast<int>(g);
+      linv.push_back(inverse_cholesky(joint_covariance(*ctx.campaign, groups[g], false)));
     }
     const Effects none;
     for (const Vec3& n : nodes) c_nominal.push_back(device_compliance6(ctx.kind, *ctx.device, ctx.joints, none, n));
@@ -124,7 +132,8 @@ struct Engine {
       std::vector<LoadStep> path;
       path.reserve(ms.size());
       for (size_t i = 0; i < ms.size(); ++i)
-        path.push_back({ms[i].node_m, ms[i].direction, ms[i].load_n, ms[i].capture_index, cn[node_of[i]].topLeftCorner<3, 3>()});
+        path.push_back({ms[i].node_m, ms[i].direction, ms[i].load_n, ms[i].capture_index, cn[node_of[i]].topLeftCorner<3, 3>(),
+                        ms[i].reference_capture});
       phi = friction_forces(path, e);
     }
     // Joint gaps use the nominal model's response even beside stiffness candidates: exact for the braked-actuator
@@ -138,8 +147,8 @@ struct Engine {
     std::vector<Vec3> out;
     out.reserve(ms.size());
     for (size_t i = 0; i < ms.size(); ++i)
-      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, ms[i].load_n, ms[i].capture_index, phi[i],
-                                                      nonlinear ? &nr[node_of[i]] : nullptr));
+      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, ms[i].load_n, ms[i].seconds_since_reference(), phi[i],
+                                                      nonlinear ? &nr[node_of[i]] : nullptr, ms[i].node_m));
     return out;
   }
   // The nominal model's response of one joint gap at every node (it does not depend on the gap's size), computed
@@ -156,13 +165,41 @@ struct Engine {
     }
     return v;
   }
-  Vec3 wres(size_t i, const Vec3& pred) const { return whiten[i] * (ctx.campaign->measurements[i].displacement_m - pred); }
+  static Eigen::MatrixXd inverse_cholesky(const Eigen::MatrixXd& cov) {
+    const Eigen::LLT<Eigen::MatrixXd> llt(cov);
+    return llt.matrixL().solve(Eigen::MatrixXd::Identity(cov.rows(), cov.cols()));
+  }
+  // The whitened stack (3 per measurement, measurement order) of per-measurement vectors v (a residual or a change
+  // of the prediction); measurements outside `mask` get zeros and are left out of their group's covariance.
+  Eigen::VectorXd whiten(const std::vector<Vec3>& v, const std::vector<bool>& mask = {}) const {
+    Eigen::VectorXd out = Eigen::VectorXd::Zero(3 * v.size());
+    for (size_t g = 0; g < groups.size(); ++g) {
+      std::vector<int> in;
+      for (int i : groups[g])
+        if (mask.empty() || mask[i]) in.push_back(i);
+      if (in.empty()) continue;
+      Eigen::VectorXd r(3 * in.size());
+      for (size_t k = 0; k < in.size(); ++k) r.segment<3>(3 * k) = v[in[k]];
+      const Eigen::VectorXd w = in.size() == groups[g].size()
+                                    ? Eigen::VectorXd(linv[g].triangularView<Eigen::Lower>() * r)
+                                    : Eigen::VectorXd(inverse_cholesky(joint_covariance(*ctx.campaign, in, false)) * r);
+      for (size_t k = 0; k < in.size(); ++k) out.segment<3>(3 * in[k]) = w.segment<3>(3 * k);
+    }
+    return out;
+  }
+  std::vector<Vec3> residual(const std::vector<Vec3>& pred) const {
+    std::vector<Vec3> r(pred.size());
+    for (size_t i = 0; i < pred.size(); ++i) r[i] = ctx.campaign->measurements[i].displacement_m - pred[i];
+    return r;
+  }
+  Eigen::VectorXd wres(const std::vector<Vec3>& pred, const std::vector<bool>& mask = {}) const { return whiten(residual(pred), mask); }
 };
 
 struct Residual {
   const Engine* eng;
   std::vector<int> set;
   std::vector<size_t> rows;
+  std::vector<bool> mask;
   bool operator()(double const* const* p, double* r) const {
     std::vector<Vec3> pr;
     try {
@@ -170,21 +207,18 @@ struct Residual {
     } catch (const std::exception&) {
       return false;
     }
+    const Eigen::VectorXd w = eng->wres(pr, mask);
     for (size_t k = 0; k < rows.size(); ++k) {
-      const Vec3 w = eng->wres(rows[k], pr[rows[k]]);
-      r[3 * k] = w[0];
-      r[3 * k + 1] = w[1];
-      r[3 * k + 2] = w[2];
+      r[3 * k] = w[3 * rows[k]];
+      r[3 * k + 1] = w[3 * rows[k] + 1];
+      r[3 * k + 2] = w[3 * rows[k] + 2];
     }
     return true;
   }
 };
 
 double chi2_of(const Engine& eng, const std::vector<Vec3>& pred, const std::vector<bool>& mask) {
-  double s = 0;
-  for (size_t i = 0; i < pred.size(); ++i)
-    if (mask.empty() || mask[i]) s += eng.wres(i, pred[i]).squaredNorm();
-  return s;
+  return eng.wres(pred, mask).squaredNorm();
 }
 
 // Whitened residual Jacobian (all measurements in rows) with respect to the set's parameters at p.
@@ -201,11 +235,10 @@ Eigen::MatrixXd jacobian(const Engine& eng, const std::vector<int>& set, const s
     a[q] += h;
     b[q] -= h;
     const auto pa = eng.predict(set, a.data()), pb = eng.predict(set, b.data());
-    for (size_t k = 0; k < rows.size(); ++k) {
-      // d(residual)/dp = -W d(pred)/dp
-      const Vec3 d = -eng.whiten[rows[k]] * (pa[rows[k]] - pb[rows[k]]) / (2 * h);
-      j.block<3, 1>(3 * k, q) = d;
-    }
+    std::vector<Vec3> dp(n);
+    for (size_t i = 0; i < n; ++i) dp[i] = (pa[i] - pb[i]) / (2 * h);
+    const Eigen::VectorXd w = eng.whiten(dp, mask);
+    for (size_t k = 0; k < rows.size(); ++k) j.block<3, 1>(3 * k, q) = -w.segment<3>(3 * rows[k]);  // d(residual)/dp
   }
   return j;
 }
@@ -223,7 +256,7 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
   f.n_residuals = static_cast<int>(3 * rows.size());
   if (k > 0) {
     ceres::Problem problem;
-    auto* fn = new ceres::DynamicNumericDiffCostFunction<Residual, ceres::CENTRAL>(new Residual{&eng, set, rows});
+    auto* fn = new ceres::DynamicNumericDiffCostFunction<Residual, ceres::CENTRAL>(new Residual{&eng, set, rows, mask});
     fn->AddParameterBlock(k);
     fn->SetNumResiduals(f.n_residuals);
     problem.AddResidualBlock(fn, nullptr, f.params.data());
@@ -315,7 +348,7 @@ std::vector<PlaneAxisRmse> rmse_table(const Campaign& c, const std::vector<Vec3>
 }
 
 // Components entered as unknown (sigma above 1 mm, e.g. the off-load axes of the thesis values) are left out.
-bool known(const Measurement& x, int a) { return x.covariance_m2(a, a) < 1e-6; }
+bool known(const Measurement& x, int a) { return x.covariance(a, a) < 1e-6; }
 
 double rms_m(const Campaign& c, const std::vector<Vec3>& r) {
   double s = 0;
@@ -377,7 +410,7 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
   } else if (c.effect == "joint_backlash" || c.effect == "joint_backlash_preloaded") {
     e.joint_gaps.push_back({0, 5, c.name.back() - '1', p[0] * 1e-3, c.effect == "joint_backlash_preloaded"});
   } else if (c.effect == "drift") {
-    e.drift_m_per_capture += Vec3(p[0], p[1], p[2]) * 1e-7;
+    e.drift_m_per_s += Vec3(p[0], p[1], p[2]) * (1e-6 / 60);
   } else if (c.effect == "joint_stiffness_slope") {
     e.joint_slopes.push_back({0, 5, -1, p[0]});
   } else if (c.effect == "load_offset") {
@@ -484,8 +517,9 @@ Whiteness whiteness_engine(const Engine& eng, const std::vector<Vec3>& pred, int
   const auto& ms = eng.ctx.campaign->measurements;
   const size_t n = ms.size();
   static const char* kAx[3] = {"u1", "u2", "u3"};
+  const Eigen::VectorXd we = eng.wres(pred);
   std::vector<Vec3> e(n);
-  for (size_t i = 0; i < n; ++i) e[i] = eng.wres(i, pred[i]);
+  for (size_t i = 0; i < n; ++i) e[i] = we.segment<3>(3 * i);
   Whiteness w;
   w.alpha_family = alpha;
   // Capture order: lag-1 autocorrelation (with Durbin-Watson) and a runs test of the signs, per axis.
@@ -691,11 +725,9 @@ std::vector<ElementProjection> projections_engine(const Engine& eng, const std::
   std::vector<ElementProjection> el = element_list(eng.ctx);
   const auto sens = sensitivities_engine(eng, el);
   const size_t n = residual.size();
-  Eigen::VectorXd r(3 * n);
-  for (size_t i = 0; i < n; ++i) r.segment<3>(3 * i) = eng.whiten[i] * residual[i];
+  const Eigen::VectorXd r = eng.whiten(residual);
   for (size_t x = 0; x < el.size(); ++x) {
-    Eigen::VectorXd s(3 * n);
-    for (size_t i = 0; i < n; ++i) s.segment<3>(3 * i) = eng.whiten[i] * sens[x][i];
+    const Eigen::VectorXd s = eng.whiten(sens[x]);
     const double ss = s.squaredNorm(), sr = s.dot(r), rr = r.squaredNorm();
     el[x].cos2 = ss > 0 && rr > 0 ? sr * sr / (ss * rr) : 0;
     el[x].magnitude = ss > 0 ? sr / ss : 0;
@@ -739,10 +771,13 @@ Plan plan_of_campaign(const Campaign& c) {
   Plan p;
   p.name = p.source = c.source;
   p.directions = c.directions;
-  for (const Measurement& x : c.measurements) {
-    p.items.push_back({x.node_m, x.direction, x.load_level_n, x.repetition, x.capture_index});
+  p.timed = c.has_time();
+  for (size_t i : capture_order(c)) {
+    const Measurement& x = c.measurements[i];
+    p.items.push_back({x.node_m, x.direction, x.load_level_n, x.repetition, x.capture_index, x.branch});
     if (std::find(p.directions.begin(), p.directions.end(), x.direction) == p.directions.end()) p.directions.push_back(x.direction);
   }
+  number_captures(p);
   return p;
 }
 
@@ -768,6 +803,7 @@ Plan augmented(const Plan& base, const std::vector<PlannedMeasurement>& extra, i
     if (std::find(p.directions.begin(), p.directions.end(), x.direction) == p.directions.end()) p.directions.push_back(x.direction);
     ++*added;
   }
+  number_captures(p);
   return p;
 }
 
@@ -952,7 +988,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   // Where: noise floor and residuals against the nominal model.
   // rms of each measurement's best-measured axis (= sigma for isotropic noise; ignores axes entered as unknown)
   double tr = 0;
-  for (const auto& x : ms) tr += x.covariance_m2.diagonal().minCoeff();
+  for (const auto& x : ms) tr += x.translation_covariance().diagonal().minCoeff();
   d.noise_sigma_m = std::sqrt(tr / ms.size());
   {
     std::map<std::tuple<long, long, long, std::string, long>, std::vector<Vec3>> groups;
@@ -1021,7 +1057,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       Eigen::VectorXd b(rows.size());
       for (size_t r = 0; r < rows.size(); ++r) {
         const Measurement& x = ms[rows[r]];
-        const double f = x.load_n[key.second], w = 1.0 / std::sqrt(x.covariance_m2(key.second, key.second));
+        const double f = x.load_n[key.second], w = 1.0 / std::sqrt(x.covariance(key.second, key.second));
         for (int c = 0; c < kk; ++c) {
           const std::string& t = ls.terms[c];
           const double sg = f > 0 ? 1.0 : -1.0;
@@ -1052,7 +1088,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       for (int l = 0; l < 3; ++l) theta[k][l] = pose.legs[l].theta1;
     }
     for (size_t i = 0; i < ms.size(); ++i) {
-      v.row(i) << ms[i].node_m.x(), ms[i].node_m.y(), ms[i].node_m.z(), static_cast<double>(ms[i].capture_index),
+      v.row(i) << ms[i].node_m.x(), ms[i].node_m.y(), ms[i].node_m.z(), ms[i].seconds_since_reference(),
           theta[eng.node_of[i]][0], theta[eng.node_of[i]][1], theta[eng.node_of[i]][2];
       r.row(i) = d.residual_nominal[i].transpose();
     }
@@ -1322,7 +1358,7 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
   au["insensitive"] = d.audit.insensitive;
   j["identifiability"] = au;
   {
-    const char* cols[7] = {"u1", "u2", "u3", "capture_index", "theta1_leg1", "theta1_leg2", "theta1_leg3"};
+    const char* cols[7] = {"u1", "u2", "u3", "seconds_since_reference", "theta1_leg1", "theta1_leg2", "theta1_leg3"};
     const char* rows[3] = {"x", "y", "z"};
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 7; ++b) j["residual_correlation"][rows[a]][cols[b]] = d.residual_correlation(a, b);

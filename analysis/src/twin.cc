@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
 #include <stdexcept>
 
@@ -112,7 +113,40 @@ Effects load_effects(const std::string& path) {
     } else if (k == "encoder_mrad") {
       e.encoder_rad = vec3(v, path, k) * 1e-3;
     } else if (k == "drift_mm_per_capture") {
-      e.drift_m_per_capture = vec3(v, path, k) * 1e-3;
+      throw std::runtime_error(path + ": field 'drift_mm_per_capture' is no longer read: drift is seen between a measurement's "
+                               "reference and loaded captures, give 'drift_um_per_min' instead");
+    } else if (k == "drift_um_per_min") {
+      e.drift_m_per_s = vec3(v, path, k) * 1e-6 / 60.0;
+    } else if (k == "noise_sigma_mrad") {
+      e.noise_sigma_rad = scalar(v, path, k) * 1e-3;
+      if (!(e.noise_sigma_rad > 0 && e.noise_sigma_rad < 0.1))
+        throw std::runtime_error(path + ": field 'noise_sigma_mrad' must be positive and below 100 mrad");
+    } else if (k == "reference_noise_share") {
+      e.reference_noise_share = scalar(v, path, k);
+      if (!(e.reference_noise_share >= 0 && e.reference_noise_share < 1))
+        throw std::runtime_error(path + ": field 'reference_noise_share' must be within 0 (independent) and 1 (excluded)");
+    } else if (k == "link_stiffness") {
+      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'link_stiffness' must be a list");
+      for (const auto& ls : v) {
+        LinkScale x;
+        const std::string ln = ls["link"] ? ls["link"].as<std::string>() : "";
+        x.link = -1;
+        for (int l = 0; l < kLinksPerLeg; ++l)
+          if (ln == link_name(static_cast<Link>(l))) x.link = l;
+        if (x.link < 0) throw std::runtime_error(path + ": field 'link_stiffness.link' must be a link name (Wb1, Wb2, l11, ... l44)");
+        const std::string pr = ls["property"] ? ls["property"].as<std::string>() : "";
+        static const char* kProp[4] = {"EA", "EIy", "EIz", "GJ"};
+        int q = -1;
+        for (int i = 0; i < 4; ++i)
+          if (pr == kProp[i]) q = i;
+        if (q < 0) throw std::runtime_error(path + ": field 'link_stiffness.property' must be EA, EIy, EIz or GJ");
+        x.property = static_cast<SectionProperty>(q);
+        x.leg = ls["leg"] ? ls["leg"].as<int>() - 1 : -1;
+        if (x.leg < -1 || x.leg > 2) throw std::runtime_error(path + ": field 'link_stiffness.leg' must be 1, 2 or 3");
+        x.scale = scalar(ls["scale"], path, "link_stiffness.scale");
+        if (!(x.scale > 0.01 && x.scale < 100)) throw std::runtime_error(path + ": field 'link_stiffness.scale' must be within 0.01-100");
+        e.link_scales.push_back(x);
+      }
     } else if (k == "friction_n") {
       e.friction_n = vec3(v, path, k);
       if (e.friction_n.minCoeff() < 0) throw std::runtime_error(path + ": field 'friction_n' must not be negative");
@@ -263,19 +297,43 @@ Vec3 true_node(const DeviceModel& m, const Vec3& believed, const Effects& e) {
   return wrist_from_actuators(m, th);
 }
 
+std::array<DeviceModel, 3> leg_models(const DeviceModel& m, const Effects& e) {
+  std::array<DeviceModel, 3> out{m, m, m};
+  for (const LinkScale& x : e.link_scales)
+    for (int leg = 0; leg < 3; ++leg) {
+      if (x.leg >= 0 && x.leg != leg) continue;
+      Section& s = out[leg].sections[x.link];
+      switch (x.property) {
+        case SectionProperty::Axial: s.area_m2 *= x.scale; break;
+        case SectionProperty::BendingY: s.iy_m4 *= x.scale; break;
+        case SectionProperty::BendingZ: s.iz_m4 *= x.scale; break;
+        case SectionProperty::Torsion: s.j_m4 *= x.scale; break;
+      }
+    }
+  return out;
+}
+
 Mat6 device_compliance6(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
                         const Vec3& believed_node) {
   const DevicePose pose = inverse_kinematics(m, true_node(m, believed_node, e));
   Mat6 k;
-  if (e.joint_slopes.empty() && (e.joint_scales.empty() || kind == ModelKind::VjmThesis)) {
+  if (e.joint_slopes.empty() && e.link_scales.empty() && (e.joint_scales.empty() || kind == ModelKind::VjmThesis)) {
     k = kind == ModelKind::VjmThesis ? wrist_stiffness(kind, m, pose, scaled_joints(joints, e, 0))
                                      : wrist_stiffness(kind, m, pose, joints);
   } else {
     if (kind == ModelKind::VjmThesis)
-      throw std::runtime_error("the vjm-thesis model has one joint set for all legs: a joint compliance slope needs vjm or sma");
+      throw std::runtime_error("the vjm-thesis model has one joint set for all legs and rigid links: joint compliance slopes and "
+                               "link stiffness effects need vjm or sma");
     std::array<JointSet, 3> js;
     for (int i = 0; i < 3; ++i) js[i] = posed_joints(m, joints, e, i, pose.legs[i].theta1);
-    k = wrist_stiffness_per_leg(kind, m, pose, js);
+    if (e.link_scales.empty()) {
+      k = wrist_stiffness_per_leg(kind, m, pose, js);
+    } else {
+      const std::array<DeviceModel, 3> ml = leg_models(m, e);
+      std::array<Mat6, 3> kl;
+      for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(kind, ml[i], pose, js[i], i);
+      k = assemble_legs(pose, kl);
+    }
   }
   Eigen::LDLT<Mat6> ldlt(k);
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
@@ -341,8 +399,9 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
   bool any_preloaded = e.gravity_preload;
   for (const JointGap& gap : e.joint_gaps) any_preloaded = any_preloaded || gap.preloaded;
   const DeviceModel* g = any_preloaded ? &mg : nullptr;
+  const std::array<DeviceModel, 3> ml = leg_models(m, e);
   std::array<Mat6, 3> kl;
-  for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(ModelKind::Sma, m, pose, js[i], i);
+  for (int i = 0; i < 3; ++i) kl[i] = leg_stiffness(ModelKind::Sma, ml[i], pose, js[i], i);
   const LinearState s0 = linear_state(g, pose, js, kl);
   r.gravity_force_n = s0.gravity_wrench.head<3>();
   for (const JointGap& gap : e.joint_gaps) {
@@ -357,7 +416,7 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
       std::array<JointSet, 3> j = js;
       j[gap.leg][gap.joint][gap.dof] = k;
       std::array<Mat6, 3> kk = kl;
-      kk[gap.leg] = leg_stiffness(ModelKind::Sma, m, pose, j[gap.leg], gap.leg);
+      kk[gap.leg] = leg_stiffness(ModelKind::Sma, ml[gap.leg], pose, j[gap.leg], gap.leg);
       return linear_state(grav, pose, j, kk);
     };
     const LinearState si = with(kRigid, g);
@@ -380,43 +439,62 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
 
 double joint_gap_rotation(double a, double beta, double c) { return a + beta * gap_saturation(a, beta, c); }
 
-Vec3 joint_gap_displacement(const JointGapResponse& r, double c, const Vec3& f) {
-  if (r.beta == 0) return Vec3::Zero();
+Vec6 joint_gap_twist(const JointGapResponse& r, double c, const Vec3& f) {
+  if (r.beta == 0) return Vec6::Zero();
   // A joint torque below 1e-7 of what the load would give along u is no torque at all (the joint stays where it
   // is): the Sherman-Morrison extraction of u carries ~1e-10 relative noise off its axis.
   const double tol = 1e-7 * r.beta / r.k0 * r.twist_per_rad.head<3>().norm() * std::max(f.norm(), 1.0);
   auto sat = [&](double a) { return std::abs(a) <= tol ? 0.0 : gap_saturation(a, r.beta, c); };
-  return r.beta * r.twist_per_rad.head<3>() * (sat(r.preload_rad + r.load_rad(f)) - sat(r.preload_rad));
+  return r.beta * r.twist_per_rad * (sat(r.preload_rad + r.load_rad(f)) - sat(r.preload_rad));
 }
 
-Vec3 twin_displacement_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n, int capture,
-                                       const Vec3& friction_force, const NodeResponse* nl) {
+WristMotion twin_wrist_motion_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n,
+                                              double seconds_since_reference, const Vec3& friction_force,
+                                              const NodeResponse* nl, const Vec3& node_m) {
   const Vec3 f = rotvec(e.load_tilt_rad) * load_n;
   // the friction slider at W_r carries friction_force of the load; the load offset's moment passes elastically
   Vec6 w;
   w << f - friction_force, e.load_offset_m.cross(f);
-  Vec3 d = (c_wrist * w).head<3>();
+  WristMotion out;
+  Vec6& d = out.physical;
+  d = c_wrist * w;
   if ((!e.joint_gaps.empty() || e.gravity_preload) && (!nl || nl->gaps.size() != e.joint_gaps.size()))
-    throw std::logic_error("twin_displacement_from_compliance: joint gaps or gravity preload need the node's response");
+    throw std::logic_error("twin_wrist_motion_from_compliance: joint gaps or gravity preload need the node's response");
   // Clearance: a gap element per base axis in series at W_r, carrying the same force (plus, with the gravity
   // preload, the wrist-equivalent weight; the displacement is measured from the preloaded state). Its law
-  // u = c tanh(F / F0) + F / k_c is monotone and inverted exactly (no linearisation about the load).
+  // u = c tanh(F / F0) + F / k_c is monotone and inverted exactly (no linearisation about the load). It translates.
   const Vec3 fg = e.gravity_preload ? nl->gravity_force_n : Vec3::Zero();
   auto gap = [&](int a, double force) {
     return e.clearance_m[a] * std::tanh(force / e.clearance_breakaway_n) + force / e.clearance_contact_n_per_m;
   };
   for (int a = 0; a < 3; ++a)
     if (e.clearance_m[a] != 0) d[a] += gap(a, fg[a] + f[a]) - gap(a, fg[a]);
-  for (size_t i = 0; i < e.joint_gaps.size(); ++i) d += joint_gap_displacement(nl->gaps[i], e.joint_gaps[i].half_gap, f);
-  return e.camera_scale * (rotvec(e.camera_rotation_rad) * d) + e.drift_m_per_capture * capture;
+  for (size_t i = 0; i < e.joint_gaps.size(); ++i) d += joint_gap_twist(nl->gaps[i], e.joint_gaps[i].half_gap, f);
+  for (const auto& custom : e.custom_motion) d += custom(node_m, load_n);
+  // The cameras: a scale error stretches lengths (not angles); an axis error turns both parts; drift adds a
+  // translation growing with the time between the reference and this capture.
+  const Mat3 rc = rotvec(e.camera_rotation_rad);
+  out.measured.head<3>() = e.camera_scale * (rc * d.head<3>()) + e.drift_m_per_s * seconds_since_reference;
+  out.measured.tail<3>() = rc * d.tail<3>();
+  return out;
 }
 
-Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
-                       const Vec3& believed_node, const Vec3& load_n, int capture) {
+Vec3 twin_displacement_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n, double seconds_since_reference,
+                                       const Vec3& friction_force, const NodeResponse* nl, const Vec3& node_m) {
+  return twin_wrist_motion_from_compliance(c_wrist, e, load_n, seconds_since_reference, friction_force, nl, node_m).measured.head<3>();
+}
+
+WristMotion twin_wrist_motion(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                              const Vec3& believed_node, const Vec3& load_n, double seconds_since_reference) {
   const Mat6 c = with_base_spring(device_compliance6(kind, m, joints, e, believed_node), e,
                                   true_node(m, believed_node, e) - base_reference_point(m));
   const NodeResponse nl = node_response(kind, m, joints, e, believed_node);
-  return twin_displacement_from_compliance(c, e, load_n, capture, Vec3::Zero(), &nl);
+  return twin_wrist_motion_from_compliance(c, e, load_n, seconds_since_reference, Vec3::Zero(), &nl, believed_node);
+}
+
+Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                       const Vec3& believed_node, const Vec3& load_n, double seconds_since_reference) {
+  return twin_wrist_motion(kind, m, joints, e, believed_node, load_n, seconds_since_reference).measured.head<3>();
 }
 
 namespace {
@@ -492,7 +570,7 @@ std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effe
     const LoadStep& s = steps[i];
     const Vec3 f = tilt * s.load_n;
     const Mat3 k = s.c_device.inverse();
-    if (!prev || (prev->node_m - s.node_m).norm() > 1e-9) {
+    if (!prev || (prev->node_m - s.node_m).norm() > 1e-9 || prev->reference_capture != s.reference_capture) {
       d = Vec3::Zero();  // arrived at the node unloaded: the reference
     } else if (prev->direction != s.direction) {
       d = friction_step_k(k, fs, d, Vec3::Zero());  // the previous weight comes off first
@@ -509,11 +587,15 @@ std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effe
 Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e, const Plan& plan,
                   std::uint64_t seed) {
   const DeviceModel m = apply_modulus(m0, e.modulus_scale);
-  std::mt19937_64 rng(seed);
+  // Three streams: the translation noise (drawn exactly as before rotations and references existed), the rotation
+  // noise and the reference captures' noise.
+  std::mt19937_64 rng(seed), rng_rot(seed ^ 0x9e3779b97f4a7c15ULL), rng_ref(seed ^ 0xc2b2ae3d27d4eb4fULL);
   std::normal_distribution<double> n01(0, 1);
   Campaign c;
   c.source = "simulated";
-  c.device = m0.source;
+  c.provenance.device = portable_path(m0.source);
+  c.provenance.produced_by = "simulate";
+  c.provenance.software_version = STIFFSCOPE_VERSION;
   c.directions = plan.directions;
   const Vec3 base_point = base_reference_point(m);
   struct Cached {
@@ -532,9 +614,13 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
                        with_base_spring(device_compliance6(kind, m, joints, e, p.node_m), e, true_node(m, p.node_m, e) - base_point),
                        node_response(kind, m, joints, e, p.node_m)});
     node_of.push_back(k);
-    path.push_back({p.node_m, p.direction, p.load_n(), p.capture_index, cache[k].c.topLeftCorner<3, 3>()});
+    path.push_back({p.node_m, p.direction, p.load_n(), p.capture_index, cache[k].c.topLeftCorner<3, 3>(), p.reference_capture});
   }
   const std::vector<Vec3> phi = friction_forces(path, e);
+  const double f = e.reference_noise_share, st = e.noise_sigma_m, sr = e.noise_sigma_rad;
+  Vec6 var;
+  var << Vec3::Constant(st * st), Vec3::Constant(sr * sr);
+  std::map<int, Vec6> reference_noise;  // per reference capture (drawn on first use, in capture order of the plan)
   for (size_t i = 0; i < plan.items.size(); ++i) {
     const PlannedMeasurement& p = plan.items[i];
     Measurement x;
@@ -545,11 +631,37 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
     x.repetition = p.repetition;
     x.capture_index = p.capture_index;
     x.branch = p.branch;
+    x.reference_capture = p.reference_capture;
+    x.time_s = p.time_s;
+    x.reference_time_s = p.reference_time_s;
     const Cached& cd = cache[node_of[i]];
-    x.displacement_m = twin_displacement_from_compliance(cd.c, e, x.load_n, p.capture_index, phi[i], &cd.nl);
-    for (int a = 0; a < 3; ++a) x.displacement_m[a] += e.noise_sigma_m * n01(rng);
-    x.covariance_m2 = Mat3::Identity() * e.noise_sigma_m * e.noise_sigma_m;
+    const double dt = std::isfinite(p.time_s) ? p.time_s - p.reference_time_s : 0.0;
+    const Vec6 motion = twin_wrist_motion_from_compliance(cd.c, e, x.load_n, dt, phi[i], &cd.nl, p.node_m).measured;
+    Vec6 noise;
+    for (int a = 0; a < 3; ++a) noise[a] = st * n01(rng);
+    for (int a = 3; a < 6; ++a) noise[a] = sr * n01(rng_rot);
+    if (f > 0) {
+      auto it = reference_noise.find(p.reference_capture);
+      if (it == reference_noise.end()) {
+        Vec6 r;
+        for (int a = 0; a < 6; ++a) r[a] = std::sqrt(var[a]) * n01(rng_ref);
+        it = reference_noise.emplace(p.reference_capture, r).first;
+      }
+      noise = std::sqrt(1 - f) * noise - std::sqrt(f) * it->second;  // loaded minus reference capture
+    }
+    x.displacement_m = motion.head<3>() + noise.head<3>();
+    x.has_rotation = true;
+    x.rotation_rad = motion.tail<3>() + noise.tail<3>();
+    x.covariance = var.asDiagonal();
     c.measurements.push_back(x);
+  }
+  if (f > 0) {  // measurements sharing a reference share its noise: cross covariance f var
+    std::map<int, std::vector<int>> by_reference;
+    for (size_t i = 0; i < c.measurements.size(); ++i)
+      if (c.measurements[i].reference_capture >= 0) by_reference[c.measurements[i].reference_capture].push_back(static_cast<int>(i));
+    for (const auto& [r, g] : by_reference)
+      for (size_t a = 0; a < g.size(); ++a)
+        for (size_t b = a + 1; b < g.size(); ++b) c.cross_covariances.push_back({g[a], g[b], Mat6((f * var).asDiagonal())});
   }
   return c;
 }

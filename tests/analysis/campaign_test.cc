@@ -25,14 +25,7 @@ json good() {
   return {{"format", "stiffscope-campaign-1"}, {"directions", {"-u3"}}, {"measurements", {e, e2}}};
 }
 
-std::string error_of(const json& j) {
-  try {
-    parse_campaign(j.dump(), "bad.json", dev());
-  } catch (const std::runtime_error& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string error_of(const json& j) { return stiffscope_test::campaign_error(j.dump(), "bad.json"); }
 }  // namespace
 
 TEST(Campaign, RoundTripKeepsEveryField) {
@@ -40,7 +33,7 @@ TEST(Campaign, RoundTripKeepsEveryField) {
   ASSERT_EQ(c.measurements.size(), 2u);
   EXPECT_NEAR(c.measurements[0].displacement_m.z(), -1.5e-3, 1e-15);
   EXPECT_NEAR(c.measurements[1].node_m.x(), 0.160, 1e-15);
-  EXPECT_NEAR(c.measurements[0].covariance_m2(1, 1), 1e-10, 1e-22);
+  EXPECT_NEAR(c.measurements[0].covariance(1, 1), 1e-10, 1e-22);
   const Campaign c2 = parse_campaign(campaign_to_json(c), "again.json", dev());
   ASSERT_EQ(c2.measurements.size(), 2u);
   EXPECT_NEAR((c2.measurements[1].displacement_m - c.measurements[1].displacement_m).norm(), 0, 1e-15);
@@ -120,5 +113,15 @@ TEST(Plan, ThesisPlanIs27x3PlusTheLoadSeries) {
   // thesis items + 27 x 6 directions x 2 levels minus the 27 x 3 already measured at 6.867 N
   EXPECT_EQ(e.items.size(), 27u * 3u + 3u + 27u * 6u * 2u - 27u * 3u);
   EXPECT_EQ(e.directions.size(), 6u);
-  for (size_t i = 0; i < e.items.size(); ++i) EXPECT_EQ(e.items[i].capture_index, static_cast<int>(i));
+  // captures in expansion order, an unloaded reference capture before each arrival at a node, times at 30 s a capture
+  int references = 0;
+  for (size_t i = 0; i < e.items.size(); ++i) {
+    const PlannedMeasurement& x = e.items[i];
+    const bool arrival = i == 0 || (e.items[i - 1].node_m - x.node_m).norm() > 1e-9;
+    references += arrival;
+    EXPECT_EQ(x.capture_index, static_cast<int>(i) + references) << i;
+    EXPECT_EQ(x.reference_capture, arrival ? x.capture_index - 1 : e.items[i - 1].reference_capture) << i;
+    EXPECT_DOUBLE_EQ(x.time_s, 30.0 * x.capture_index);
+    EXPECT_DOUBLE_EQ(x.reference_time_s, 30.0 * x.reference_capture);
+  }
 }

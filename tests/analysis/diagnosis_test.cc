@@ -175,23 +175,25 @@ TEST(Diagnosis, LoadDimensionSeparatesAStepFromASlope) {
   EXPECT_GT(slopes, 27);  // most of the 81 node/axis series show the softening as a slope
 }
 
-TEST(Diagnosis, ResidualCorrelatesWithCaptureOrderUnderDrift) {
+TEST(Diagnosis, ResidualCorrelatesWithTheTimeSinceTheReferenceUnderDrift) {
   Effects e;
-  e.drift_m_per_capture = Vec3(0, 0, 0.5e-6);  // 0.16 mm over the 327 captures, sigma 0.01 mm
+  e.drift_m_per_s = Vec3(0, 0, 0.15e-6);  // 9 um/min: up to ~60 um between a node's reference and its last capture
   e.noise_sigma_m = 10e-6;
   const Campaign c = sim(e, "extended", 17);
   DiagnoseOptions o;
   o.max_effects = 0;
   o.cross_validate = false;
   const Diagnosis d = diagnose(ctx(c), o);
-  // closed form: corr = s_drift / sqrt(s_drift^2 + sigma^2) with s_drift = 0.5 um x sd(capture index)
+  // closed form: corr = s_drift / sqrt(s_drift^2 + sigma^2) with s_drift = drift x sd(time since the reference)
+  double m1 = 0, m2 = 0;
+  for (const auto& x : c.measurements) m1 += x.seconds_since_reference(), m2 += std::pow(x.seconds_since_reference(), 2);
   const double n = static_cast<double>(c.measurements.size());
-  const double sd_k = std::sqrt((n * n - 1) / 12.0), s = 0.5e-6 * sd_k;
-  EXPECT_NEAR(d.residual_correlation(2, 3), s / std::hypot(s, 10e-6), 0.02);
+  const double s = 0.15e-6 * std::sqrt(m2 / n - std::pow(m1 / n, 2)), rho = s / std::hypot(s, 10e-6);
+  EXPECT_NEAR(d.residual_correlation(2, 3), rho, 3 * (1 - rho * rho) / std::sqrt(n));  // 3 sd of a sample correlation
   EXPECT_LT(std::abs(d.residual_correlation(0, 3)), 0.2);
-  // and the selection names drift
+  // and the selection names drift (um/min)
   const Diagnosis full = diagnose(ctx(c));
   ASSERT_EQ(full.final_fit.candidates.size(), 1u) << full.verdict;
   EXPECT_EQ(candidate_library()[full.final_fit.candidates[0]].name, "drift");
-  EXPECT_NEAR(full.final_fit.params[2] * 1e-7, 0.5e-6, 4 * full.final_fit.sigma[2] * 1e-7);
+  EXPECT_NEAR(full.final_fit.params[2], 9.0, 4 * full.final_fit.sigma[2]);
 }

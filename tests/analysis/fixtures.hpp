@@ -27,4 +27,14 @@ inline stiffscope::analysis::DiagnosisContext ctx(const stiffscope::analysis::Ca
   return {stiffscope::analysis::ModelKind::Vjm, &dev(), thesis(), &c};
 }
 
+// The loader's message for campaign text `text` named `source` ("" if it loads).
+inline std::string campaign_error(const std::string& text, const std::string& source) {
+  try {
+    stiffscope::analysis::parse_campaign(text, source, dev());
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 }  // namespace stiffscope_test

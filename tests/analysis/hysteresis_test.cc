@@ -78,7 +78,9 @@ TEST(HysteresisPlan, LevelsGoUpThenDownInCaptureOrder) {
     EXPECT_EQ(m.direction, "+u1");
     EXPECT_DOUBLE_EQ(m.load_level_n, want[s]);
     EXPECT_EQ(m.branch, branch[s]);
-    EXPECT_EQ(m.capture_index, static_cast<int>(k));
+    // one arrival at the node: one reference capture before the five loaded ones, which follow each other
+    EXPECT_EQ(m.reference_capture, h.items[x.items.size()].capture_index - 1);
+    if (s > 0) EXPECT_EQ(m.capture_index, h.items[k - 1].capture_index + 1);
   }
   // the simulated campaign carries the branches and passes the load-path check
   Effects e;

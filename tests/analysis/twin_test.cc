@@ -14,8 +14,8 @@ using stiffscope_test::dev;
 using stiffscope_test::thesis;
 const Vec3 kNode(0.16, 0.22, 0.28);
 const Vec3 kLoad(0, 0, -6.867);
-Vec3 disp(const Effects& e, const Vec3& node = kNode, const Vec3& f = kLoad, int capture = 0) {
-  return twin_displacement(ModelKind::Vjm, apply_modulus(dev(), e.modulus_scale), thesis(), e, node, f, capture);
+Vec3 disp(const Effects& e, const Vec3& node = kNode, const Vec3& f = kLoad, double seconds_since_reference = 0) {
+  return twin_displacement(ModelKind::Vjm, apply_modulus(dev(), e.modulus_scale), thesis(), e, node, f, seconds_since_reference);
 }
 Vec3 nominal(const Vec3& node = kNode, const Vec3& f = kLoad) {
   const Mat6 k = wrist_stiffness(ModelKind::Vjm, dev(), inverse_kinematics(dev(), node), thesis());
@@ -128,10 +128,10 @@ TEST(Twin, EncoderErrorMovesTheNodeByTheCrankOffset) {
   EXPECT_LT((disp(e) - nominal(t)).norm(), 1e-12 * nominal().norm());
 }
 
-TEST(Twin, DriftGrowsLinearlyWithCaptureOrder) {
+TEST(Twin, DriftGrowsLinearlyWithTheTimeSinceTheReferenceCapture) {
   Effects e;
-  e.drift_m_per_capture = Vec3(1e-7, 0, -2e-7);
-  EXPECT_LT((disp(e, kNode, kLoad, 40) - disp(e, kNode, kLoad, 0) - 40 * e.drift_m_per_capture).norm(), 1e-15);
+  e.drift_m_per_s = Vec3(1e-7, 0, -2e-7);
+  EXPECT_LT((disp(e, kNode, kLoad, 40) - disp(e, kNode, kLoad, 0) - 40 * e.drift_m_per_s).norm(), 1e-15);
 }
 
 TEST(Twin, SimulatedNoiseHasTheRequestedSigmaAndTheRightMean) {
@@ -147,7 +147,7 @@ TEST(Twin, SimulatedNoiseHasTheRequestedSigmaAndTheRightMean) {
     s2 += r.squaredNorm();
     mean += r.sum();
     n += 3;
-    EXPECT_NEAR(x.covariance_m2(0, 0), 4e-10, 1e-22);
+    EXPECT_NEAR(x.covariance(0, 0), 4e-10, 1e-22);
   }
   const double sd = std::sqrt(s2 / n);
   EXPECT_NEAR(sd, 20e-6, 20e-6 * 4 / std::sqrt(2.0 * n));  // 4 sigma of the sample sd

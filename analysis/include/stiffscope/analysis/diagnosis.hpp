@@ -156,7 +156,8 @@ std::string design_to_json(const DesignReport& r);
 struct Diagnosis {
   std::vector<LoadSeries> load_series;  // every node/axis with at least two load levels
   // Pearson correlation of the nominal residual (rows: displacement axes x, y, z) with, in columns, the node
-  // coordinates u1, u2, u3, the capture index and the crank angles theta1 of legs 1-3.
+  // coordinates u1, u2, u3, the time since the reference capture (0 without time stamps) and the crank angles theta1
+  // of legs 1-3.
   Eigen::Matrix<double, 3, 7> residual_correlation = Eigen::Matrix<double, 3, 7>::Zero();
   double noise_sigma_m = 0;            // from the covariances (rms of each one's smallest diagonal element)
   double noise_sigma_repeat_m = -1;    // from repetitions (-1: none)

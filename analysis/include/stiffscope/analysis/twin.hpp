@@ -2,6 +2,7 @@
 // simulator that turns a plan into a measured campaign. Every parameter at its default means "no effect".
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,16 @@ struct JointGap {
   bool preloaded = false;  // measured from the state under gravity even without Effects::gravity_preload
 };
 
+// Multiplies one section property of one link (Link index 0..11) of one leg (0..2) or of all legs (-1):
+// property 0 = E A (axial), 1 = E I_y, 2 = E I_z (bending about the section's local y / z), 3 = G J (torsion).
+enum class SectionProperty { Axial = 0, BendingY = 1, BendingZ = 2, Torsion = 3 };
+struct LinkScale {
+  int link = 0;
+  SectionProperty property = SectionProperty::Torsion;
+  int leg = -1;
+  double scale = 1;
+};
+
 struct Effects {
   std::vector<JointScale> joint_scales;
   double modulus_scale = 1;                  // link Young's and shear modulus multiplier
@@ -53,8 +64,16 @@ struct Effects {
   double clearance_breakaway_n = 0.05;       // force over which the gap closes (tanh law, see EFFECTS.md)
   double clearance_contact_n_per_m = 1e300;  // contact stiffness once the gap is closed (default: rigid contact)
   Vec3 encoder_rad = Vec3::Zero();           // crank encoder offset per leg: true theta1 = believed + offset
-  Vec3 drift_m_per_capture = Vec3::Zero();   // camera drift with capture order
-  double noise_sigma_m = 1e-5;               // isotropic measurement noise (the recorded covariance)
+  // Camera drift: the cameras (or the base) move slowly, so a displacement measured between a node's unloaded
+  // reference capture and its loaded capture carries drift x (time_s - reference_time_s).
+  Vec3 drift_m_per_s = Vec3::Zero();
+  // Measurement noise of one displacement (reference to loaded capture): translation sigma per axis, rotation sigma
+  // per axis (chosen: 10 um over a ~50 mm plate radius ~ 0.2 mrad), and the share of its variance that comes from
+  // the reference capture. That share is common to every measurement with the same reference (their cross
+  // covariance); 0 = independent displacements.
+  double noise_sigma_m = 1e-5;
+  double noise_sigma_rad = 2e-4;
+  double reference_noise_share = 0;
   // Linear effects of issue 3 section 1 (EFFECTS.md): position-dependent joints, load offset, 6x6 base spring.
   std::vector<JointSlope> joint_slopes;      // joint compliance exp(q s), s linear in the leg's crank angle
   Vec3 load_offset_m = Vec3::Zero();         // the load acts at W_r + r (base axes): it adds the moment r x F
@@ -67,6 +86,11 @@ struct Effects {
   std::vector<JointGap> joint_gaps;
   bool gravity_preload = false;              // displacements are measured from the state under gravity
   double preload_mass_scale = 1;             // multiplies every mass of the device file (links, platform)
+  // Link stiffness by section property (EA, EI about each axis, GJ) per link and leg (the twin's element effects).
+  std::vector<LinkScale> link_scales;
+  // Effects defined outside the twin (tests add one this way): a twist added to the platform's physical motion at
+  // each capture, from the believed node and the nominal load.
+  std::vector<std::function<Vec6(const Vec3& node_m, const Vec3& load_n)>> custom_motion;
 };
 
 // What the exact dead-zone solve needs of the linear model (SMA, at one node) for one joint DoF. With a pair
@@ -90,9 +114,10 @@ NodeResponse node_response(ModelKind kind, const DeviceModel& m, const JointSet&
                            const Vec3& believed_node);
 // The exact solution phi of phi - beta sat_c(phi) = a (the dead-zone joint in the linear structure).
 double joint_gap_rotation(double a, double beta, double c);
-// The wrist displacement the gap adds to the linear model's under the wrist force f, from the reference state
-// (gravity alone with preload, else the centred joint at zero load).
-Vec3 joint_gap_displacement(const JointGapResponse& r, double c, const Vec3& f);
+// The wrist twist (translation, rotation) the gap adds to the linear model's under the wrist force f, from the
+// reference state (gravity alone with preload, else the centred joint at zero load).
+Vec6 joint_gap_twist(const JointGapResponse& r, double c, const Vec3& f);
+inline Vec3 joint_gap_displacement(const JointGapResponse& r, double c, const Vec3& f) { return joint_gap_twist(r, c, f).head<3>(); }
 
 // Reads config/effects/*.yaml (mm / mrad / mm per N at the edge; documented in EFFECTS.md). Throws one sentence
 // naming the file and field.
@@ -109,6 +134,9 @@ double crank_position(const DeviceModel& m, int leg, double theta1);
 // Where the base spring acts: the centroid of the six clamped bracket ends (Wb1, Wb2 of every leg), base frame.
 Vec3 base_reference_point(const DeviceModel& m);
 
+// The device model each leg sees: `m` with the effects' link scales of that leg applied to its sections.
+std::array<DeviceModel, 3> leg_models(const DeviceModel& m, const Effects& e);
+
 // Wrist stiffness with per-leg joint sets (legs assembled at W_r exactly as wrist_stiffness does).
 Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DevicePose& pose,
                              const std::array<JointSet, 3>& joints);
@@ -116,16 +144,34 @@ Mat6 wrist_stiffness_per_leg(ModelKind kind, const DeviceModel& m, const DeviceP
 // Where the node really is when the device believes it is at `believed` (encoder error).
 Vec3 true_node(const DeviceModel& m, const Vec3& believed, const Effects& e);
 
-// The twin's noise-free measured displacement of W_r for one measurement (what the cameras would see).
-// `m` must already carry the modulus effect (apply_modulus).
+// The twin's full 6-DoF displacement for one capture, from its node's unloaded reference capture, in the device axes:
+// a twist [translation of W_r (m); rotation vector of the platform (rad)], every effect of `e` included.
+//   physical: what the platform does - the 6x6 compliance at the true node (joint scales and slopes, links, modulus,
+//             compliance scale, base spring) under the wrench [F - friction; r x F] of the tilted load F, plus the
+//             lumped clearance (translation only), the joint dead zones (their full twist) and any custom motion.
+//             An image simulator moves the plate by this (and models its own camera errors).
+//   measured: physical as the cameras report it: translation x camera_scale, both parts turned by camera_rotation,
+//             plus drift x seconds_since_reference (noise not included).
+struct WristMotion {
+  Vec6 physical = Vec6::Zero();
+  Vec6 measured = Vec6::Zero();
+};
+// From the model (`m` must already carry the modulus effect: apply_modulus; friction is history-dependent and not
+// included here: pass its force to twin_wrist_motion_from_compliance, from friction_forces over the load path).
+WristMotion twin_wrist_motion(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                              const Vec3& believed_node, const Vec3& load_n, double seconds_since_reference = 0);
+// The same for a precomputed 6x6 compliance at W_r (with_base_spring(device_compliance6(...))). `friction_force` (N,
+// base axes, from friction_forces) is the part of the load the friction slider at W_r carries. `nl`: node_response
+// at that node (needed when e has joint gaps or gravity preload). `node_m`: the believed node (for custom motion).
+WristMotion twin_wrist_motion_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n,
+                                              double seconds_since_reference, const Vec3& friction_force = Vec3::Zero(),
+                                              const NodeResponse* nl = nullptr, const Vec3& node_m = Vec3::Zero());
+// Their measured translation only (what the diagnosis compares with a campaign's displacement_mm).
 Vec3 twin_displacement(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
-                       const Vec3& believed_node, const Vec3& load_n, int capture_index);
-// The same for a precomputed 6x6 compliance at W_r (with_base_spring(device_compliance6(...))): the wrench at W_r
-// is [F - friction_force; r x F] with F the tilted load and r the load offset. `friction_force` (N, base axes, from
-// friction_forces) is the part of the load the friction slider at W_r carries. `nl`: node_response at that node
-// (needed when e has joint gaps or gravity preload).
-Vec3 twin_displacement_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n, int capture_index,
-                                       const Vec3& friction_force = Vec3::Zero(), const NodeResponse* nl = nullptr);
+                       const Vec3& believed_node, const Vec3& load_n, double seconds_since_reference = 0);
+Vec3 twin_displacement_from_compliance(const Mat6& c_wrist, const Effects& e, const Vec3& load_n,
+                                       double seconds_since_reference, const Vec3& friction_force = Vec3::Zero(),
+                                       const NodeResponse* nl = nullptr, const Vec3& node_m = Vec3::Zero());
 
 // The 6x6 compliance K^-1 of the model at W_r at the true node (joint scales, joint slopes, compliance scale).
 Mat6 device_compliance6(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
@@ -154,13 +200,18 @@ struct LoadStep {
   Vec3 load_n;
   int capture_index = 0;
   Mat3 c_device;
+  int reference_capture = -1;  // a new reference capture (another arrival at the node) also starts from rest
 };
 // The friction force phi per step along the load path of campaign.hpp: in capture order; arriving at another node
-// starts from rest (d = 0, the reference capture); a change of direction first removes the load; the same direction
+// (or a step with another reference capture) starts from rest (d = 0, the reference capture); a change of direction first removes the load; the same direction
 // changes the load directly. The true load R(load_tilt) F is used. All zero (and nothing solved) if friction_n is zero.
 std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effects& e);
 
-// Simulates a campaign: the plan's measurements on the twin, noise drawn with `seed`.
+// Simulates a campaign (version 2): the plan's measurements on the twin with their references and time stamps, the
+// measured translation and rotation (twin_wrist_motion_from_compliance, friction along the load path), noise drawn
+// with `seed` (translation, rotation and the reference share of Effects), the 6x6 covariances and the cross
+// covariances of measurements that share a reference (when reference_noise_share > 0). Provenance: the device file
+// as portable_path gives it, produced_by "simulate".
 Campaign simulate(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e, const Plan& plan,
                   std::uint64_t seed);
 
