@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -14,6 +15,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "reader_text.hpp"
 #include "stiffscope/analysis/kinematics.hpp"
 
 namespace stiffscope::analysis {
@@ -100,7 +102,7 @@ void check_node(const Vec3& n, const DeviceModel& m, const std::string& what) {
 
 std::pair<int, double> parse_direction(const std::string& s) {
   if (s.size() != 3 || (s[0] != '+' && s[0] != '-') || s[1] != 'u' || s[2] < '1' || s[2] > '3')
-    throw std::invalid_argument("direction '" + s + "' is not one of +u1, -u1, +u2, -u2, +u3, -u3");
+    throw std::invalid_argument("direction " + detail::shown(s) + " is not one of +u1, -u1, +u2, -u2, +u3, -u3");
   return {s[2] - '1', s[0] == '+' ? 1.0 : -1.0};
 }
 
@@ -254,12 +256,13 @@ void validate_campaign(const Campaign& c, const DeviceModel& m) {
   }
 }
 
-Campaign parse_campaign(const std::string& text, const std::string& src, const DeviceModel& m) {
+// parse_campaign without the guard against nlohmann's exceptions (which parse_campaign words as one sentence).
+Campaign parse_campaign_fields(const std::string& text, const std::string& src, const DeviceModel& m) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw err(src, std::string("is not valid JSON (") + e.what() + ")");
+  } catch (const json::exception& e) {
+    throw std::runtime_error(detail::json_error(src, text, e));
   }
   if (!j.is_object()) throw err(src, "must hold a JSON object");
   const std::string format = j.value("format", std::string());
@@ -386,7 +389,17 @@ Campaign parse_campaign(const std::string& text, const std::string& src, const D
   return c;
 }
 
+Campaign parse_campaign(const std::string& text, const std::string& src, const DeviceModel& m) {
+  try {
+    return parse_campaign_fields(text, src, m);
+  } catch (const json::exception& e) {
+    throw std::runtime_error(detail::json_error(src, text, e));
+  }
+}
+
 Campaign load_campaign(const std::string& path, const DeviceModel& m) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw std::runtime_error(path + ": cannot be read (no such file)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot be read");
   std::stringstream ss;
@@ -500,13 +513,19 @@ Eigen::MatrixXd joint_covariance(const Campaign& c, const std::vector<int>& grou
   return s;
 }
 
+Plan plan_from_yaml(const std::string& path, YAML::Node root, const DeviceModel& m);
+
 Plan load_plan(const std::string& path, const DeviceModel& m) {
-  YAML::Node root;
+  const YAML::Node root = detail::load_yaml_file(path, "plan file");
   try {
-    root = YAML::LoadFile(path);
+    return plan_from_yaml(path, root, m);
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": cannot be read as YAML (" + e.what() + ")");
+    throw std::runtime_error(detail::yaml_value_error(path, e));
   }
+}
+
+// load_plan's fields (yaml-cpp's exceptions are worded by load_plan).
+Plan plan_from_yaml(const std::string& path, YAML::Node root, const DeviceModel& m) {
   Plan p;
   p.source = path;
   p.name = root["name"] ? root["name"].as<std::string>() : path;

@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "reader_text.hpp"
+
 #ifndef STIFFSCOPE_SOURCE_DIR
 #define STIFFSCOPE_SOURCE_DIR "."
 #endif
@@ -20,7 +22,8 @@ const char* kLinkNames[kLinksPerLeg] = {"Wb1", "Wb2", "l11", "l12", "l21", "l22"
 struct Reader {
   std::string file;
   [[noreturn]] void fail(const std::string& field, const std::string& why) const {
-    throw std::runtime_error(file + ": field '" + field + "' " + why);
+    // Field names may hold the file's own keys: shown without control characters and cut to a sane length.
+    throw std::runtime_error(file + ": field " + detail::shown(field, 80) + " " + why);
   }
   YAML::Node child(const YAML::Node& n, const std::string& key, const std::string& field) const {
     if (!n.IsMap() || !n[key]) fail(field, "is missing");
@@ -83,16 +86,20 @@ const std::array<JointStiffness, kJointsPerLeg>& DeviceModel::joint_set(const st
 
 std::string default_device_path() { return std::string(STIFFSCOPE_SOURCE_DIR) + "/config/hiphad.yaml"; }
 
+DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root);
+
 DeviceModel load_device(const std::string& path) {
-  Reader r{path};
-  YAML::Node root;
+  const YAML::Node root = detail::load_yaml_file(path, "device file");
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path + ": cannot read the device file");
+    return device_from_yaml(path, root);
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ")");
+    throw std::runtime_error(detail::yaml_value_error(path, e));
   }
+}
+
+// load_device's fields (yaml-cpp's exceptions are worded by load_device).
+DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
+  Reader r{path};
   if (!root.IsMap()) throw std::runtime_error(path + ": the device file is not a YAML mapping");
   DeviceModel d;
   d.source = path;

@@ -11,6 +11,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "reader_text.hpp"
+
 namespace stiffscope::analysis {
 namespace {
 
@@ -62,13 +64,19 @@ void joint_dof_leg(const YAML::Node& js, const std::string& path, const std::str
 
 }  // namespace
 
+Effects effects_from_yaml(const std::string& path, const YAML::Node& r);
+
 Effects load_effects(const std::string& path) {
-  YAML::Node r;
+  const YAML::Node r = detail::load_yaml_file(path, "effects file");
   try {
-    r = YAML::LoadFile(path);
-  } catch (const YAML::Exception& ex) {
-    throw std::runtime_error(path + ": cannot be read as YAML (" + std::string(ex.what()) + ")");
+    return effects_from_yaml(path, r);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(detail::yaml_value_error(path, e));
   }
+}
+
+// load_effects's fields (yaml-cpp's exceptions are worded by load_effects).
+Effects effects_from_yaml(const std::string& path, const YAML::Node& r) {
   Effects e;
   if (!r || r.IsNull()) return e;
   if (!r.IsMap()) throw std::runtime_error(path + ": must be a map of effects");
@@ -213,7 +221,7 @@ Effects load_effects(const std::string& path) {
         throw std::runtime_error(path + ": field '" + k + "' must be symmetric");
       e.base_compliance += c;
     } else {
-      throw std::runtime_error(path + ": field '" + k + "' is not a known effect (see analysis/EFFECTS.md)");
+      throw std::runtime_error(path + ": field " + detail::shown(k) + " is not a known effect (see analysis/EFFECTS.md)");
     }
   }
   if ((e.base_compliance.array() != 0).any()) {
