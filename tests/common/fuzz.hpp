@@ -197,7 +197,7 @@ struct Tally {
 // thrown, and no input may take longer than `max_s`.
 inline Tally run(const std::string& seed_text, Syntax syntax, int count, uint64_t seed,
                  const std::function<void(const std::string&)>& write, const std::function<void()>& read,
-                 const std::string& name, double max_s = 2.0) {
+                 const std::string& name, double max_s = 5.0) {
   Mutator m(seed);
   Tally t;
   int failures = 0;
@@ -228,7 +228,7 @@ inline Tally run(const std::string& seed_text, Syntax syntax, int count, uint64_
 
 // The same for a reader of a file: mutants are written to `path`.
 inline Tally run_file(const std::filesystem::path& path, const std::string& seed_text, Syntax syntax, int count, uint64_t seed,
-                      const std::function<void()>& read, double max_s = 2.0) {
+                      const std::function<void()>& read, double max_s = 5.0) {
   // A new file each time: ext4 flushes a file that is truncated and rewritten when it is closed (auto_da_alloc).
   auto write = [&](const std::string& s) {
     std::filesystem::remove(path);

@@ -25,10 +25,20 @@ const char* kPoseNames[6] = {"rx_rad", "ry_rad", "rz_rad", "tx_m", "ty_m", "tz_m
 
 // ---- reading -------------------------------------------------------------------------------------------------
 
+// Text from the file (keys, values) shown in a message: control and non-ASCII bytes as '?', cut to `max` characters.
+std::string printable(const std::string& s, size_t max) {
+  std::string o;
+  for (size_t i = 0; i < s.size() && i < max; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    o += (c < 0x20 || c >= 0x7f) ? '?' : static_cast<char>(c);
+  }
+  return s.size() > max ? o + "..." : o;
+}
+
 struct Reader {
   std::string file;
   [[noreturn]] void fail(const std::string& field, const std::string& what) const {
-    throw std::runtime_error(file + ": " + field + " " + what + ".");
+    throw std::runtime_error(file + ": " + printable(field, 80) + " " + printable(what, 400) + ".");
   }
   const YAML::Node need(const YAML::Node& n, const std::string& key, const std::string& where) const {
     if (!n.IsMap()) fail(where, "is not a mapping");

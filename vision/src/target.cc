@@ -41,6 +41,8 @@ void validate_target(const Target& t, const std::string& where) {
 
 Target load_target(const std::filesystem::path& path) {
   const std::string where = path.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw std::runtime_error("cannot read target file " + where + " (no such file).");
   YAML::Node root;
   try {
     root = YAML::LoadFile(path.string());
@@ -52,7 +54,8 @@ Target load_target(const std::filesystem::path& path) {
   }
   if (!root.IsMap()) throw std::runtime_error("target file " + where + " must be a YAML map with a circles list.");
   Target t;
-  t.name = root["name"] ? root["name"].as<std::string>() : path.stem().string();
+  if (root["name"] && !root["name"].IsScalar()) throw std::runtime_error(where + ": name must be a text.");
+  t.name = root["name"] ? root["name"].Scalar() : path.stem().string();
   const YAML::Node cs = root["circles"];
   if (!cs || !cs.IsSequence()) throw std::runtime_error(where + ": circles is missing or not a list.");
   for (size_t i = 0; i < cs.size(); ++i) {
@@ -60,7 +63,7 @@ Target load_target(const std::filesystem::path& path) {
     if (!cs[i].IsMap()) throw std::runtime_error(f + " is not a map {id, x_mm, y_mm, diameter_mm}.");
     TargetCircle c;
     double id = number_field(cs[i], "id", f);
-    if (id != std::floor(id) || id < 0) throw std::runtime_error(f + ".id must be a non-negative integer.");
+    if (id != std::floor(id) || id < 0 || id > 1e6) throw std::runtime_error(f + ".id must be a non-negative integer.");
     c.id = static_cast<int>(id);
     c.center_m = Eigen::Vector2d(number_field(cs[i], "x_mm", f), number_field(cs[i], "y_mm", f)) * 1e-3;
     c.diameter_m = number_field(cs[i], "diameter_mm", f) * 1e-3;
