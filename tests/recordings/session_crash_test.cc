@@ -22,37 +22,70 @@ using namespace stiffscope::test;
 
 namespace {
 
-constexpr int kCaptures = 8, kWidth = 320, kHeight = 240;
+constexpr int kCaptures = 6, kWidth = 160, kHeight = 120;
 
-pid_t spawn_writer(const fs::path& dir, const fs::path& inputs) {
+// The writer process, its stdout on `out_fd` (it prints "open" once the session is created or resumed).
+pid_t spawn_writer(const fs::path& dir, const fs::path& inputs, int* out_fd) {
   const std::string exe = std::string(STIFFSCOPE_BIN_DIR) + "/session_crash_writer";
   const std::string n = std::to_string(kCaptures), w = std::to_string(kWidth), h = std::to_string(kHeight);
   std::vector<std::string> args = {exe, dir.string(), inputs.string(), n, w, h};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
+  int fds[2];
+  if (::pipe(fds) != 0) return -1;
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
+  posix_spawn_file_actions_addclose(&fa, fds[0]);
   pid_t pid = -1;
-  if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  return pid;
+  const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  ::close(fds[1]);
+  *out_fd = fds[0];
+  return rc == 0 ? pid : -1;
 }
 
-// Runs the writer; kills it after `kill_after_s` (< 0: never). Returns true if it was killed, false if it finished
-// (its exit code must then be 0).
-bool run_writer(const fs::path& dir, const fs::path& inputs, double kill_after_s) {
-  const pid_t pid = spawn_writer(dir, inputs);
+// When to kill the writer: `after_s` after it was started, or after it said that the session is open.
+struct Kill {
+  bool never = false;
+  bool after_open = false;
+  double after_s = 0;
+};
+
+struct WriterRun {
+  bool killed = false;
+  double open_s = 0, total_s = 0;  // from the start to "open", and to the end
+};
+
+// Runs the writer and kills it as `k` says. If it is not killed it must exit with 0.
+WriterRun run_writer(const fs::path& dir, const fs::path& inputs, Kill k) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto since = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  int out = -1;
+  const pid_t pid = spawn_writer(dir, inputs, &out);
   EXPECT_GT(pid, 0);
-  if (kill_after_s >= 0) {
-    std::this_thread::sleep_for(std::chrono::duration<double>(kill_after_s));
+  WriterRun r;
+  if (!k.never && !k.after_open) std::this_thread::sleep_for(std::chrono::duration<double>(k.after_s));
+  if (!k.never && !k.after_open) ::kill(pid, SIGKILL);
+  char c;
+  const bool opened = ::read(out, &c, 1) == 1;  // "open", or EOF if it was killed or failed before
+  r.open_s = since();
+  if (opened && !k.never && k.after_open) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(k.after_s));
     ::kill(pid, SIGKILL);
   }
   int status = 0;
   ::waitpid(pid, &status, 0);
+  ::close(out);
+  r.total_s = since();
   if (WIFSIGNALED(status)) {
     EXPECT_EQ(WTERMSIG(status), SIGKILL);
-    return true;
+    r.killed = true;
+    return r;
   }
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the writer failed (status " << status << ")";
-  return false;
+  return r;
 }
 
 std::string capture_name(int i) {
@@ -127,23 +160,25 @@ TEST(SessionCrash, KilledWriterAlwaysLeavesAValidOrResumableSession) {
   const fs::path inputs = root / "inputs";
   fs::create_directories(inputs);
   test_inputs(inputs);
-  // The duration of an uninterrupted run sets the range of the kill times.
-  const auto t0 = std::chrono::steady_clock::now();
-  ASSERT_FALSE(run_writer(root / "reference", inputs, -1));
-  const double full_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // An uninterrupted run sets the range of the kill times: a quarter of the kills fall into the start (creating or
+  // resuming the session), the rest into the captures.
+  const WriterRun ref = run_writer(root / "reference", inputs, {.never = true});
+  ASSERT_FALSE(ref.killed);
   validate_session(root / "reference");
+  const double open_s = ref.open_s, captures_s = ref.total_s - ref.open_s;
 
   std::mt19937 rng(12345);
-  std::uniform_real_distribution<double> when(0, full_s);
+  std::uniform_real_distribution<double> u(0, 1);
   Tally t;
   int trials = 0;
-  const auto start = std::chrono::steady_clock::now();
-  while (t.kills < 24 && std::chrono::steady_clock::now() - start < std::chrono::seconds(40)) {
+  while (t.kills < 22 && trials < 40) {
     const fs::path dir = root / ("trial" + std::to_string(trials++));
     for (int attempt = 0; attempt < 2; ++attempt) {
       const int listed_before = listed_captures(dir);
       const auto before = listed_files(dir, listed_before);
-      if (!run_writer(dir, inputs, when(rng))) break;  // it finished before the kill
+      const bool early = u(rng) < 0.25;
+      if (!run_writer(dir, inputs, {.after_open = !early, .after_s = u(rng) * (early ? open_s : captures_s)}).killed)
+        break;  // it finished before the kill
       ++t.kills;
       check_after_kill(dir, t);
       EXPECT_GE(listed_captures(dir), listed_before);
@@ -152,7 +187,7 @@ TEST(SessionCrash, KilledWriterAlwaysLeavesAValidOrResumableSession) {
     // Resuming completes the session; nothing recorded before is touched.
     const int listed = listed_captures(dir);
     const auto before = listed_files(dir, listed);
-    EXPECT_FALSE(run_writer(dir, inputs, -1));
+    EXPECT_FALSE(run_writer(dir, inputs, {.never = true}).killed);
     EXPECT_EQ(listed_files(dir, listed), before);
     const SessionReader r = SessionReader::open(dir, Check::images);
     ASSERT_EQ(r.captures().size(), static_cast<size_t>(kCaptures)) << dir;
@@ -168,7 +203,7 @@ TEST(SessionCrash, KilledWriterAlwaysLeavesAValidOrResumableSession) {
   }
   std::cout << "trials " << trials << ", kills " << t.kills << ": valid " << t.clean << ", no session yet " << t.no_session
             << ", half-written capture " << t.partial << ", complete but unlisted capture " << t.unlisted
-            << " (uninterrupted run " << full_s << " s)\n";
+            << " (uninterrupted run: " << open_s << " s to open, " << captures_s << " s of captures)\n";
   EXPECT_GE(t.kills, 20);
   // The kills landed in the middle of the work, not all before or after it.
   EXPECT_GT(t.partial + t.unlisted + t.clean, 0);

@@ -1,5 +1,5 @@
 // session_crash_writer DIR INPUTS N [WIDTH HEIGHT]: creates or resumes the session DIR (inputs from the folder INPUTS,
-// as test_inputs writes them) and appends the synthetic captures next_index() .. N-1. The crash test kills it with
+// as test_inputs writes them), prints "open", and appends the synthetic captures next_index() .. N-1. The crash test kills it with
 // SIGKILL at random moments and runs it again to resume. Exit 0 when the session holds N captures, 1 on an error.
 #include <cstdio>
 #include <string>
@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   info.operator_name = "test";
   try {
     SessionWriter w = SessionWriter::resume(dir, info);
+    std::fputs("open\n", stdout);  // the test times its kill from here (or from the start)
+    std::fflush(stdout);
     for (int i = w.next_index(); i < n; ++i) w.append(synthetic_capture(i, width, height));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s\n", e.what());
