@@ -1,0 +1,132 @@
+// acquisition/sim_stereo.cc - the simulated cameras behind the frame-source interface (sim_stereo.hpp).
+#include "stiffscope/acquisition/sim_stereo.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace stiffscope::acquisition {
+namespace {
+
+uint64_t mix(uint64_t x) {  // splitmix64's finaliser
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// A number that depends on the seed, the trigger, the camera and a purpose only (not on the order of the calls).
+uint64_t hash(uint64_t seed, uint64_t trigger, int camera, uint64_t purpose) {
+  return mix(mix(mix(seed ^ mix(purpose)) ^ trigger) ^ static_cast<uint64_t>(camera + 1));
+}
+
+}  // namespace
+
+SimStereoSource::SimStereoSource(const vision::StereoRig& rig, const vision::Target& target, SimStereoOptions options)
+    : rig_(rig), target_(target), opt_(std::move(options)) {
+  if (rig_.cameras.empty()) throw std::invalid_argument(rig_.source + ": the rig has no cameras to simulate");
+  if (!rig_.device)
+    throw std::invalid_argument(rig_.source + ": the simulated cameras need the rig's device axes (field 'device')");
+  const std::string why = rig_.check();
+  if (!why.empty()) throw std::invalid_argument(rig_.source + ": " + why);
+  if (!(opt_.nominal_exposure_s > 0) || !(opt_.frame_period_s > 0))
+    throw std::invalid_argument("SimStereoOptions: nominal_exposure_s and frame_period_s must be positive");
+  configs_.assign(rig_.cameras.size(), CameraConfig{});
+  frame_ids_.assign(rig_.cameras.size(), 0);
+}
+
+void SimStereoSource::check_camera(int camera) const {
+  if (camera < 0 || camera >= camera_count())
+    throw std::out_of_range("the simulated rig has no camera " + std::to_string(camera));
+}
+
+std::string SimStereoSource::camera_name(int camera) const {
+  check_camera(camera);
+  return rig_.cameras[static_cast<size_t>(camera)].name;
+}
+
+void SimStereoSource::configure(int camera, const CameraConfig& c) {
+  check_camera(camera);
+  const std::string why = c.check();
+  if (!why.empty()) throw AcquisitionError(AcquisitionError::Kind::config, camera, "camera '" + camera_name(camera) + "': " + why);
+  if (c.pixel_format == PixelFormat::Mono12Packed)
+    throw AcquisitionError(AcquisitionError::Kind::config, camera,
+                           "camera '" + camera_name(camera) +
+                               "' does not offer pixel format Mono12Packed (the simulated camera offers Mono8, Mono12 and Mono16)");
+  configs_[static_cast<size_t>(camera)] = c;
+}
+
+CameraConfig SimStereoSource::config(int camera) const {
+  check_camera(camera);
+  return configs_[static_cast<size_t>(camera)];
+}
+
+uint64_t SimStereoSource::trigger() {
+  const uint64_t id = next_trigger_++;
+  pending_[id] = device_from_plate_;
+  grabbed_[id] = 0;
+  while (pending_.size() > 16) {  // a trigger that was never grabbed by every camera is forgotten eventually
+    grabbed_.erase(pending_.begin()->first);
+    pending_.erase(pending_.begin());
+  }
+  return id;
+}
+
+RenderOptions SimStereoSource::render_options(int camera, uint64_t trigger_id) const {
+  check_camera(camera);
+  const CameraConfig& c = configs_[static_cast<size_t>(camera)];
+  RenderOptions o = opt_.render;
+  o.bits = c.pixel_format == PixelFormat::Mono8 ? 8 : c.pixel_format == PixelFormat::Mono16 ? 16 : 12;
+  // The signal grows with the exposure and the gain; the read noise with the gain.
+  const double g = std::pow(10.0, c.gain_db / 20);
+  o.white_dn8 *= c.exposure_s / opt_.nominal_exposure_s * g;
+  o.contrast_dn8 *= c.exposure_s / opt_.nominal_exposure_s * g;
+  o.read_noise_dn8 *= g;
+  o.seed = hash(opt_.seed, trigger_id, camera, 1);
+  return o;
+}
+
+Pose SimStereoSource::cam_from_plate(int camera, const vision::Rigid3& device_from_plate) const {
+  return vision::cam_from_plate(rig_, camera, device_from_plate);
+}
+
+Frame SimStereoSource::grab(int camera, uint64_t trigger_id, double) {
+  check_camera(camera);
+  Frame f;
+  f.camera = camera;
+  f.trigger_id = trigger_id;
+  const std::string name = "camera '" + camera_name(camera) + "'";
+  if (camera == opt_.dies_camera && trigger_id >= opt_.dies_at_trigger) {
+    f.status = FrameStatus::lost;
+    f.message = name + " is lost (the simulated camera died at trigger " + std::to_string(opt_.dies_at_trigger) + ")";
+    return f;
+  }
+  const auto it = pending_.find(trigger_id);
+  if (it == pending_.end()) {
+    f.status = FrameStatus::timeout;
+    f.message = name + " has no frame for trigger " + std::to_string(trigger_id);
+    return f;
+  }
+  const CameraConfig& c = configs_[static_cast<size_t>(camera)];
+  f.frame_id = ++frame_ids_[static_cast<size_t>(camera)];
+  f.timestamp_ns = std::llround(static_cast<double>(trigger_id) * opt_.frame_period_s * 1e9);
+  f.full_scale_dn = full_scale_dn(c.pixel_format);
+  const uint64_t fault = hash(opt_.seed, trigger_id, camera, 2);
+  if (static_cast<double>(fault >> 11) * 0x1p-53 < opt_.incomplete_probability) {
+    f.status = FrameStatus::incomplete;
+    f.stream.missing_packets = 1 + static_cast<int64_t>(fault % 50);
+    f.message = name + ": frame " + std::to_string(f.frame_id) + " arrived incomplete (" +
+                std::to_string(f.stream.missing_packets) + " packets missing)";
+    ++incomplete_injected_;
+  } else {
+    f.image = render(target_, cam_from_plate(camera, it->second), rig_.cameras[static_cast<size_t>(camera)].model,
+                     render_options(camera, trigger_id))
+                  .image;
+  }
+  if (++grabbed_[trigger_id] == camera_count()) {
+    pending_.erase(trigger_id);
+    grabbed_.erase(trigger_id);
+  }
+  return f;
+}
+
+}  // namespace stiffscope::acquisition
