@@ -5,8 +5,13 @@
 // folder). So at any moment the folder holds the complete listed captures plus at most one leftover of the capture
 // being written: a .partial folder (half-written: resuming removes it) or a complete folder not yet listed (resuming
 // checks it in full and records it).
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <opencv2/imgcodecs.hpp>
 
 #include "session_format.hpp"
@@ -90,6 +95,36 @@ std::string source_name(const fs::path& p) { return (p.is_absolute() ? p.filenam
 
 }  // namespace
 
+SessionWriter::SessionWriter(SessionWriter&& o) noexcept
+    : lock_fd_(std::exchange(o.lock_fd_, -1)), dir_(std::move(o.dir_)), m_(std::move(o.m_)), start_unix_s_(o.start_unix_s_),
+      broken_(o.broken_) {}
+
+SessionWriter& SessionWriter::operator=(SessionWriter&& o) noexcept {
+  if (this != &o) {
+    if (lock_fd_ >= 0) ::close(lock_fd_);
+    lock_fd_ = std::exchange(o.lock_fd_, -1);
+    dir_ = std::move(o.dir_);
+    m_ = std::move(o.m_);
+    start_unix_s_ = o.start_unix_s_;
+    broken_ = o.broken_;
+  }
+  return *this;
+}
+
+SessionWriter::~SessionWriter() {
+  if (lock_fd_ >= 0) ::close(lock_fd_);
+}
+
+void SessionWriter::lock() {
+  lock_fd_ = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (lock_fd_ < 0) refuse(dir_, "cannot be opened to lock it");
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    refuse(dir_, "is being written by another session writer (another capture or simulation is running on it)");
+  }
+}
+
 SessionWriter SessionWriter::create(const fs::path& dir, const SessionInfo& info) {
   check_info(dir, info);
   std::error_code ec;
@@ -108,6 +143,8 @@ SessionWriter SessionWriter::create(const fs::path& dir, const SessionInfo& info
   }
   SessionWriter w;
   w.dir_ = dir;
+  w.lock();
+  if (!fs::is_empty(dir, ec)) refuse(dir, "changed while the session was being started");
   SessionManifest& m = w.m_;
   m.created_utc = utc_now(&w.start_unix_s_);
   m.operator_name = info.operator_name;
@@ -150,6 +187,7 @@ SessionWriter SessionWriter::resume(const fs::path& dir, const SessionInfo& info
     refuse(dir, "is not empty and holds no session.json: it is not a session");
   SessionWriter w;
   w.dir_ = dir;
+  w.lock();
   w.m_ = read_listed_part(dir, Check::checksums);
   SessionManifest& m = w.m_;
   for (int k = 0; k < 3; ++k) {

@@ -1,5 +1,5 @@
 // Crash safety of the session writer: a real writer process (helpers/session_crash_writer.cc) is killed with SIGKILL at
-// random moments, up to twice per trial (the second kill hits the resuming writer). After every kill the folder
+// random moments, up to three times per trial (the later kills hit resuming writers). After every kill the folder
 // validates, or names the one incomplete capture (always the one after the last listed), or holds no session yet (its
 // creation was interrupted, no capture taken). Resuming always completes the session, the captures recorded before a
 // kill are untouched, and the finished session holds each capture exactly once, equal to what its generator made.
@@ -173,7 +173,7 @@ TEST(SessionCrash, KilledWriterAlwaysLeavesAValidOrResumableSession) {
   int trials = 0;
   while (t.kills < 22 && trials < 40) {
     const fs::path dir = root / ("trial" + std::to_string(trials++));
-    for (int attempt = 0; attempt < 2; ++attempt) {
+    for (int attempt = 0; attempt < 3; ++attempt) {
       const int listed_before = listed_captures(dir);
       const auto before = listed_files(dir, listed_before);
       const bool early = u(rng) < 0.25;

@@ -297,3 +297,20 @@ TEST(Session, ResumeStartsAnInterruptedCreationAfresh) {
   validate_session(dir);
   fs::remove_all(root);
 }
+
+TEST(Session, OneWriterAtATime) {
+  const fs::path root = fresh_dir("session_lock");
+  const SessionInfo info = test_inputs(root);
+  SessionWriter w = SessionWriter::create(root / "s", info);
+  w.append(synthetic_capture(0));
+  std::string msg;
+  EXPECT_EQ(kind_of([&] { SessionWriter::resume(root / "s", info); }, &msg), SessionError::Kind::refused);
+  EXPECT_NE(msg.find("is being written by another session writer"), std::string::npos) << msg;
+  SessionWriter moved = std::move(w);  // the lock moves with the writer
+  EXPECT_EQ(kind_of([&] { SessionWriter::resume(root / "s", info); }), SessionError::Kind::refused);
+  moved.append(synthetic_capture(1));
+  { SessionWriter gone = std::move(moved); }  // released when the writer goes
+  SessionWriter again = SessionWriter::resume(root / "s", info);
+  EXPECT_EQ(again.next_index(), 2);
+  fs::remove_all(root);
+}

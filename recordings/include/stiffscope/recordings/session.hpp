@@ -182,9 +182,17 @@ struct ResumeReport {
 
 // The one session writer. Every append() is durable when it returns: a crash at any moment leaves the session
 // valid, or valid but for the one capture being written, which the next resume redoes (half-written) or records
-// (complete but not in the manifest). Complete captures are never touched. Not thread-safe (one capture driver).
+// (complete but not in the manifest). Complete captures are never touched. A writer holds an exclusive lock on its
+// folder (flock) for its lifetime, so a second writer (another `capture --resume`) is refused while it runs; a killed
+// writer's lock goes with its process. Not thread-safe (one capture driver); movable, not copyable.
 class SessionWriter {
  public:
+  SessionWriter(SessionWriter&& o) noexcept;
+  SessionWriter& operator=(SessionWriter&& o) noexcept;
+  SessionWriter(const SessionWriter&) = delete;
+  SessionWriter& operator=(const SessionWriter&) = delete;
+  ~SessionWriter();
+
   // Starts a new session in `dir`, which must not exist (its parent must) or be empty.
   static SessionWriter create(const std::filesystem::path& dir, const SessionInfo& info);
   // Continues the session in `dir`: validates what is recorded, cleans up the one incomplete capture. The input
@@ -203,6 +211,8 @@ class SessionWriter {
 
  private:
   SessionWriter() = default;
+  void lock();  // takes the folder's lock (SessionError Kind::refused if another writer holds it)
+  int lock_fd_ = -1;
   std::filesystem::path dir_;
   SessionManifest m_;
   double start_unix_s_ = 0;
