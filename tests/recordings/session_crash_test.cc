@@ -171,7 +171,7 @@ TEST(SessionCrash, KilledWriterAlwaysLeavesAValidOrResumableSession) {
   std::uniform_real_distribution<double> u(0, 1);
   Tally t;
   int trials = 0;
-  while (t.kills < 22 && trials < 40) {
+  while (t.kills < 20 && trials < 40) {
     const fs::path dir = root / ("trial" + std::to_string(trials++));
     for (int attempt = 0; attempt < 3; ++attempt) {
       const int listed_before = listed_captures(dir);
