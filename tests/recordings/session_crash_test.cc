@@ -171,13 +171,17 @@ TEST(SessionCrash, KilledWriterAlwaysLeavesAValidOrResumableSession) {
   std::uniform_real_distribution<double> u(0, 1);
   Tally t;
   int trials = 0;
-  while (t.kills < 20 && trials < 40) {
+  // The number of kills must not depend on the machine's speed: a trial's kill times are drawn within the part of the
+  // work still to do (a resuming writer has fewer captures left), and trials go on until 20 kills, at most 400 trials.
+  while (t.kills < 20 && trials < 400) {
     const fs::path dir = root / ("trial" + std::to_string(trials++));
     for (int attempt = 0; attempt < 3; ++attempt) {
       const int listed_before = listed_captures(dir);
       const auto before = listed_files(dir, listed_before);
       const bool early = u(rng) < 0.25;
-      if (!run_writer(dir, inputs, {.after_open = !early, .after_s = u(rng) * (early ? open_s : captures_s)}).killed)
+      const double left = static_cast<double>(kCaptures - listed_before) / kCaptures;
+      if (!run_writer(dir, inputs, {.after_open = !early, .after_s = u(rng) * (early ? open_s : 0.9 * left * captures_s)})
+               .killed)
         break;  // it finished before the kill
       ++t.kills;
       check_after_kill(dir, t);
