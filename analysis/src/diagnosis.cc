@@ -335,6 +335,18 @@ std::string fmt(double v, int prec = 3) {
 
 }  // namespace
 
+void check_candidate_set(const std::vector<int>& set, const char* where, bool allow_empty) {
+  const auto& lib = candidate_library();
+  if (set.empty() && !allow_empty) throw std::invalid_argument(std::string(where) + ": the candidate list is empty");
+  std::set<int> seen;
+  for (int c : set) {
+    if (c < 0 || c >= static_cast<int>(lib.size()))
+      throw std::invalid_argument(std::string(where) + ": candidate index " + std::to_string(c) + " is not in the library");
+    if (!seen.insert(c).second)
+      throw std::invalid_argument(std::string(where) + ": candidate " + lib[c].name + " appears twice in the list");
+  }
+}
+
 const std::vector<Candidate>& candidate_library() {
   static const std::vector<Candidate> l = make_library();
   return l;
@@ -390,11 +402,16 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
 }
 
 FitResult fit_candidates(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<bool>& mask) {
+  check_candidate_set(set, "fit_candidates", false);
   const Engine eng(ctx);
   return fit_engine(eng, set, mask, {}, true);
 }
 
 std::vector<Vec3> predict_with(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& params) {
+  check_candidate_set(set, "predict_with", true);
+  if (params.size() != static_cast<size_t>(nparams(set)))
+    throw std::invalid_argument("predict_with: " + std::to_string(params.size()) + " parameters for a set that has " +
+                                std::to_string(nparams(set)));
   const Engine eng(ctx);
   return eng.predict(set, params.data());
 }
@@ -713,6 +730,7 @@ std::vector<Vec3> leave_one_node_out(const DiagnosisContext& ctx, const std::vec
 }
 
 Identifiability audit_identifiability(const DiagnosisContext& ctx, const std::vector<int>& set) {
+  check_candidate_set(set, "audit_identifiability", false);
   const Engine eng(ctx);
   return audit_engine(eng, set);
 }
@@ -776,6 +794,7 @@ Plan augmented(const Plan& base, const std::vector<PlannedMeasurement>& extra, i
 DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Plan& plan,
                          const std::vector<int>& library_in, double noise_sigma_m) {
   const auto& lib = candidate_library();
+  check_candidate_set(library_in, "design_plan", true);
   std::vector<int> library = library_in;
   if (library.empty())
     for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));
@@ -945,6 +964,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   const auto& lib = candidate_library();
   const auto& ms = ctx.campaign->measurements;
   Diagnosis d;
+  check_candidate_set(opt.library, "diagnose", true);
   std::vector<int> library = opt.library;
   if (library.empty())
     for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));

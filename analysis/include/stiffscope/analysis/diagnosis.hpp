@@ -23,6 +23,10 @@ struct Candidate {
 // The library (every candidate the diagnosis may attribute).
 const std::vector<Candidate>& candidate_library();
 int find_candidate(const std::string& name);  // -1 if unknown
+// Refuses (std::invalid_argument naming `where`) a candidate list with an index outside the library, a repeated
+// candidate, or no candidate at all unless allow_empty. fit_candidates and audit_identifiability need at least one;
+// predict_with, design_plan and diagnose (DiagnoseOptions::library) take an empty list as "none" / "all".
+void check_candidate_set(const std::vector<int>& set, const char* where, bool allow_empty);
 // Applies candidate `c` with parameters p (in its units) to e.
 void apply_candidate(const Candidate& c, const double* p, Effects& e);
 
