@@ -131,6 +131,8 @@ void validate_campaign(const Campaign& c, const DeviceModel& m) {
                          " exceeds 50 mm: the units cannot be right for a compliant displacement (mm expected)");
     if (x.has_rotation && x.rotation_rad.norm() > 0.5)
       throw err(src, entry(ii, "rotation_mrad") + " exceeds 500 mrad: the units cannot be right (mrad expected)");
+    if (x.unknown_axis[0] && x.unknown_axis[1] && x.unknown_axis[2])
+      throw err(src, "measurement " + std::to_string(i) + " has no measured displacement component");
     const Mat3& cv = x.covariance_m2;
     if ((cv - cv.transpose()).norm() > 1e-9 * cv.norm() + 1e-30)
       throw err(src, entry(ii, "covariance_mm2") + " is not symmetric");
@@ -240,6 +242,8 @@ std::string campaign_to_json(const Campaign& c) {
                 {"covariance_mm2", "mm^2, row-major 3x3"}};
   j["measurements"] = json::array();
   for (const Measurement& x : c.measurements) {
+    if (x.unknown_axis[0] || x.unknown_axis[1] || x.unknown_axis[2])
+      throw std::invalid_argument(c.source + ": a campaign with unmeasured displacement components cannot be written as a file");
     json e;
     e["node_mm"] = {x.node_m.x() * 1e3, x.node_m.y() * 1e3, x.node_m.z() * 1e3};
     e["load_n"] = {x.load_n.x(), x.load_n.y(), x.load_n.z()};

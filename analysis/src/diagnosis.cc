@@ -80,7 +80,8 @@ struct Engine {
   std::vector<int> node_of;       // per measurement
   std::vector<Mat6> c_nominal;    // device compliance per node (nominal, 6x6 at W_r)
   Vec3 base_point;                // where the base spring acts
-  std::vector<Mat3> whiten;       // L^-1 per measurement (cov = L L^T)
+  std::vector<Mat3> whiten;       // L^-1 per measurement (cov = L L^T), zero rows for unmeasured components
+  std::vector<int> n_known;       // measured components per measurement
   explicit Engine(const DiagnosisContext& c) : ctx(c) {
     for (const Measurement& x : ctx.campaign->measurements) {
       int id = -1;
@@ -91,8 +92,19 @@ struct Engine {
         nodes.push_back(x.node_m);
       }
       node_of.push_back(id);
-      const Eigen::LLT<Mat3> llt(x.covariance_m2);
-      whiten.push_back(llt.matrixL().solve(Mat3::Identity()));
+      // L^-1 of the measured components' covariance; an unmeasured component gets a zero row (no information)
+      std::vector<int> k;
+      for (int a = 0; a < 3; ++a)
+        if (!x.unknown_axis[a]) k.push_back(a);
+      Eigen::MatrixXd sub(k.size(), k.size());
+      for (size_t r = 0; r < k.size(); ++r)
+        for (size_t c = 0; c < k.size(); ++c) sub(r, c) = x.covariance_m2(k[r], k[c]);
+      const Eigen::MatrixXd w = Eigen::LLT<Eigen::MatrixXd>(sub).matrixL().solve(Eigen::MatrixXd::Identity(k.size(), k.size()));
+      Mat3 wf = Mat3::Zero();
+      for (size_t r = 0; r < k.size(); ++r)
+        for (size_t c = 0; c < k.size(); ++c) wf(k[r], k[c]) = w(r, c);
+      whiten.push_back(wf);
+      n_known.push_back(static_cast<int>(k.size()));
     }
     const Effects none;
     for (const Vec3& n : nodes) c_nominal.push_back(device_compliance6(ctx.kind, *ctx.device, ctx.joints, none, n));
@@ -220,12 +232,13 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
   std::vector<size_t> rows;
   for (size_t i = 0; i < n; ++i)
     if (mask.empty() || mask[i]) rows.push_back(i);
-  f.n_residuals = static_cast<int>(3 * rows.size());
+  f.n_residuals = 0;  // measured components (the others are zero rows)
+  for (size_t i : rows) f.n_residuals += eng.n_known[i];
   if (k > 0) {
     ceres::Problem problem;
     auto* fn = new ceres::DynamicNumericDiffCostFunction<Residual, ceres::CENTRAL>(new Residual{&eng, set, rows});
     fn->AddParameterBlock(k);
-    fn->SetNumResiduals(f.n_residuals);
+    fn->SetNumResiduals(static_cast<int>(3 * rows.size()));
     problem.AddResidualBlock(fn, nullptr, f.params.data());
     int o = 0;
     for (int ci : set) {
@@ -314,8 +327,8 @@ std::vector<PlaneAxisRmse> rmse_table(const Campaign& c, const std::vector<Vec3>
   return out;
 }
 
-// Components entered as unknown (sigma above 1 mm, e.g. the off-load axes of the thesis values) are left out.
-bool known(const Measurement& x, int a) { return x.covariance_m2(a, a) < 1e-6; }
+// Components that were not measured (Measurement::unknown_axis, e.g. the off-load axes of the thesis values) are left out.
+bool known(const Measurement& x, int a) { return !x.unknown_axis[a]; }
 
 double rms_m(const Campaign& c, const std::vector<Vec3>& r) {
   double s = 0;
@@ -444,8 +457,20 @@ std::vector<Vec3> lono(const Engine& eng, const std::vector<int>& set, const std
   return held_out(eng, set, warm, eng.node_of, static_cast<int>(eng.nodes.size()));
 }
 
+// The fitted parameters are determined by the data: the whitened Jacobian at the fit has full column rank.
+bool parameters_identifiable(const Engine& eng, const FitResult& f) {
+  if (f.params.empty()) return true;
+  const Eigen::MatrixXd j = jacobian(eng, f.candidates, f.params, {});
+  const Eigen::MatrixXd jtj = j.transpose() * j;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(jtj);
+  const auto& sv = svd.singularValues();
+  return sv(0) > 0 && sv(sv.size() - 1) > 1e-12 * sv(0);
+}
+
 double cv_whitened_rms(const Engine& eng, const std::vector<Vec3>& pred) {
-  return std::sqrt(chi2_of(eng, pred, {}) / (3.0 * pred.size()));
+  int n = 0;
+  for (int k : eng.n_known) n += k;
+  return std::sqrt(chi2_of(eng, pred, {}) / std::max(1, n));
 }
 
 Identifiability audit_engine(const Engine& eng, const std::vector<int>& set) {
@@ -972,7 +997,12 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   // Where: noise floor and residuals against the nominal model.
   // rms of each measurement's best-measured axis (= sigma for isotropic noise; ignores axes entered as unknown)
   double tr = 0;
-  for (const auto& x : ms) tr += x.covariance_m2.diagonal().minCoeff();
+  for (const auto& x : ms) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a)
+      if (known(x, a)) best = std::min(best, x.covariance_m2(a, a));
+    tr += best;
+  }
   d.noise_sigma_m = std::sqrt(tr / ms.size());
   {
     std::map<std::tuple<long, long, long, std::string, long>, std::vector<Vec3>> groups;
@@ -1109,6 +1139,11 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       FitResult f = fit_engine(eng, s, {}, warm, false);
       trials.emplace_back(f.bic, f);
     }
+    // A set whose parameters the data cannot determine (singular normal matrix: every sigma infinite) explains
+    // nothing, however low its chi2: such trials are not candidates for selection.
+    trials.erase(std::remove_if(trials.begin(), trials.end(),
+                                [&](const auto& t) { return !parameters_identifiable(eng, t.second); }),
+                 trials.end());
     if (trials.empty()) break;
     std::sort(trials.begin(), trials.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     // One step of look-ahead: greedy selection can lock in an effect that mimics a combination (a global scale

@@ -26,6 +26,7 @@
 // node unloaded (the reference); consecutive captures at the same node and direction change the load directly (weights
 // added or removed); a change of direction removes the load first. "unloading" marks a capture reached by removing load.
 #pragma once
+#include <array>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,10 @@ struct Measurement {
   bool has_rotation = false;
   Vec3 rotation_rad = Vec3::Zero();
   Mat3 covariance_m2 = Mat3::Identity() * 1e-12;
+  // Components that were not measured at all (the thesis's tabulated values give only the one along the load): their
+  // displacement and covariance entries are placeholders that carry no information, and the diagnosis leaves them
+  // out. This is its own state, not a large sigma. Not written to campaign files (campaign_to_json refuses it).
+  std::array<bool, 3> unknown_axis{false, false, false};
 };
 
 struct Campaign {

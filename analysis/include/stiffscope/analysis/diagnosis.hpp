@@ -88,7 +88,7 @@ struct LoadSeries {
   std::vector<double> value, sigma;
 };
 
-// Whiteness of a fit's whitened residual e_i = L_i^-1 (measured - predicted) (components whose sigma exceeds 1 mm are
+// Whiteness of a fit's whitened residual e_i = L_i^-1 (measured - predicted) (components not measured, Measurement::unknown_axis, are
 // left out). Every test gives a z (or chi2) and a p-value; each is passed at alpha / (number of tests) (Bonferroni), so
 // the whole family falsely flags a white residual at most at `alpha_family`.
 struct WhitenessTest {
