@@ -179,7 +179,7 @@ Campaign parse_campaign(const std::string& text, const std::string& src, const D
   try {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
-    throw err(src, std::string("is not valid JSON (") + e.what() + ")");
+    throw err(src, "not valid JSON (at byte " + std::to_string(e.byte) + ")");
   }
   if (!j.is_object()) throw err(src, "must hold a JSON object");
   if (j.value("format", std::string()) != "stiffscope-campaign-1")
@@ -267,8 +267,11 @@ Plan load_plan(const std::string& path, const DeviceModel& m) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error(path + ": cannot open the plan file");
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": cannot be read as YAML (" + e.what() + ")");
+    throw std::runtime_error(path + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ", column " +
+                             std::to_string(e.mark.column + 1) + ")");
   }
   Plan p;
   p.source = path;

@@ -65,8 +65,11 @@ Effects load_effects(const std::string& path) {
   YAML::Node r;
   try {
     r = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error(path + ": cannot open the effects file");
   } catch (const YAML::Exception& ex) {
-    throw std::runtime_error(path + ": cannot be read as YAML (" + std::string(ex.what()) + ")");
+    throw std::runtime_error(path + ": not valid YAML (line " + std::to_string(ex.mark.line + 1) + ", column " +
+                             std::to_string(ex.mark.column + 1) + ")");
   }
   Effects e;
   if (!r || r.IsNull()) return e;

@@ -303,7 +303,10 @@ void write_report(const Report& r, const std::filesystem::path& html_path) {
   const fs::path dir = (html_path.has_parent_path() ? html_path.parent_path() : fs::path(".")) /
                        (html_path.stem().string() + "_figures");
   std::error_code ec;
-  fs::create_directories(dir, ec);
+  // Only the figure folder itself is created: a missing parent folder is an error, not something to make up.
+  if (!fs::is_directory(dir.parent_path().empty() ? fs::path(".") : dir.parent_path(), ec))
+    throw std::runtime_error("cannot write " + html_path.string() + ": folder " + dir.parent_path().string() + " does not exist");
+  fs::create_directory(dir, ec);
   if (ec) throw std::runtime_error("cannot write the report's figures to " + dir.string() + ": " + ec.message());
   for (const auto& [name, text] : figure_csvs(r)) write_file_atomically(dir / name, text);
   write_file_atomically(html_path, render_html(r));
