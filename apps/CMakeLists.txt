@@ -1,7 +1,13 @@
-# apps: the one `stiffscope` binary. Each subcommand lives in its own cmd_*.cc and registers itself.
+# apps: the one `stiffscope` binary. Each subcommand lives in its own cmd_*.cc and registers itself; options.cc holds
+# the shared option vocabulary and progress.cc the progress line. Everything but main.cc is an object library, so that
+# tests/apps can run the command line in-process (the hostile-input table forks it per case).
 file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
-add_executable(stiffscope ${SRC})
-target_include_directories(stiffscope PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(stiffscope PRIVATE stiffscope_acquisition stiffscope_calibration stiffscope_vision
+list(REMOVE_ITEM SRC ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+add_library(stiffscope_cli OBJECT ${SRC})
+target_include_directories(stiffscope_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(stiffscope_cli PUBLIC stiffscope_acquisition stiffscope_calibration stiffscope_vision
   stiffscope_analysis stiffscope_recordings CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(stiffscope PRIVATE STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}")
+target_compile_definitions(stiffscope_cli PRIVATE STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}"
+  STIFFSCOPE_VERSION="${PROJECT_VERSION}")
+add_executable(stiffscope main.cc)
+target_link_libraries(stiffscope PRIVATE stiffscope_cli)

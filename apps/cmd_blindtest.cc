@@ -23,6 +23,7 @@
 
 #include "command.hpp"
 #include "options.hpp"
+#include "progress.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -33,13 +34,18 @@ using namespace stiffscope::analysis;
 using nlohmann::json;
 
 struct Options {
-  std::string device, plan = "extended", json_out, keys_out, work_dir;
+  std::string device, plan = stiffscope::app::config_path("plans/extended.yaml"), json_out, keys_out, work_dir;
   bool keep = false;
   int trials = 20, threads = 2;
   std::uint64_t seed = 1;
   double sigma_mm = 0.01;
 };
-auto opts = std::make_shared<Options>();
+// The truth keys go to --keys, or beside --json FILE as FILE.keys.json, or nowhere (no file output asked for).
+std::string keys_path(const Options& o) {
+  if (!o.keys_out.empty()) return o.keys_out;
+  return o.json_out.empty() || o.json_out == "-" ? std::string() : o.json_out + ".keys.json";
+}
+int max_threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 // Candidates a truth may be drawn from; compliance_scale and camera_scale form one class (exactly confounded).
 std::string equivalence(const std::string& n) { return n == "compliance_scale" ? "camera_scale" : n; }
@@ -268,19 +274,20 @@ json run_trial(int t, const Options& o, const DeviceModel& m, const Plan& plan, 
             {"params", cover}}}};
 }
 
-int run(const Options& o) {
-  if (o.trials < 1 || o.trials > 10000) throw stiffscope::app::RunError("--trials must be between 1 and 10000");
-  const DeviceModel m = stiffscope::app::device_option(o.device);
-  const std::string plan_path =
-      o.plan.find('/') == std::string::npos ? std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/" + o.plan + ".yaml" : o.plan;
-  const Plan plan = load_plan(plan_path, m);
+int run(const Options& o, bool quiet) {
+  const DeviceModel m = stiffscope::app::load_device_option(o.device);
+  const Plan plan = load_plan(o.plan, m);
   // Per-trial campaign files for the diagnosing processes: a fresh folder that holds no keys.
   std::filesystem::path work = o.work_dir;
   if (work.empty()) {
     std::string tmpl = (std::filesystem::temp_directory_path() / "stiffscope-blindtest-XXXXXX").string();
     if (!mkdtemp(tmpl.data())) throw stiffscope::app::RunError("cannot create a scratch folder in " + std::filesystem::temp_directory_path().string());
     work = tmpl;
+  } else {
+    stiffscope::app::make_output_dir(o.work_dir, "--work");
   }
+  stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("blindtest", "trials");
+  std::atomic<int> finished{0};
   std::vector<json> records(o.trials);
   std::vector<std::string> keys(o.trials);
   std::atomic<int> next{0};
@@ -290,6 +297,7 @@ int run(const Options& o) {
     for (int t; (t = next++) < o.trials;) {
       try {
         records[t] = run_trial(t, o, m, plan, work, keys[t]);
+        progress.update(static_cast<size_t>(++finished), static_cast<size_t>(o.trials));
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(err_mu);
         err = "trial " + std::to_string(t) + ": " + e.what();
@@ -297,8 +305,9 @@ int run(const Options& o) {
     }
   };
   std::vector<std::thread> th;
-  for (int i = 0; i < std::max(1, std::min(o.threads, 2)); ++i) th.emplace_back(worker);
+  for (int i = 0; i < o.threads; ++i) th.emplace_back(worker);
   for (auto& x : th) x.join();
+  progress.finish();
   if (!o.keep && o.work_dir.empty()) std::filesystem::remove_all(work);
   if (!err.empty()) throw stiffscope::app::RunError(err);
 
@@ -373,25 +382,32 @@ int run(const Options& o) {
   out["records"] = records;
   json keyfile = json::array();
   for (const auto& k : keys) keyfile.push_back(json::parse(k));
-  const std::string keys_path = o.keys_out.empty() ? o.json_out + ".keys.json" : o.keys_out;
-  stiffscope::recordings::write_file_atomically(keys_path, keyfile.dump(1) + "\n");
-  stiffscope::recordings::write_file_atomically(o.json_out, out.dump(1) + "\n");
-  std::cout << out["summary"].dump(1) << "\n";
+  if (!keys_path(o).empty()) stiffscope::recordings::write_file_atomically(keys_path(o), keyfile.dump(1) + "\n");
+  if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, out.dump(1) + "\n");
+  if (!quiet) std::cout << out["summary"].dump(1) << "\n";
   return 0;
 }
 
-stiffscope::app::Register reg("blindtest", "Blind test: diagnose simulated campaigns whose effect is withheld, and score", [](CLI::App& app) {
-  app.add_option("--trials", opts->trials, "number of trials")->capture_default_str();
-  app.add_option("--seed", opts->seed, "seed")->capture_default_str();
-  app.add_option("--plan", opts->plan, "plan name in config/plans or a path")->capture_default_str();
-  app.add_option("--sigma-mm", opts->sigma_mm, "measurement noise")->capture_default_str();
-  app.add_option("--threads", opts->threads, "worker threads (at most 2)")->capture_default_str();
-  app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
-  app.add_option("--keys", opts->keys_out, "where the truth keys go (default OUT.keys.json)");
-  app.add_option("--work", opts->work_dir, "folder for the per-trial campaign and diagnosis files (default: a fresh temporary folder)");
-  app.add_flag("--keep", opts->keep, "keep the per-trial files (campaign.json, diagnosis.json)");
-  app.add_option("--json", opts->json_out, "summary and per-trial records")->required();
-  return [] { return run(*opts); };
-});
+stiffscope::app::Register reg(
+    "blindtest", "Blind test: diagnose simulated campaigns whose effect is withheld, and score",
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto o = std::make_shared<Options>();
+      a::add_integer(app, "--trials", o->trials, 1, 10000, "number of trials (default 20)");
+      a::add_seed(app, o->seed, "seed of the truths and the noise");
+      a::add_plan(app, io, o->plan, "measurement plan (default extended)");
+      a::add_sigma_mm(app, o->sigma_mm, 0.999, "measurement noise of the simulated campaigns");
+      a::add_integer(app, "--threads", o->threads, 1, max_threads(), "worker threads (default 2)");
+      a::add_device(app, io, o->device);
+      a::add_json(app, io, o->json_out, "the summary and per-trial records");
+      a::add_output(app, io, "--keys", o->keys_out, "where the truth keys go (default: beside --json FILE as FILE.keys.json)");
+      io.output_file("--json", [o] { return std::vector<std::string>{o->keys_out.empty() ? keys_path(*o) : std::string()}; }, false);
+      a::add_output_dir(app, io, "--work", o->work_dir,
+                        "folder for the per-trial campaign and diagnosis files (default: a fresh temporary folder)");
+      app.add_flag("--keep", o->keep, "keep the per-trial files (campaign.json, diagnosis.json)");
+      app.footer(a::examples({"stiffscope blindtest --trials 200 --seed 7 --plan extended --json blind.json",
+                              "stiffscope blindtest --trials 4 --plan thesis --keep --work trials --json blind.json"}));
+      return [o, &io] { return run(*o, io.stdout_taken()); };
+    });
 
 }  // namespace

@@ -17,33 +17,30 @@ using namespace stiffscope::analysis;
 namespace fs = std::filesystem;
 
 struct Options {
-  std::string out = "out/demo";
-  std::string device, plan, effects;
+  std::string out = "out";
+  std::string device;
+  std::string plan = stiffscope::app::config_path("plans/thesis.yaml");
+  std::string effects = stiffscope::app::config_path("effects/realistic.yaml");
   std::uint64_t seed = 2026;
   bool quick = false;
 };
-auto opts = std::make_shared<Options>();
-
-std::string source_path(const std::string& given, const std::string& rel) {
-  return given.empty() ? std::string(STIFFSCOPE_SOURCE_DIR) + "/" + rel : given;
-}
+// What the demo writes into its folder (checked before the work: none of them may be an input).
+const std::vector<std::string> kWrites = {"campaign.json", "truth/effects.yaml", "report.html", "diagnosis.json"};
 
 int run(const Options& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  const DeviceModel m = stiffscope::app::device_option(o.device);
-  const Plan plan = load_plan(source_path(o.plan, "config/plans/thesis.yaml"), m);
-  const std::string effects_path = source_path(o.effects, "config/effects/realistic.yaml");
+  const DeviceModel m = stiffscope::app::load_device_option(o.device);
+  const Plan plan = load_plan(o.plan, m);
+  const std::string& effects_path = o.effects;
   const Effects truth = load_effects(effects_path);
-  std::error_code ec;
-  fs::create_directories(o.out, ec);
-  if (ec) throw stiffscope::app::RunError("cannot create the output folder " + o.out + ": " + ec.message());
+  stiffscope::app::make_output_dir(o.out, "--out");
+  stiffscope::app::make_output_dir((fs::path(o.out) / "truth").string(), "--out");
 
   // 1. The twin measures. The truth (the effects file) stays in truth/, which the diagnosis never reads.
   const JointSet& joints = m.joint_set("thesis");
   Campaign campaign = simulate(ModelKind::Vjm, m, joints, truth, plan, o.seed);
   campaign.source = (fs::path(o.out) / "campaign.json").string();
   stiffscope::recordings::write_file_atomically(campaign.source, campaign_to_json(campaign));
-  fs::create_directories(fs::path(o.out) / "truth", ec);
   stiffscope::recordings::write_file_atomically(fs::path(o.out) / "truth" / "effects.yaml",
                                                 stiffscope::recordings::read_text_file(effects_path));
 
@@ -67,16 +64,19 @@ int run(const Options& o) {
   return 0;
 }
 
-stiffscope::app::Register reg("demo", "Simulate a thesis campaign on the HIPHAD twin, diagnose it, write the report",
-                              [](CLI::App& app) {
-                                app.add_option("--out", opts->out, "output folder")->capture_default_str();
-                                app.add_flag("--quick", opts->quick, "skip the leave-one-node-out cross-validation");
-                                app.add_option("--seed", opts->seed, "noise seed")->capture_default_str();
-                                app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
-                                app.add_option("--plan", opts->plan, "plan (default config/plans/thesis.yaml)");
-                                app.add_option("--effects", opts->effects,
-                                               "the twin's hidden effects (default config/effects/realistic.yaml)");
-                                return [] { return run(*opts); };
-                              });
+stiffscope::app::Register reg(
+    "demo", "Simulate a thesis campaign on the HIPHAD twin, diagnose it, write the report",
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto o = std::make_shared<Options>();
+      a::add_out_dir(app, io, o->out, "output folder (default out)", kWrites);
+      app.add_flag("--quick", o->quick, "skip the leave-one-node-out cross-validation");
+      a::add_seed(app, o->seed);
+      a::add_device(app, io, o->device);
+      a::add_plan(app, io, o->plan, "measurement plan (default thesis)");
+      a::add_effects(app, io, o->effects, "the twin's hidden effects (default realistic)");
+      app.footer(a::examples({"stiffscope demo", "stiffscope demo --quick --plan extended --effects fixture --out out/extended"}));
+      return [o] { return run(*o); };
+    });
 
 }  // namespace

@@ -13,18 +13,18 @@ namespace {
 using namespace stiffscope::analysis;
 
 struct Options {
-  std::string plan, device, json_out, model = "vjm", joints = "thesis";
-  double noise_sigma_mm = 0.01;
+  std::string plan, device, json_out, joints = "thesis";
+  ModelKind model = ModelKind::Vjm;
+  std::vector<int> candidates;  // empty: the whole library
+  double sigma_mm = 0.01;
 };
-auto opts = std::make_shared<Options>();
 
-int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::full_model_option(o.model);
-  if (!(o.noise_sigma_mm > 0)) throw CLI::ValidationError("--noise-sigma-mm", "must be positive");
-  const DeviceModel m = stiffscope::app::device_option(o.device);
+int run(const Options& o, bool quiet) {
+  const DeviceModel m = stiffscope::app::load_device_option(o.device);
   const Plan p = load_plan(o.plan, m);
-  const DesignReport r = design_plan(kind, m, m.joint_set(o.joints), p, {}, o.noise_sigma_mm * 1e-3);
+  const DesignReport r = design_plan(o.model, m, m.joint_set(o.joints), p, o.candidates, o.sigma_mm * 1e-3);
   if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, design_to_json(r));
+  if (quiet) return 0;
   std::printf("plan %s: %d measurements; %d of %d candidate pairs separable\n", r.plan.c_str(), r.n_measurements, r.n_separable,
               r.n_pairs);
   for (const auto& s : r.insensitive) std::printf("not seen at all by this plan: %s\n", s.c_str());
@@ -42,16 +42,21 @@ int run(const Options& o) {
   return 0;
 }
 
-stiffscope::app::Register reg("design", "Which candidate effects a plan can tell apart and the cheapest additions that separate the rest",
-                              [](CLI::App& app) {
-                                app.add_option("--plan", opts->plan, "measurement plan (config/plans/*.yaml)")->required();
-                                app.add_option("--model", opts->model, "vjm | sma")->capture_default_str();
-                                app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
-                                app.add_option("--joints", opts->joints, "nominal joint stiffness set")->capture_default_str();
-                                app.add_option("--noise-sigma-mm", opts->noise_sigma_mm, "isotropic measurement sigma assumed")
-                                    ->capture_default_str();
-                                app.add_option("--json", opts->json_out, "design JSON to write");
-                                return [] { return run(*opts); };
-                              });
+stiffscope::app::Register reg(
+    "design", "Which candidate effects a plan can tell apart and the cheapest additions that separate the rest",
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto o = std::make_shared<Options>();
+      a::add_plan(app, io, o->plan, "measurement plan")->required();
+      a::add_model(app, o->model, true);
+      a::add_device(app, io, o->device);
+      a::add_joints(app, o->joints);
+      a::add_sigma_mm(app, o->sigma_mm, 1.0, "isotropic measurement noise assumed");
+      a::add_candidates(app, o->candidates, "comma-separated candidates to audit (default: all)");
+      a::add_json(app, io, o->json_out, "the design report to write");
+      app.footer(a::examples({"stiffscope design --plan thesis", "stiffscope design --plan hysteresis --sigma-mm 0.005 --json design.json"},
+                             "Candidates (stiffscope candidates gives their meaning and units): " + a::candidate_names()));
+      return [o, &io] { return run(*o, io.stdout_taken()); };
+    });
 
 }  // namespace

@@ -2,14 +2,15 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <fstream>
+#include <cstdlib>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "command.hpp"
-#include "options.hpp"
 #include "diagnosis_report.hpp"
+#include "options.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -19,43 +20,41 @@ namespace {
 using namespace stiffscope::analysis;
 
 struct Options {
-  std::string measured, device, json_out, report_out, model = "vjm", joints = "thesis", library;
-  std::string thesis_csv, write_device;
-  double thesis_sigma_mm = 0.05;
+  std::string measured, device, json_out, report_out, joints = "thesis";
+  ModelKind model = ModelKind::Vjm;
+  std::vector<int> candidates;  // empty: the whole library
+  std::string thesis_csv, device_out;
+  std::optional<double> sigma_mm;  // --thesis-extremes only; not given: 0.05 mm
   int max_effects = 3;
   bool no_cv = false, no_design = false;
   double whiteness_alpha = 0.01;
 };
-auto opts = std::make_shared<Options>();
 
-std::vector<int> parse_library(const std::string& s, const char* option) {
-  std::vector<int> out;
-  std::string item;
-  std::istringstream in(s);
-  while (std::getline(in, item, ',')) {
-    const int c = find_candidate(item);
-    if (c < 0) {
-      std::string names;
-      for (const auto& k : candidate_library()) names += (names.empty() ? "" : ", ") + k.name;
-      throw CLI::ValidationError(option, "unknown candidate '" + item + "' (known: " + names + ")");
-    }
-    out.push_back(c);
-  }
-  return out;
+// A number cell of the thesis CSV (plain decimal notation; std::stod would take "nan" or "12abc").
+double csv_number(const std::string& cell, const std::string& path, int row, const std::string& column) {
+  char* end = nullptr;
+  const bool plain = !cell.empty() && cell.find_first_not_of("0123456789+-.eE") == std::string::npos;
+  const double v = plain ? std::strtod(cell.c_str(), &end) : NAN;
+  if (!plain || end != cell.c_str() + cell.size() || !std::isfinite(v))
+    throw stiffscope::app::RunError(path + ": row " + std::to_string(row) + " column '" + column + "' holds '" + cell +
+                                    "', not a finite number");
+  return v;
 }
 
 // The thesis's measured extremes (../shared/data/thesis/measured_extremes.csv) as a campaign: only the rows at
-// measured nodes (on_grid = yes), only the component along the load is known; the two other axes are entered as 0
-// with a 5 mm sigma so that they carry no information. The along-load sigma is assumed (--thesis-sigma-mm).
+// measured nodes (on_grid = yes), and only the component along the load is known; the two other axes are entered as
+// not measured (Measurement::unknown_axis). The along-load sigma is assumed (--sigma-mm).
 Campaign thesis_campaign(const std::string& path, double sigma_mm, const DeviceModel& m) {
-  std::ifstream in(path);
-  if (!in) throw stiffscope::app::RunError(path + ": cannot be read");
+  const std::string text = stiffscope::recordings::read_text_file(path);
+  if (text.find('\0') != std::string::npos) throw stiffscope::app::RunError(path + ": is not a text (CSV) file");
+  std::istringstream in(text);
   std::string line;
   std::vector<std::string> header;
   Campaign c;
   c.source = path;
   int row = 0;
   while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     std::vector<std::string> f;
     std::string cell;
@@ -66,30 +65,39 @@ Campaign thesis_campaign(const std::string& path, double sigma_mm, const DeviceM
       continue;
     }
     ++row;
+    // every row has every column (a trailing empty cell leaves no field): a shorter row is a cut or broken file
+    const size_t cells = f.size() + (line.back() == ',' ? 1 : 0);
+    if (cells != header.size())
+      throw stiffscope::app::RunError(path + ": row " + std::to_string(row) + " has " + std::to_string(cells) + " of the " +
+                                      std::to_string(header.size()) + " columns (is the file cut short?)");
     auto col = [&](const std::string& name) -> std::string {
       for (size_t i = 0; i < header.size(); ++i)
         if (header[i] == name) return i < f.size() ? f[i] : "";
-      throw stiffscope::app::RunError(path + ": column '" + name + "' is missing");
+      throw stiffscope::app::RunError(path + ": column '" + name + "' is missing (is this the thesis's measured_extremes.csv?)");
     };
     if (col("on_grid") != "yes") continue;
     Measurement x;
+    x.node_m = Vec3(csv_number(col("u1_mm"), path, row, "u1_mm"), csv_number(col("u2_mm"), path, row, "u2_mm"),
+                    csv_number(col("u3_mm"), path, row, "u3_mm")) * 1e-3;
+    x.direction = col("load_dir");
+    std::pair<int, double> axis_sign;
     try {
-      x.node_m = Vec3(std::stod(col("u1_mm")), std::stod(col("u2_mm")), std::stod(col("u3_mm"))) * 1e-3;
-      x.direction = col("load_dir");
-      const auto [axis, sign] = parse_direction(x.direction);
-      x.load_level_n = m.default_force_n;
-      x.load_n = Vec3::Zero();
-      x.load_n[axis] = sign * x.load_level_n;
-      x.displacement_m = Vec3::Zero();
-      x.displacement_m[axis] = std::stod(col("displacement_mm")) * 1e-3;
-      x.covariance_m2 = Mat3::Identity() * 25e-6;
-      x.covariance_m2(axis, axis) = sigma_mm * sigma_mm * 1e-6;
-    } catch (const std::invalid_argument&) {
-      throw stiffscope::app::RunError(path + ": row " + std::to_string(row) + " holds a value that is not a number or a direction");
+      axis_sign = parse_direction(x.direction);
+    } catch (const std::invalid_argument& e) {
+      throw stiffscope::app::RunError(path + ": row " + std::to_string(row) + " column 'load_dir': " + e.what());
     }
+    const auto [axis, sign] = axis_sign;
+    x.load_level_n = m.default_force_n;
+    x.load_n = Vec3::Zero();
+    x.load_n[axis] = sign * x.load_level_n;
+    x.displacement_m = Vec3::Zero();
+    x.displacement_m[axis] = csv_number(col("displacement_mm"), path, row, "displacement_mm") * 1e-3;
+    x.covariance_m2 = Mat3::Identity() * sigma_mm * sigma_mm * 1e-6;  // the other axes: placeholders, not measured
+    for (int a = 0; a < 3; ++a) x.unknown_axis[a] = a != axis;
     x.capture_index = static_cast<int>(c.measurements.size());
     c.measurements.push_back(x);
   }
+  if (header.empty()) throw stiffscope::app::RunError(path + ": holds no header line (is this the thesis's measured_extremes.csv?)");
   validate_campaign(c, m);
   return c;
 }
@@ -147,28 +155,28 @@ std::string corrected_device_yaml(const DeviceModel& m, const JointSet& nominal,
   return head + out.c_str() + "\n";
 }
 
-int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::full_model_option(o.model);
-  const DeviceModel m = stiffscope::app::device_option(o.device);
+int run(const Options& o, bool quiet) {
   if (o.measured.empty() == o.thesis_csv.empty())
-    throw CLI::ValidationError("--measured", "give either --measured CAMPAIGN.json or --thesis-extremes CSV");
-  const Campaign c = o.measured.empty() ? thesis_campaign(o.thesis_csv, o.thesis_sigma_mm, m) : load_campaign(o.measured, m);
-  DiagnosisContext ctx{kind, &m, m.joint_set(o.joints), &c};
+    throw CLI::ValidationError("give either --measured CAMPAIGN.json or --thesis-extremes CSV");
+  if (o.sigma_mm && !o.measured.empty())
+    throw CLI::ValidationError("--sigma-mm is the assumed sigma of --thesis-extremes values; a campaign carries its own covariances");
+  const DeviceModel m = stiffscope::app::load_device_option(o.device);
+  const Campaign c = o.measured.empty() ? thesis_campaign(o.thesis_csv, o.sigma_mm.value_or(0.05), m) : load_campaign(o.measured, m);
+  DiagnosisContext ctx{o.model, &m, m.joint_set(o.joints), &c};
   DiagnoseOptions opt;
-  if (!o.library.empty()) opt.library = parse_library(o.library, "--library");
+  opt.library = o.candidates;
   opt.max_effects = o.max_effects;
   opt.cross_validate = !o.no_cv;
   opt.design = !o.no_design;
-  if (!(o.whiteness_alpha > 0 && o.whiteness_alpha < 1))
-    throw CLI::ValidationError("--whiteness-alpha", "must lie strictly between 0 and 1");
   opt.whiteness_alpha = o.whiteness_alpha;
   const Diagnosis d = diagnose(ctx, opt);
   if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, diagnosis_to_json(ctx, d));
-  if (!o.write_device.empty())
-    stiffscope::recordings::write_file_atomically(o.write_device, corrected_device_yaml(m, ctx.joints, d));
+  if (!o.device_out.empty())
+    stiffscope::recordings::write_file_atomically(o.device_out, corrected_device_yaml(m, ctx.joints, d));
   if (!o.report_out.empty())
     stiffscope::recordings::write_report(
         stiffscope::app::diagnosis_report(ctx, d, "stiffscope diagnose: " + c.source), o.report_out);
+  if (quiet) return 0;
   std::printf("noise floor %.4f mm (covariances)", d.noise_sigma_m * 1e3);
   if (d.noise_sigma_repeat_m >= 0) std::printf(", %.4f mm (repetitions)", d.noise_sigma_repeat_m * 1e3);
   std::printf("\nRMSE nominal per axis: %.4f %.4f %.4f mm\n", d.rmse_axis_nominal.x() * 1e3, d.rmse_axis_nominal.y() * 1e3,
@@ -191,29 +199,32 @@ int run(const Options& o) {
   return 0;
 }
 
-stiffscope::app::Register reg("diagnose", "Diagnose the model-measurement gap of a campaign (where, which effect, how far)",
-                              [](CLI::App& app) {
-                                app.add_option("--measured", opts->measured, "campaign JSON");
-                                app.add_option("--thesis-extremes", opts->thesis_csv,
-                                               "the thesis's measured_extremes.csv instead (measured nodes only, along-load component)");
-                                app.add_option("--thesis-sigma-mm", opts->thesis_sigma_mm, "assumed sigma of the thesis values")
-                                    ->capture_default_str();
-                                app.add_option("--model", opts->model, "vjm | sma")->capture_default_str();
-                                app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
-                                app.add_option("--joints", opts->joints, "nominal joint stiffness set")->capture_default_str();
-                                app.add_option("--library", opts->library, "comma-separated candidates (default: all)");
-                                app.add_option("--max-effects", opts->max_effects, "forward-selection depth")->capture_default_str();
-                                app.add_flag("--no-cv", opts->no_cv, "skip leave-one-node-out and leave-one-plane-out (BIC only)");
-                                app.add_flag("--no-design", opts->no_design, "skip the design help (augmented-plan audits)");
-                                app.add_option("--whiteness-alpha", opts->whiteness_alpha,
-                                               "family-wise false-alarm level of the residual whiteness tests")
-                                    ->capture_default_str();
-                                app.add_option("--json", opts->json_out, "diagnosis JSON to write");
-                                app.add_option("--report", opts->report_out,
-                                               "self-contained HTML report to write (figures as CSV beside it)");
-                                app.add_option("--write-device", opts->write_device,
-                                               "write the corrected model as a device file (joint set 'identified')");
-                                return [] { return run(*opts); };
-                              });
+stiffscope::app::Register reg(
+    "diagnose", "Diagnose the model-measurement gap of a campaign (where, which effect, how far)",
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto o = std::make_shared<Options>();
+      a::add_input(app, io, "--measured", o->measured, "campaign", "the measured campaign (JSON)");
+      a::add_input(app, io, "--thesis-extremes", o->thesis_csv, "thesis table",
+                   "the thesis's measured_extremes.csv instead (measured nodes only, the along-load component)");
+      a::add_sigma_mm(app, o->sigma_mm, 10.0, "with --thesis-extremes: the assumed sigma of its values (default 0.05 mm)");
+      a::add_model(app, o->model, true);
+      a::add_device(app, io, o->device);
+      a::add_joints(app, o->joints);
+      a::add_candidates(app, o->candidates, "comma-separated candidates the diagnosis may attribute (default: all)");
+      a::add_integer(app, "--max-effects", o->max_effects, 1, 10, "forward-selection depth (default 3)");
+      app.add_flag("--no-cv", o->no_cv, "skip leave-one-node-out and leave-one-plane-out (BIC only)");
+      app.add_flag("--no-design", o->no_design, "skip the design help (augmented-plan audits)");
+      a::add_real(app, "--whiteness-alpha", o->whiteness_alpha, {0, 1, true, true, ""},
+                  "family-wise false-alarm level of the residual whiteness tests (default 0.01)");
+      a::add_json(app, io, o->json_out, "the diagnosis to write");
+      a::add_report(app, io, o->report_out);
+      a::add_output(app, io, "--device-out", o->device_out,
+                    "write the corrected model as a device file (joint set 'identified')");
+      app.footer(a::examples({"stiffscope diagnose --measured campaign.json --report report.html --json diagnosis.json",
+                              "stiffscope diagnose --thesis-extremes ../shared/data/thesis/measured_extremes.csv --sigma-mm 0.05"},
+                             "Candidates (stiffscope candidates gives their meaning and units): " + a::candidate_names()));
+      return [o, &io] { return run(*o, io.stdout_taken()); };
+    });
 
 }  // namespace

@@ -15,21 +15,15 @@ namespace {
 using namespace stiffscope::analysis;
 
 struct Options {
-  std::string measured, device, json_out, model = "vjm", joints = "thesis", effects = "j1_rz_all,j5_tilt_all,j6_tilt_all";
+  std::string measured, device, json_out, joints = "thesis";
+  ModelKind model = ModelKind::Vjm;
+  std::vector<int> candidates = stiffscope::app::parse_candidates("j1_rz_all,j5_tilt_all,j6_tilt_all", "--candidates");
 };
-auto opts = std::make_shared<Options>();
 
-int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::full_model_option(o.model);
-  std::vector<int> set;
-  std::string item;
-  std::istringstream in(o.effects);
-  while (std::getline(in, item, ',')) {
-    const int c = find_candidate(item);
-    if (c < 0) throw CLI::ValidationError("--effects", "unknown candidate '" + item + "'");
-    set.push_back(c);
-  }
-  const DeviceModel m = stiffscope::app::device_option(o.device);
+int run(const Options& o, bool quiet) {
+  const ModelKind kind = o.model;
+  const std::vector<int>& set = o.candidates;
+  const DeviceModel m = stiffscope::app::load_device_option(o.device);
   const Campaign c = load_campaign(o.measured, m);
   DiagnosisContext ctx{kind, &m, m.joint_set(o.joints), &c};
   const FitResult f = fit_candidates(ctx, set);
@@ -40,11 +34,15 @@ int run(const Options& o) {
     for (const auto& p : a.not_separable) j["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"add", p.advice}});
     stiffscope::recordings::write_file_atomically(o.json_out, j.dump(1) + "\n");
   }
+  if (quiet) return 0;
   int q = 0;
   for (int ci : f.candidates) {
     const Candidate& cand = candidate_library()[ci];
     for (const auto& pn : cand.params) {
-      std::printf("%-16s %s = %.5g +- %.2g\n", cand.name.c_str(), pn.c_str(), f.params[q], f.sigma[q]);
+      if (std::isfinite(f.sigma[q]))
+        std::printf("%-16s %s = %.5g +- %.2g\n", cand.name.c_str(), pn.c_str(), f.params[q], f.sigma[q]);
+      else
+        std::printf("%-16s %s = %.5g (not identifiable with this plan)\n", cand.name.c_str(), pn.c_str(), f.params[q]);
       ++q;
     }
   }
@@ -52,15 +50,21 @@ int run(const Options& o) {
   return 0;
 }
 
-stiffscope::app::Register reg("identify", "Fit a chosen effect set (default: shared j1 rz, j5 and j6 tilts) with uncertainties",
-                              [](CLI::App& app) {
-                                app.add_option("--measured", opts->measured, "campaign JSON")->required();
-                                app.add_option("--effects", opts->effects, "comma-separated candidates")->capture_default_str();
-                                app.add_option("--model", opts->model, "vjm | sma")->capture_default_str();
-                                app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
-                                app.add_option("--joints", opts->joints, "nominal joint stiffness set")->capture_default_str();
-                                app.add_option("--json", opts->json_out, "fit JSON to write");
-                                return [] { return run(*opts); };
-                              });
+stiffscope::app::Register reg(
+    "identify", "Fit a chosen effect set (default: shared j1 rz, j5 and j6 tilts) with uncertainties",
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto o = std::make_shared<Options>();
+      a::add_input(app, io, "--measured", o->measured, "campaign", "the measured campaign (JSON)")->required();
+      a::add_candidates(app, o->candidates, "comma-separated candidates to fit (default j1_rz_all,j5_tilt_all,j6_tilt_all)");
+      a::add_model(app, o->model, true);
+      a::add_device(app, io, o->device);
+      a::add_joints(app, o->joints);
+      a::add_json(app, io, o->json_out, "the fit to write");
+      app.footer(a::examples({"stiffscope identify --measured campaign.json",
+                              "stiffscope identify --measured campaign.json --candidates j1_rz_all,clearance --json fit.json"},
+                             "Candidates (stiffscope candidates gives their meaning and units): " + a::candidate_names()));
+      return [o, &io] { return run(*o, io.stdout_taken()); };
+    });
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "command.hpp"
@@ -16,12 +17,13 @@ using namespace stiffscope::analysis;
 using stiffscope::app::RunError;
 
 struct Options {
-  std::string model = "vjm";
+  ModelKind model = ModelKind::Vjm;
   std::string device;
-  double force_n = 0;
+  std::optional<double> force_n;  // not given: the device file's load
   std::string joints = "thesis";
   std::string json_out, csv_out;
-  std::string node_mm;
+  std::optional<Vec3> node_m;  // not given: the 27 thesis nodes
+  bool quiet = false;          // an output goes to stdout: no table
 };
 
 struct Direction {
@@ -31,15 +33,6 @@ struct Direction {
 };
 constexpr Direction kDirections[3] = {{"+u1", 0, +1}, {"+u2", 1, +1}, {"-u3", 2, -1}};
 
-Vec3 parse_node_mm(const std::string& s) {
-  Vec3 v;
-  char c1 = 0, c2 = 0;
-  std::istringstream in(s);
-  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() || !v.allFinite())
-    throw CLI::ValidationError("--node", "expects three numbers in mm, e.g. 220,220,220");
-  return v * 1e-3;
-}
-
 struct NodeResult {
   Vec3 position;
   Mat6 k;
@@ -47,14 +40,13 @@ struct NodeResult {
 };
 
 int run(const Options& o) {
-  const ModelKind kind = stiffscope::app::model_option(o.model);
-  const DeviceModel m = stiffscope::app::device_option(o.device);
+  const ModelKind kind = o.model;
+  const DeviceModel m = stiffscope::app::load_device_option(o.device);
   const JointSet& joints = m.joint_set(o.joints);
-  const double f = o.force_n > 0 ? o.force_n : m.default_force_n;
-  if (!(f > 0 && f < 1e4)) throw RunError("--force-n must be a positive force in newtons below 10 kN");
+  const double f = o.force_n.value_or(m.default_force_n);
   std::vector<Vec3> nodes;
-  if (!o.node_mm.empty()) {
-    nodes.push_back(parse_node_mm(o.node_mm));
+  if (o.node_m) {
+    nodes.push_back(*o.node_m);
   } else {
     for (const Vec3& v : thesis_grid(m)) nodes.push_back(v);
   }
@@ -117,7 +109,7 @@ int run(const Options& o) {
     }
     stiffscope::recordings::write_file_atomically(o.csv_out, s.str());
   }
-  if (o.json_out.empty() && o.csv_out.empty()) {
+  if (!o.quiet) {
     std::printf("model %s, joints %s, %.3f N at the wrist; displacement along the load, mm\n", model_name(kind),
                 o.joints.c_str(), f);
     std::printf("   u1    u2    u3 |    +u1     +u2     -u3\n");
@@ -129,19 +121,31 @@ int run(const Options& o) {
   return 0;
 }
 
-auto opts = std::make_shared<Options>();
-
 stiffscope::app::Register reg(
-    "predict", "Predict the compliance map (27 thesis nodes, or --node) with the VJM or SMA model", [](CLI::App& app) {
-      app.add_option("--model", opts->model, "vjm | sma | vjm-thesis (the thesis's reduced VJM)")->capture_default_str();
-      app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
-      app.add_option("--force-n", opts->force_n, "load magnitude in N (default: the device file's, 6.867 N)");
-      app.add_option("--joints", opts->joints, "joint stiffness set: rigid (links only) | thesis | any set in the device file")
-          ->capture_default_str();
-      app.add_option("--json", opts->json_out, "write the map as JSON to this file (- for stdout)");
-      app.add_option("--csv", opts->csv_out, "write the map as CSV to this file (- for stdout)");
-      app.add_option("--node", opts->node_mm, "one node x,y,z in mm instead of the 27-node grid");
-      return [] { return run(*opts); };
+    "predict", "Predict the compliance map (27 thesis nodes, or --node) with the VJM or SMA model",
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto o = std::make_shared<Options>();
+      a::add_model(app, o->model, false);
+      a::add_device(app, io, o->device);
+      a::add_real(app, "--force-n", o->force_n, {0, 1e4, true, false, "N"}, "load magnitude (default: the device file's, 6.867 N)");
+      a::add_joints(app, o->joints);
+      app.add_option_function<std::string>(
+             "--node",
+             [o](const std::string& s) {
+               const auto v = a::parse_triple(s, "--node", "mm");
+               o->node_m = Vec3(v[0], v[1], v[2]) * 1e-3;
+             },
+             "one node u1,u2,u3 in mm instead of the 27-node grid")
+          ->type_name("X,Y,Z");
+      a::add_json(app, io, o->json_out, "write the map as JSON to this file");
+      a::add_output(app, io, "--csv", o->csv_out, "write the map as CSV to this file ('-' = standard output)", true);
+      app.footer(a::examples({"stiffscope predict --model sma --joints thesis",
+                              "stiffscope predict --node 220,220,220 --force-n 10 --json centre.json"}));
+      return [o, &io] {
+        o->quiet = io.stdout_taken();
+        return run(*o);
+      };
     });
 
 }  // namespace

@@ -4,9 +4,14 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <filesystem>
+#include <optional>
 #include <random>
+#include <sstream>
 
 #include "command.hpp"
+#include "options.hpp"
+#include "progress.hpp"
 #include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/vision/target.hpp"
@@ -17,55 +22,86 @@ namespace acq = stiffscope::acquisition;
 constexpr double kDeg = M_PI / 180;
 
 struct Args {
-  std::string target = std::string(STIFFSCOPE_SOURCE_DIR) + "/config/four_circle.yaml";
+  std::string target;
   std::string out;
   int count = 1;
   uint64_t seed = 1;
   double distance_mm = 350, rx_deg = 0, ry_deg = 0, rz_deg = 0, x_mm = 0, y_mm = 0;
   bool random_poses = false;
   double max_tilt_deg = 20, min_distance_mm = 300, max_distance_mm = 400;
-  double white = 220, contrast = 200, read_noise = 2, full_well = 0, blur = 1, vignetting = 1, gx = 0, gy = 0;
+  double white = 220, contrast = 200, read_noise = 2, blur = 1, vignetting = 1, gx = 0, gy = 0;
+  std::optional<double> full_well;  // not given: no shot noise
   int bits = 8, dust = 0;
+  std::string bits_text = "8";
   double motion_x = 0, motion_y = 0, k1 = -0.05;
 };
 
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+// image_000.png, image_000.json, ... in the --out folder
+std::string image_name(int k, const char* ext) {
+  char b[32];
+  std::snprintf(b, sizeof b, "image_%03d%s", k, ext);
+  return b;
+}
+
 stiffscope::app::Register reg(
-    "render", "Render simulated camera images of the target (PNG) with their ground truth (JSON)", [](CLI::App& app) {
+    "render", "Render simulated camera images of the target (PNG) with their ground truth (JSON)",
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace o = stiffscope::app;
       auto a = std::make_shared<Args>();
-      app.add_option("--out", a->out, "output prefix: writes PREFIX.png + PREFIX.json (PREFIX_NNN.* if --count > 1)")->required();
-      app.add_option("--target", a->target, "target definition (YAML)")->capture_default_str();
-      app.add_option("--count", a->count, "number of images")->check(CLI::Range(1, 100000))->capture_default_str();
-      app.add_option("--seed", a->seed, "seed of the noise (and of the random poses)")->capture_default_str();
-      app.add_option("--distance-mm", a->distance_mm, "distance of the target's centre")->capture_default_str();
-      app.add_option("--rx-deg", a->rx_deg, "tilt about the camera x axis")->capture_default_str();
-      app.add_option("--ry-deg", a->ry_deg, "tilt about the camera y axis")->capture_default_str();
-      app.add_option("--rz-deg", a->rz_deg, "rotation in the image plane")->capture_default_str();
-      app.add_option("--x-mm", a->x_mm, "offset of the target's centre from the optical axis, x")->capture_default_str();
-      app.add_option("--y-mm", a->y_mm, "offset of the target's centre from the optical axis, y")->capture_default_str();
+      auto real = [&](const char* name, double& v, double lo, double hi, const char* unit, const std::string& help) {
+        o::add_real(app, name, v, {lo, hi, false, false, unit}, help + " (default " + fmt(v) + ")");
+      };
+      o::add_output_dir(app, io, "--out", a->out, "output folder: writes image_NNN.png and image_NNN.json there", [a] {
+        std::vector<std::string> names;
+        for (int k = 0; k < a->count; ++k) names.push_back(image_name(k, ".png")), names.push_back(image_name(k, ".json"));
+        return names;
+      })->required();
+      o::add_target(app, io, a->target);
+      o::add_integer(app, "--count", a->count, 1, 100000, "number of images (default 1)");
+      o::add_seed(app, a->seed, "seed of the noise (and of the random poses)");
+      real("--distance-mm", a->distance_mm, 50, 5000, "mm", "distance of the target's centre");
+      real("--rx-deg", a->rx_deg, -80, 80, "deg", "tilt about the camera x axis");
+      real("--ry-deg", a->ry_deg, -80, 80, "deg", "tilt about the camera y axis");
+      real("--rz-deg", a->rz_deg, -360, 360, "deg", "rotation in the image plane");
+      real("--x-mm", a->x_mm, -1000, 1000, "mm", "offset of the target's centre from the optical axis, x");
+      real("--y-mm", a->y_mm, -1000, 1000, "mm", "offset of the target's centre from the optical axis, y");
       app.add_flag("--random-poses", a->random_poses, "draw each pose at random (tilt <= --max-tilt-deg, any rotation)");
-      app.add_option("--max-tilt-deg", a->max_tilt_deg, "largest tilt of random poses")->capture_default_str();
-      app.add_option("--min-distance-mm", a->min_distance_mm, "random poses: nearest distance")->capture_default_str();
-      app.add_option("--max-distance-mm", a->max_distance_mm, "random poses: farthest distance")->capture_default_str();
-      app.add_option("--white-dn", a->white, "white level at the image centre, 8-bit DN")->capture_default_str();
-      app.add_option("--contrast-dn", a->contrast, "white - black at the image centre, 8-bit DN")->capture_default_str();
-      app.add_option("--read-noise-dn", a->read_noise, "read noise sigma, 8-bit DN")->capture_default_str();
-      app.add_option("--full-well-e", a->full_well, "electrons at full scale (shot noise); 0 = none")->capture_default_str();
-      app.add_option("--blur-px", a->blur, "Gaussian optical blur sigma, px")->check(CLI::Range(0.0, 50.0))->capture_default_str();
-      app.add_option("--bits", a->bits, "8, 12 or 16")->check(CLI::IsMember({8, 12, 16}))->capture_default_str();
-      app.add_option("--vignetting", a->vignetting, "exponent of the cos^4 falloff (0 = none)")->capture_default_str();
-      app.add_option("--gradient-x", a->gx, "relative illumination change across the width")->capture_default_str();
-      app.add_option("--gradient-y", a->gy, "relative illumination change across the height")->capture_default_str();
-      app.add_option("--dust", a->dust, "number of random dust specks (2-8 px)")->check(CLI::Range(0, 10000))->capture_default_str();
-      app.add_option("--motion-x-px", a->motion_x, "linear smear during the exposure, x")->capture_default_str();
-      app.add_option("--motion-y-px", a->motion_y, "linear smear during the exposure, y")->capture_default_str();
-      app.add_option("--k1", a->k1, "radial distortion k1 of the lens")->capture_default_str();
-      return [a]() {
+      real("--max-tilt-deg", a->max_tilt_deg, 0, 80, "deg", "largest tilt of random poses");
+      real("--min-distance-mm", a->min_distance_mm, 50, 5000, "mm", "random poses: nearest distance");
+      real("--max-distance-mm", a->max_distance_mm, 50, 5000, "mm", "random poses: farthest distance");
+      real("--white-dn", a->white, 0, 255, "DN", "white level at the image centre, 8-bit DN");
+      real("--contrast-dn", a->contrast, 0, 255, "DN", "white - black at the image centre, 8-bit DN");
+      real("--read-noise-dn", a->read_noise, 0, 100, "DN", "read noise sigma, 8-bit DN");
+      o::add_real(app, "--full-well-e", a->full_well, {0, 1e9, true, false, "e"}, "electrons at full scale for shot noise (default: no shot noise)");
+      real("--blur-px", a->blur, 0, 50, "px", "Gaussian optical blur sigma");
+      o::add_choice(app, "--bits", a->bits_text, {"8", "12", "16"}, "bits per pixel (default 8)");
+      real("--vignetting", a->vignetting, 0, 10, "", "exponent of the cos^4 falloff (0 = none)");
+      real("--gradient-x", a->gx, -1, 1, "", "relative illumination change across the width");
+      real("--gradient-y", a->gy, -1, 1, "", "relative illumination change across the height");
+      o::add_integer(app, "--dust", a->dust, 0, 10000, "number of random dust specks, 2-8 px (default 0)");
+      real("--motion-x-px", a->motion_x, -200, 200, "px", "linear smear during the exposure, x");
+      real("--motion-y-px", a->motion_y, -200, 200, "px", "linear smear during the exposure, y");
+      real("--k1", a->k1, -1, 1, "", "radial distortion k1 of the lens");
+      app.footer(o::examples({"stiffscope render --out frames --rx-deg 8 --ry-deg -5",
+                              "stiffscope render --out frames --count 50 --random-poses --bits 12 --seed 3"}));
+      return [a, &io]() {
+        if (a->min_distance_mm > a->max_distance_mm)
+          throw CLI::ValidationError("--min-distance-mm must not exceed --max-distance-mm");
+        if (a->contrast > a->white) throw CLI::ValidationError("--contrast-dn must not exceed --white-dn");
+        a->bits = std::stoi(a->bits_text);
         stiffscope::vision::Target t;
         try {
           t = stiffscope::vision::load_target(a->target);
         } catch (const std::exception& e) {
           throw stiffscope::app::RunError(e.what());
         }
+        stiffscope::app::make_output_dir(a->out, "--out");
+        stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("render", "images");
         acq::CameraModel cam = acq::genie_c1600();
         cam.k1 = a->k1;
         std::mt19937_64 g(a->seed);
@@ -86,7 +122,7 @@ stiffscope::app::Register reg(
           }
           acq::RenderOptions o;
           o.white_dn8 = a->white, o.contrast_dn8 = a->contrast, o.read_noise_dn8 = a->read_noise;
-          o.full_well_e = a->full_well, o.blur_sigma_px = a->blur, o.bits = a->bits, o.vignetting = a->vignetting;
+          o.full_well_e = a->full_well.value_or(0), o.blur_sigma_px = a->blur, o.bits = a->bits, o.vignetting = a->vignetting;
           o.illumination_gradient = {a->gx, a->gy};
           o.motion_px = {a->motion_x, a->motion_y};
           o.seed = a->seed * 1000003ULL + k;
@@ -98,9 +134,8 @@ stiffscope::app::Register reg(
           } catch (const std::exception& e) {
             throw stiffscope::app::RunError(e.what());
           }
-          char suffix[32] = "";
-          if (a->count > 1) std::snprintf(suffix, sizeof suffix, "_%03d", k);
-          const std::string png = a->out + suffix + ".png", js = a->out + suffix + ".json";
+          const std::string png = (std::filesystem::path(a->out) / image_name(k, ".png")).string();
+          const std::string js = (std::filesystem::path(a->out) / image_name(k, ".json")).string();
           std::vector<uchar> bytes;
           cv::imencode(".png", r.image, bytes);
           json circles = json::array();
@@ -127,7 +162,8 @@ stiffscope::app::Register reg(
                         {"circles", circles}};
           stiffscope::recordings::write_file_atomically(png, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
           stiffscope::recordings::write_file_atomically(js, truth.dump(2) + "\n");
-          std::cout << png << "\n";
+          if (!io.stdout_taken()) std::cout << png << "\n";
+          progress.update(k + 1, a->count);
         }
         return 0;
       };

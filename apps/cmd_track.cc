@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "options.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/vision/vision.hpp"
 
@@ -26,16 +27,19 @@ v::Detection detect_or_throw(const std::string& file, const v::Target& t) {
 
 stiffscope::app::Register reg(
     "track", "Per-circle image displacement from BEFORE to AFTER (px and mm) with its uncertainty",
-    [](CLI::App& app) {
-      auto target = std::make_shared<std::string>(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/four_circle.yaml");
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto target = std::make_shared<std::string>();
       auto before = std::make_shared<std::string>();
       auto after = std::make_shared<std::string>();
       auto out = std::make_shared<std::string>();
-      app.add_option("before", *before, "image without load")->required();
-      app.add_option("after", *after, "image under load")->required();
-      app.add_option("--target", *target, "target definition (YAML)")->capture_default_str();
-      app.add_option("--json", *out, "also write the result as JSON to this file ('-' = standard output)");
-      return [=]() {
+      app.add_option("before", *before, "image without load")->required()->type_name("FILE");
+      app.add_option("after", *after, "image under load")->required()->type_name("FILE");
+      io.input("", "image", [before, after] { return std::vector<std::string>{*before, *after}; });
+      a::add_target(app, io, *target);
+      a::add_json(app, io, *out, "also write the result as JSON to this file");
+      app.footer(a::examples({"stiffscope track unloaded.png loaded.png", "stiffscope track unloaded.png loaded.png --json track.json"}));
+      return [=, &io]() {
         const v::Target t = v::load_target(*target);  // a bad target file: its sentence, exit 1 (main.cc)
         const v::Detection b = detect_or_throw(*before, t), a = detect_or_throw(*after, t);
         const double scale_mm = 0.5 * (b.scale_m_per_px + a.scale_m_per_px) * 1e3;
@@ -43,7 +47,7 @@ stiffscope::app::Register reg(
         Eigen::Vector2d mean = Eigen::Vector2d::Zero();
         Eigen::Matrix2d mean_cov = Eigen::Matrix2d::Zero();
         const auto ds = v::displacements(b, a);
-        const bool table = *out != "-";
+        const bool table = !io.stdout_taken();
         if (table) std::printf("circle  du_px      dv_px      sigma_u_px sigma_v_px  |d|_mm\n");
         for (const auto& d : ds) {
           const double su = std::sqrt(d.cov_px2(0, 0)), sv = std::sqrt(d.cov_px2(1, 1));

@@ -18,8 +18,8 @@ stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration)
 stiffscope_module_test(acquisition stiffscope_acquisition)
-# CLI tests run the built binary.
-stiffscope_module_test(apps nlohmann_json::nlohmann_json Eigen3::Eigen)
+# CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.
+stiffscope_module_test(apps stiffscope_cli nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)
   add_dependencies(test_apps stiffscope)
 endif()

@@ -67,7 +67,7 @@ TEST_F(DiagnoseCli, DiagnoseFindsTheSimulatedJointAndWritesJson) {
 }
 
 TEST_F(DiagnoseCli, IdentifyReportsJointStiffnessWithSigma) {
-  const CliRun r = run("identify --measured " + p("m.json") + " --effects j1_rz_all,j5_tilt_all --json " + p("i.json"));
+  const CliRun r = run("identify --measured " + p("m.json") + " --candidates j1_rz_all,j5_tilt_all --json " + p("i.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   const json f = json::parse(slurp(p("i.json")));
   ASSERT_EQ(f["effects"].size(), 2u);
@@ -145,7 +145,7 @@ TEST_F(DiagnoseCli, ThesisExtremesGiveAVerdict) {
 TEST_F(DiagnoseCli, CorrectedDeviceFilePredictsTheTwinsTruth) {
   // m.json was simulated with j1 rz at half stiffness on all legs; `predict` with the written device file's joint set
   // "identified" must match those measurements to the noise level, where the nominal model is off by far more.
-  ASSERT_EQ(run("diagnose --measured " + p("m.json") + " --write-device " + p("corrected.yaml")).code, 0);
+  ASSERT_EQ(run("diagnose --measured " + p("m.json") + " --device-out " + p("corrected.yaml")).code, 0);
   const CliRun a = run("predict --device " + p("corrected.yaml") + " --joints identified --json " + p("pa.json"));
   ASSERT_EQ(a.code, 0) << a.err;
   const CliRun n = run("predict --json " + p("pn.json"));

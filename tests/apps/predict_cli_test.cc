@@ -22,7 +22,7 @@ const fs::path kDir = stiffscope_test::scratch_dir("stiffscope_predict_cli");
 using stiffscope_test::slurp;
 using CliResult = stiffscope_test::CliRun;
 
-CliResult stiffscope(const std::string& args) { return stiffscope_test::run_stiffscope(args, kDir); }
+CliResult run(const std::string& args) { return stiffscope_test::run_stiffscope(args, kDir); }
 
 std::string p(const std::string& name) { return (kDir / name).string(); }
 
@@ -35,7 +35,7 @@ Eigen::Matrix<double, 6, 6> stiffness(const json& node) {
 }  // namespace
 
 TEST(PredictCli, JsonHasThe27NodesAndDisplacementsFollowFromTheStiffness) {
-  const CliResult r = stiffscope("predict --model vjm --joints thesis --force-n 6.867 --json " + p("vjm.json"));
+  const CliResult r = run("predict --model vjm --joints thesis --force-n 6.867 --json " + p("vjm.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   const json j = json::parse(slurp(p("vjm.json")));
   EXPECT_EQ(j["model"], "vjm");
@@ -64,9 +64,9 @@ TEST(PredictCli, JsonHasThe27NodesAndDisplacementsFollowFromTheStiffness) {
 }
 
 TEST(PredictCli, SmaAgreesWithVjmAndLinksOnlyIsTenthsOfAMillimetre) {
-  ASSERT_EQ(stiffscope("predict --model sma --json " + p("sma.json")).code, 0);
-  ASSERT_EQ(stiffscope("predict --model vjm --json " + p("vjm2.json")).code, 0);
-  ASSERT_EQ(stiffscope("predict --model sma --joints rigid --json " + p("rigid.json")).code, 0);
+  ASSERT_EQ(run("predict --model sma --json " + p("sma.json")).code, 0);
+  ASSERT_EQ(run("predict --model vjm --json " + p("vjm2.json")).code, 0);
+  ASSERT_EQ(run("predict --model sma --joints rigid --json " + p("rigid.json")).code, 0);
   const json s = json::parse(slurp(p("sma.json"))), v = json::parse(slurp(p("vjm2.json")));
   const json rg = json::parse(slurp(p("rigid.json")));
   for (int i = 0; i < 27; ++i) {
@@ -79,7 +79,7 @@ TEST(PredictCli, SmaAgreesWithVjmAndLinksOnlyIsTenthsOfAMillimetre) {
 }
 
 TEST(PredictCli, OneNodeAndCsv) {
-  CliResult r = stiffscope("predict --node 230,170,250 --json " + p("one.json") + " --csv " + p("one.csv"));
+  CliResult r = run("predict --node 230,170,250 --json " + p("one.json") + " --csv " + p("one.csv"));
   ASSERT_EQ(r.code, 0) << r.err;
   const json j = json::parse(slurp(p("one.json")));
   ASSERT_EQ(j["nodes"].size(), 1u);
@@ -87,7 +87,7 @@ TEST(PredictCli, OneNodeAndCsv) {
   const std::string csv = slurp(p("one.csv"));
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2);
   EXPECT_EQ(csv.rfind("u1_mm,u2_mm,u3_mm,d+u1_x_mm", 0), 0u);
-  r = stiffscope("predict --csv " + p("all.csv"));
+  r = run("predict --csv " + p("all.csv"));
   ASSERT_EQ(r.code, 0);
   const std::string all = slurp(p("all.csv"));
   EXPECT_EQ(std::count(all.begin(), all.end(), '\n'), 28);
@@ -95,23 +95,23 @@ TEST(PredictCli, OneNodeAndCsv) {
 
 TEST(PredictCli, BadInputIsOneSentenceAndWritesNothing) {
   fs::remove(p("bad.json"));
-  CliResult r = stiffscope("predict --node 400,220,220 --json " + p("bad.json"));
+  CliResult r = run("predict --node 400,220,220 --json " + p("bad.json"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("400"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("leg 1"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(p("bad.json")));
-  r = stiffscope("predict --model fem");
+  r = run("predict --model fem");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("fem"), std::string::npos) << r.err;
-  r = stiffscope("predict --joints worn");
+  r = run("predict --joints worn");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("worn"), std::string::npos) << r.err;
-  r = stiffscope("predict --node 220,220");
+  r = run("predict --node 220,220");
   EXPECT_EQ(r.code, 2);
-  r = stiffscope("predict --device " + p("missing.yaml"));
+  r = run("predict --device " + p("missing.yaml"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("missing.yaml"), std::string::npos) << r.err;
-  r = stiffscope("predict --json /nonexistent_dir_q/x.json");
+  r = run("predict --json /nonexistent_dir_q/x.json");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("/nonexistent_dir_q"), std::string::npos) << r.err;
 }
