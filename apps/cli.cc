@@ -8,6 +8,7 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "command.hpp"
 #include "options.hpp"
@@ -54,6 +55,8 @@ std::string user_sentence(const std::exception& e) {
   if (const auto* y = dynamic_cast<const YAML::Exception*>(&e))
     return one_line("a YAML file holds a value of the wrong kind (line " + std::to_string(y->mark.line + 1) + ")");
   if (dynamic_cast<const nlohmann::json::exception*>(&e)) return one_line("a JSON file holds a value of the wrong kind");
+  if (const auto* c = dynamic_cast<const cv::Exception*>(&e))
+    return one_line("the image library could not process an image (in " + c->func + ")");
   if (dynamic_cast<const std::bad_alloc*>(&e)) return one_line("out of memory");
   return one_line(e.what());
 }

@@ -309,6 +309,7 @@ int run(const Options& o, bool quiet) {
   for (auto& x : th) x.join();
   progress.finish();
   if (!o.keep && o.work_dir.empty()) std::filesystem::remove_all(work);
+  if (o.keep && o.work_dir.empty() && !quiet) std::cout << "per-trial files kept in " << work.string() << "\n";
   if (!err.empty()) throw stiffscope::app::RunError(err);
 
   int n_lib = 0, n_1 = 0, ok_1 = 0, n_2 = 0, ok_2 = 0, n_null = 0, fa = 0, top1 = 0, n_out = 0, out_ok = 0, cov_n = 0, cov_in = 0;

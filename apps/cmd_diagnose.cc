@@ -170,9 +170,18 @@ int run(const Options& o, bool quiet) {
   opt.design = !o.no_design;
   opt.whiteness_alpha = o.whiteness_alpha;
   const Diagnosis d = diagnose(ctx, opt);
+  // every output's text first, so that a failure leaves no output half the set
+  std::string device_text;
+  if (!o.device_out.empty()) {
+    try {
+      device_text = corrected_device_yaml(m, ctx.joints, d);
+    } catch (const YAML::Exception& e) {
+      throw stiffscope::app::RunError(m.source + ": cannot be rewritten as the corrected device file (line " +
+                                      std::to_string(e.mark.line + 1) + ")");
+    }
+  }
   if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, diagnosis_to_json(ctx, d));
-  if (!o.device_out.empty())
-    stiffscope::recordings::write_file_atomically(o.device_out, corrected_device_yaml(m, ctx.joints, d));
+  if (!o.device_out.empty()) stiffscope::recordings::write_file_atomically(o.device_out, device_text);
   if (!o.report_out.empty())
     stiffscope::recordings::write_report(
         stiffscope::app::diagnosis_report(ctx, d, "stiffscope diagnose: " + c.source), o.report_out);

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -42,14 +43,20 @@ std::string range_words(const RealRange& r) {
   return s;
 }
 
-// "(mm, > 0 and <= 1)" for the help text
+// "mm, > 0 and <= 1" for the help text
 std::string range_help(const RealRange& r) {
-  std::string s = "(";
+  std::string s;
   if (!r.unit.empty()) s += r.unit + ", ";
   if (std::isfinite(r.min)) s += (r.min_open ? "> " : ">= ") + num(r.min);
   if (std::isfinite(r.min) && std::isfinite(r.max)) s += " and ";
   if (std::isfinite(r.max)) s += (r.max_open ? "< " : "<= ") + num(r.max);
-  return s + ")";
+  return s;
+}
+
+// "help (note)", or "help (its own; note)" when the help already ends with a parenthesis
+std::string with_note(const std::string& help, const std::string& note) {
+  if (!help.empty() && help.back() == ')') return help.substr(0, help.size() - 1) + "; " + note + ")";
+  return help + " (" + note + ")";
 }
 
 CLI::ValidationError usage(const std::string& msg) { return CLI::ValidationError(msg); }
@@ -117,7 +124,7 @@ std::array<double, 3> parse_triple(const std::string& text, const std::string& o
 CLI::Option* add_real(CLI::App& app, const std::string& name, double& value, const RealRange& r, const std::string& help) {
   return app
       .add_option_function<std::string>(
-          name, [&value, name, r](const std::string& s) { value = parse_real(s, name, r); }, help + " " + range_help(r))
+          name, [&value, name, r](const std::string& s) { value = parse_real(s, name, r); }, with_note(help, range_help(r)))
       ->type_name("X");
 }
 
@@ -125,7 +132,7 @@ CLI::Option* add_real(CLI::App& app, const std::string& name, std::optional<doub
                       const std::string& help) {
   return app
       .add_option_function<std::string>(
-          name, [&value, name, r](const std::string& s) { value = parse_real(s, name, r); }, help + " " + range_help(r))
+          name, [&value, name, r](const std::string& s) { value = parse_real(s, name, r); }, with_note(help, range_help(r)))
       ->type_name("X");
 }
 
@@ -133,7 +140,7 @@ CLI::Option* add_integer(CLI::App& app, const std::string& name, int& value, int
   return app
       .add_option_function<std::string>(
           name, [&value, name, min, max](const std::string& s) { value = static_cast<int>(parse_integer(s, name, min, max)); },
-          help + " (" + std::to_string(min) + " to " + std::to_string(max) + ")")
+          with_note(help, std::to_string(min) + " to " + std::to_string(max)))
       ->type_name("N");
 }
 
@@ -152,17 +159,17 @@ CLI::Option* add_integer(CLI::App& app, const std::string& name, std::uint64_t& 
             if (ec != std::errc() || v > max) throw usage(name + " must be " + range + ", not " + s);
             value = v;
           },
-          help + " (0 to " + std::to_string(max) + ")")
+          with_note(help, "0 to " + std::to_string(max)))
       ->type_name("N");
 }
 
 CLI::Option* add_seed(CLI::App& app, std::uint64_t& seed, const std::string& help) {
   return add_integer(app, "--seed", seed, std::numeric_limits<std::uint64_t>::max(),
-                     help + ", default " + std::to_string(seed));
+                     with_note(help, "default " + std::to_string(seed)));
 }
 
 CLI::Option* add_sigma_mm(CLI::App& app, double& sigma_mm, double max_mm, const std::string& help) {
-  return add_real(app, "--sigma-mm", sigma_mm, {0, max_mm, true, false, "mm"}, help + ", default " + num(sigma_mm) + " mm");
+  return add_real(app, "--sigma-mm", sigma_mm, {0, max_mm, true, false, "mm"}, with_note(help, "default " + num(sigma_mm) + " mm"));
 }
 
 CLI::Option* add_sigma_mm(CLI::App& app, std::optional<double>& sigma_mm, double max_mm, const std::string& help) {
@@ -343,7 +350,8 @@ void Files::check() const {
         throw RunError(option + " " + out + " is the input " + in.path + (in.option.empty() ? "" : " (" + in.option + ")") +
                        "; an input is never overwritten");
   };
-  std::vector<std::pair<std::string, std::string>> written;  // (option, path) of the files this run writes
+  // the files this run writes, by canonical path and (if they exist) by device and inode -> the option
+  std::map<std::string, std::string> written;
   int to_stdout = 0;
   auto output_file = [&](const std::string& p, const std::string& option, bool check_folder) {
     std::error_code ec;
@@ -352,10 +360,13 @@ void Files::check() const {
     if (fs::exists(st) && !fs::is_regular_file(st)) throw RunError(option + " " + p + " is not a regular file");
     not_an_input(p, option);
     if (check_folder) check_folder_writable(folder_of(p), option + " " + p);
-    for (const auto& [o, w] : written)
-      if (fs::weakly_canonical(w, ec) == fs::weakly_canonical(p, ec) || same_file(w, p))
-        throw RunError(option + " " + p + " is also the output of " + o + "; give two different files");
-    written.emplace_back(option, p);
+    std::vector<std::string> keys{"path " + fs::weakly_canonical(p, ec).string()};
+    struct stat sb {};
+    if (::stat(p.c_str(), &sb) == 0) keys.push_back("inode " + std::to_string(sb.st_dev) + ":" + std::to_string(sb.st_ino));
+    for (const std::string& k : keys) {
+      const auto [it, fresh] = written.emplace(k, option);
+      if (!fresh) throw RunError(option + " " + p + " is also the output of " + it->second + "; give two different files");
+    }
   };
   for (const Entry& e : entries_) {
     if (e.kind == Entry::Input || e.kind == Entry::BatchInput) continue;
@@ -464,13 +475,13 @@ analysis::DeviceModel load_device_option(const std::string& path) { return analy
 
 CLI::Option* add_plan(CLI::App& app, Files& io, std::string& path, const std::string& help) {
   return resolved_input(app, io, "--plan", path, "plan file", "NAME|FILE",
-                        help + " (a name in config/plans, e.g. thesis, or a file)",
+                        with_note(help, "a name in config/plans, e.g. thesis, or a file"),
                         [](const std::string& s) { return resolve_named(s, "plans", "--plan"); });
 }
 
 CLI::Option* add_effects(CLI::App& app, Files& io, std::string& path, const std::string& help) {
   return resolved_input(app, io, "--effects", path, "effects file", "NAME|FILE",
-                        help + " (a name in config/effects, e.g. realistic, or a file)",
+                        with_note(help, "a name in config/effects, e.g. realistic, or a file"),
                         [](const std::string& s) { return resolve_named(s, "effects", "--effects"); });
 }
 
@@ -502,7 +513,7 @@ CLI::Option* add_json(CLI::App& app, Files& io, std::string& path, const std::st
 CLI::Option* add_output_dir(CLI::App& app, Files& io, const std::string& name, std::string& dir, const std::string& help,
                             std::function<std::vector<std::string>()> inside) {
   io.output_dir(name, [&dir] { return dir; }, std::move(inside));
-  return path_option(app, name, dir, "DIR", help + " (created if missing; its parent folder must exist)");
+  return path_option(app, name, dir, "DIR", with_note(help, "created if missing; its parent folder must exist"));
 }
 
 CLI::Option* add_out_dir(CLI::App& app, Files& io, std::string& dir, const std::string& help, std::vector<std::string> inside) {
