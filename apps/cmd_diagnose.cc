@@ -92,7 +92,7 @@ Campaign thesis_campaign(const std::string& path, double sigma_mm, const DeviceM
     x.load_n[axis] = sign * x.load_level_n;
     x.displacement_m = Vec3::Zero();
     x.displacement_m[axis] = csv_number(col("displacement_mm"), path, row, "displacement_mm") * 1e-3;
-    x.covariance_m2 = Mat3::Identity() * sigma_mm * sigma_mm * 1e-6;  // the other axes: placeholders, not measured
+    x.set_translation_covariance(Mat3::Identity() * sigma_mm * sigma_mm * 1e-6);  // the other axes: placeholders, not measured
     for (int a = 0; a < 3; ++a) x.unknown_axis[a] = a != axis;
     x.capture_index = static_cast<int>(c.measurements.size());
     c.measurements.push_back(x);

@@ -7,6 +7,7 @@ function(stiffscope_module_test module)
   endif()
   add_executable(test_${module} ${SRC})
   target_link_libraries(test_${module} PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
+  target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # common/: helpers shared by modules
   target_compile_definitions(test_${module} PRIVATE
     STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}"
     STIFFSCOPE_SHARED_DIR="${STIFFSCOPE_SHARED_DIR}"
@@ -14,6 +15,10 @@ function(stiffscope_module_test module)
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endfunction()
 stiffscope_module_test(recordings stiffscope_recordings ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
+# The session writer that session_crash_test.cc kills at random moments.
+add_executable(session_crash_writer recordings/helpers/session_crash_writer.cc)
+target_link_libraries(session_crash_writer PRIVATE stiffscope_recordings)
+add_dependencies(test_recordings session_crash_writer)
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration)
