@@ -81,10 +81,12 @@ struct Engine {
   std::vector<Mat6> c_nominal;    // device compliance per node (nominal, 6x6 at W_r)
   Vec3 base_point;                // where the base spring acts
   // Whitening: per group of correlated measurements (campaign.hpp correlated_groups) L^-1 of the joint translation
-  // covariance (cov = L L^T, block Cholesky per group).
+  // covariance (cov = L L^T, block Cholesky per group) over the measured components (Measurement::unknown_axis: an
+  // unmeasured component has no row, its whitened value is 0).
   std::vector<std::vector<int>> groups;
   std::vector<int> group_of;
   std::vector<Eigen::MatrixXd> linv;
+  std::vector<int> n_known;  // measured components per measurement
   explicit Engine(const DiagnosisContext& c) : ctx(c) {
     for (const Measurement& x : ctx.campaign->measurements) {
       int id = -1;
@@ -95,12 +97,15 @@ struct Engine {
         nodes.push_back(x.node_m);
       }
       node_of.push_back(id);
+      int measured = 0;
+      for (int a = 0; a < 3; ++a) measured += x.unknown_axis[a] ? 0 : 1;
+      n_known.push_back(measured);
     }
     groups = correlated_groups(*ctx.campaign);
     group_of.assign(ctx.campaign->measurements.size(), -1);
     for (size_t g = 0; g < groups.size(); ++g) {
       for (int i : groups[g]) group_of[i] = static_cast<int>(g);
-      linv.push_back(inverse_cholesky(joint_covariance(*ctx.campaign, groups[g], false)));
+      linv.push_back(inverse_cholesky(measured_block(joint_covariance(*ctx.campaign, groups[g], false), measured_rows(groups[g]))));
     }
     const Effects none;
     for (const Vec3& n : nodes) c_nominal.push_back(device_compliance6(ctx.kind, *ctx.device, ctx.joints, none, n));
@@ -165,6 +170,20 @@ struct Engine {
     }
     return v;
   }
+  // The rows (3 k + axis) of the stacked translations of measurements `in` that were measured.
+  std::vector<int> measured_rows(const std::vector<int>& in) const {
+    std::vector<int> rows;
+    for (size_t k = 0; k < in.size(); ++k)
+      for (int a = 0; a < 3; ++a)
+        if (!ctx.campaign->measurements[in[k]].unknown_axis[a]) rows.push_back(static_cast<int>(3 * k) + a);
+    return rows;
+  }
+  static Eigen::MatrixXd measured_block(const Eigen::MatrixXd& cov, const std::vector<int>& rows) {
+    Eigen::MatrixXd b(rows.size(), rows.size());
+    for (size_t r = 0; r < rows.size(); ++r)
+      for (size_t c = 0; c < rows.size(); ++c) b(r, c) = cov(rows[r], rows[c]);
+    return b;
+  }
   static Eigen::MatrixXd inverse_cholesky(const Eigen::MatrixXd& cov) {
     const Eigen::LLT<Eigen::MatrixXd> llt(cov);
     return llt.matrixL().solve(Eigen::MatrixXd::Identity(cov.rows(), cov.cols()));
@@ -178,12 +197,14 @@ struct Engine {
       for (int i : groups[g])
         if (mask.empty() || mask[i]) in.push_back(i);
       if (in.empty()) continue;
-      Eigen::VectorXd r(3 * in.size());
-      for (size_t k = 0; k < in.size(); ++k) r.segment<3>(3 * k) = v[in[k]];
-      const Eigen::VectorXd w = in.size() == groups[g].size()
-                                    ? Eigen::VectorXd(linv[g].triangularView<Eigen::Lower>() * r)
-                                    : Eigen::VectorXd(inverse_cholesky(joint_covariance(*ctx.campaign, in, false)) * r);
-      for (size_t k = 0; k < in.size(); ++k) out.segment<3>(3 * in[k]) = w.segment<3>(3 * k);
+      const std::vector<int> rows = measured_rows(in);
+      Eigen::VectorXd r(rows.size());
+      for (size_t k = 0; k < rows.size(); ++k) r[k] = v[in[rows[k] / 3]][rows[k] % 3];
+      const Eigen::VectorXd w =
+          in.size() == groups[g].size()
+              ? Eigen::VectorXd(linv[g].triangularView<Eigen::Lower>() * r)
+              : Eigen::VectorXd(inverse_cholesky(measured_block(joint_covariance(*ctx.campaign, in, false), rows)) * r);
+      for (size_t k = 0; k < rows.size(); ++k) out[3 * in[rows[k] / 3] + rows[k] % 3] = w[k];
     }
     return out;
   }
@@ -253,12 +274,13 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
   std::vector<size_t> rows;
   for (size_t i = 0; i < n; ++i)
     if (mask.empty() || mask[i]) rows.push_back(i);
-  f.n_residuals = static_cast<int>(3 * rows.size());
+  f.n_residuals = 0;  // measured components (the others are zero rows)
+  for (size_t i : rows) f.n_residuals += eng.n_known[i];
   if (k > 0) {
     ceres::Problem problem;
     auto* fn = new ceres::DynamicNumericDiffCostFunction<Residual, ceres::CENTRAL>(new Residual{&eng, set, rows, mask});
     fn->AddParameterBlock(k);
-    fn->SetNumResiduals(f.n_residuals);
+    fn->SetNumResiduals(static_cast<int>(3 * rows.size()));
     problem.AddResidualBlock(fn, nullptr, f.params.data());
     int o = 0;
     for (int ci : set) {
@@ -347,8 +369,8 @@ std::vector<PlaneAxisRmse> rmse_table(const Campaign& c, const std::vector<Vec3>
   return out;
 }
 
-// Components entered as unknown (sigma above 1 mm, e.g. the off-load axes of the thesis values) are left out.
-bool known(const Measurement& x, int a) { return x.covariance(a, a) < 1e-6; }
+// Components that were not measured (Measurement::unknown_axis, e.g. the off-load axes of the thesis values) are left out.
+bool known(const Measurement& x, int a) { return !x.unknown_axis[a]; }
 
 double rms_m(const Campaign& c, const std::vector<Vec3>& r) {
   double s = 0;
@@ -367,6 +389,18 @@ std::string fmt(double v, int prec = 3) {
 }
 
 }  // namespace
+
+void check_candidate_set(const std::vector<int>& set, const char* where, bool allow_empty) {
+  const auto& lib = candidate_library();
+  if (set.empty() && !allow_empty) throw std::invalid_argument(std::string(where) + ": the candidate list is empty");
+  std::set<int> seen;
+  for (int c : set) {
+    if (c < 0 || c >= static_cast<int>(lib.size()))
+      throw std::invalid_argument(std::string(where) + ": candidate index " + std::to_string(c) + " is not in the library");
+    if (!seen.insert(c).second)
+      throw std::invalid_argument(std::string(where) + ": candidate " + lib[c].name + " appears twice in the list");
+  }
+}
 
 const std::vector<Candidate>& candidate_library() {
   static const std::vector<Candidate> l = make_library();
@@ -423,11 +457,16 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
 }
 
 FitResult fit_candidates(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<bool>& mask) {
+  check_candidate_set(set, "fit_candidates", false);
   const Engine eng(ctx);
   return fit_engine(eng, set, mask, {}, true);
 }
 
 std::vector<Vec3> predict_with(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& params) {
+  check_candidate_set(set, "predict_with", true);
+  if (params.size() != static_cast<size_t>(nparams(set)))
+    throw std::invalid_argument("predict_with: " + std::to_string(params.size()) + " parameters for a set that has " +
+                                std::to_string(nparams(set)));
   const Engine eng(ctx);
   return eng.predict(set, params.data());
 }
@@ -460,8 +499,20 @@ std::vector<Vec3> lono(const Engine& eng, const std::vector<int>& set, const std
   return held_out(eng, set, warm, eng.node_of, static_cast<int>(eng.nodes.size()));
 }
 
+// The fitted parameters are determined by the data: the whitened Jacobian at the fit has full column rank.
+bool parameters_identifiable(const Engine& eng, const FitResult& f) {
+  if (f.params.empty()) return true;
+  const Eigen::MatrixXd j = jacobian(eng, f.candidates, f.params, {});
+  const Eigen::MatrixXd jtj = j.transpose() * j;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(jtj);
+  const auto& sv = svd.singularValues();
+  return sv(0) > 0 && sv(sv.size() - 1) > 1e-12 * sv(0);
+}
+
 double cv_whitened_rms(const Engine& eng, const std::vector<Vec3>& pred) {
-  return std::sqrt(chi2_of(eng, pred, {}) / (3.0 * pred.size()));
+  int n = 0;
+  for (int k : eng.n_known) n += k;
+  return std::sqrt(chi2_of(eng, pred, {}) / std::max(1, n));
 }
 
 Identifiability audit_engine(const Engine& eng, const std::vector<int>& set) {
@@ -745,6 +796,7 @@ std::vector<Vec3> leave_one_node_out(const DiagnosisContext& ctx, const std::vec
 }
 
 Identifiability audit_identifiability(const DiagnosisContext& ctx, const std::vector<int>& set) {
+  check_candidate_set(set, "audit_identifiability", false);
   const Engine eng(ctx);
   return audit_engine(eng, set);
 }
@@ -812,6 +864,7 @@ Plan augmented(const Plan& base, const std::vector<PlannedMeasurement>& extra, i
 DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Plan& plan,
                          const std::vector<int>& library_in, double noise_sigma_m) {
   const auto& lib = candidate_library();
+  check_candidate_set(library_in, "design_plan", true);
   std::vector<int> library = library_in;
   if (library.empty())
     for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));
@@ -981,6 +1034,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   const auto& lib = candidate_library();
   const auto& ms = ctx.campaign->measurements;
   Diagnosis d;
+  check_candidate_set(opt.library, "diagnose", true);
   std::vector<int> library = opt.library;
   if (library.empty())
     for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));
@@ -988,7 +1042,12 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   // Where: noise floor and residuals against the nominal model.
   // rms of each measurement's best-measured axis (= sigma for isotropic noise; ignores axes entered as unknown)
   double tr = 0;
-  for (const auto& x : ms) tr += x.translation_covariance().diagonal().minCoeff();
+  for (const auto& x : ms) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a)
+      if (known(x, a)) best = std::min(best, x.covariance(a, a));
+    tr += best;
+  }
   d.noise_sigma_m = std::sqrt(tr / ms.size());
   {
     std::map<std::tuple<long, long, long, std::string, long>, std::vector<Vec3>> groups;
@@ -1125,6 +1184,11 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       FitResult f = fit_engine(eng, s, {}, warm, false);
       trials.emplace_back(f.bic, f);
     }
+    // A set whose parameters the data cannot determine (singular normal matrix: every sigma infinite) explains
+    // nothing, however low its chi2: such trials are not candidates for selection.
+    trials.erase(std::remove_if(trials.begin(), trials.end(),
+                                [&](const auto& t) { return !parameters_identifiable(eng, t.second); }),
+                 trials.end());
     if (trials.empty()) break;
     std::sort(trials.begin(), trials.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     // One step of look-ahead: greedy selection can lock in an effect that mimics a combination (a global scale

@@ -48,6 +48,7 @@ void replace_atomically(const fs::path& path, std::string_view contents, bool sy
   const fs::path dir = folder_of(path);
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) fail(path, "folder " + dir.string() + " does not exist");
+  if (fs::is_directory(path, ec)) fail(path, "it is a folder");
   std::random_device rd;
   std::string name = ".";
   name += path.filename().string();
