@@ -43,7 +43,7 @@ void SimulatedEncoderSource::move_to(const Eigen::Vector3d& wrist_m) {
 
 EncoderReading SimulatedEncoderSource::read(std::chrono::milliseconds) {
   if (stop_at_ && index_ >= *stop_at_)
-    throw EncoderStreamError("encoder source simulated has stopped after " + readings(index_) + ".");
+    throw EncoderStreamError(EncoderStreamError::Kind::Ended, "encoder source simulated has stopped after " + readings(index_) + ".");
   EncoderReading r;
   r.counts = counts_;
   r.index = index_++;
@@ -59,7 +59,7 @@ StreamEncoderSource::StreamEncoderSource(const std::string& path) : name_(path =
   }
   // O_NONBLOCK: opening a named pipe does not wait for its writer; poll() then waits, within each read's timeout.
   fd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0) throw EncoderStreamError("encoder stream " + name_ + " cannot be opened (" + std::strerror(errno) + ").");
+  if (fd_ < 0) throw EncoderStreamError(EncoderStreamError::Kind::Unreadable, "encoder stream " + name_ + " cannot be opened (" + std::strerror(errno) + ").");
   own_fd_ = true;
 }
 
@@ -85,7 +85,7 @@ std::optional<EncoderReading> StreamEncoderSource::parse_line(const std::string&
   if (!cur.empty()) fields.push_back(cur);
   const std::string where = "encoder stream " + name_ + " line " + std::to_string(line_no_);
   if (fields.size() != 3 && fields.size() != 4)
-    throw EncoderStreamError(where + " has " + std::to_string(fields.size()) +
+    throw EncoderStreamError(EncoderStreamError::Kind::Malformed, where + " has " + std::to_string(fields.size()) +
                              " fields (3: c1 c2 c3, or 4: time_s c1 c2 c3).");
   const bool timed = fields.size() == 4;
   const char* names[4] = {"time_s", "c1", "c2", "c3"};
@@ -96,8 +96,8 @@ std::optional<EncoderReading> StreamEncoderSource::parse_line(const std::string&
     double x = 0;
     const auto r = std::from_chars(s.data(), s.data() + s.size(), x);
     if (r.ec != std::errc() || r.ptr != s.data() + s.size())
-      throw EncoderStreamError(where + " field " + field + ": '" + s + "' is not a number.");
-    if (!std::isfinite(x)) throw EncoderStreamError(where + " field " + field + ": '" + s + "' is not finite.");
+      throw EncoderStreamError(EncoderStreamError::Kind::Malformed, where + " field " + field + ": '" + s + "' is not a number.");
+    if (!std::isfinite(x)) throw EncoderStreamError(EncoderStreamError::Kind::Malformed, where + " field " + field + ": '" + s + "' is not finite.");
     v[timed ? k : k + 1] = x;
   }
   EncoderReading reading;
@@ -117,7 +117,7 @@ EncoderReading StreamEncoderSource::read(std::chrono::milliseconds timeout) {
       if (auto r = parse_line(line)) return *r;
     }
     if (buffer_.size() > kMaxLine)
-      throw EncoderStreamError("encoder stream " + name_ + " line " + std::to_string(line_no_ + 1) + " is longer than " +
+      throw EncoderStreamError(EncoderStreamError::Kind::Malformed, "encoder stream " + name_ + " line " + std::to_string(line_no_ + 1) + " is longer than " +
                                std::to_string(kMaxLine) + " characters.");
     if (eof_) {
       if (!buffer_.empty()) {  // a last line without its newline
@@ -125,18 +125,18 @@ EncoderReading StreamEncoderSource::read(std::chrono::milliseconds timeout) {
         buffer_.clear();
         if (auto r = parse_line(line)) return *r;
       }
-      throw EncoderStreamError("encoder stream " + name_ + " ended (end of file or closed pipe) after " +
+      throw EncoderStreamError(EncoderStreamError::Kind::Ended, "encoder stream " + name_ + " ended (end of file or closed pipe) after " +
                                readings(count_) + ".");
     }
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0)
-      throw EncoderStreamError("encoder stream " + name_ + " gave no reading within " + seconds(timeout) + " (after " +
+      throw EncoderStreamError(EncoderStreamError::Kind::Timeout, "encoder stream " + name_ + " gave no reading within " + seconds(timeout) + " (after " +
                                readings(count_) + "): is the DAQ still writing?");
     pollfd p{fd_, POLLIN, 0};
     const int n = ::poll(&p, 1, static_cast<int>(left.count()));
     if (n < 0) {
       if (errno == EINTR) continue;
-      throw EncoderStreamError("encoder stream " + name_ + " cannot be read (" + std::strerror(errno) + ").");
+      throw EncoderStreamError(EncoderStreamError::Kind::Unreadable, "encoder stream " + name_ + " cannot be read (" + std::strerror(errno) + ").");
     }
     if (n == 0) continue;  // the deadline check above reports it
     char chunk[4096];
@@ -146,7 +146,7 @@ EncoderReading StreamEncoderSource::read(std::chrono::milliseconds timeout) {
     } else if (got == 0) {
       eof_ = true;
     } else if (errno != EAGAIN && errno != EINTR) {
-      throw EncoderStreamError("encoder stream " + name_ + " cannot be read (" + std::strerror(errno) + ").");
+      throw EncoderStreamError(EncoderStreamError::Kind::Unreadable, "encoder stream " + name_ + " cannot be read (" + std::strerror(errno) + ").");
     } else if (p.revents & POLLHUP) {
       eof_ = true;
     }

@@ -218,9 +218,11 @@ ThesisMethodResult thesis_method(const EncoderRun& run, const analysis::DeviceMo
 
 // ---- device axes (linear) -----------------------------------------------------------------------------------------
 
-DeviceAxesResult fit_device_axes(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& cal,
+DeviceAxesResult fit_device_axes(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& given,
                                  const DeviceAxesOptions& opt) {
-  if (const std::string c = cal.check(); !c.empty()) fail(run, "the encoder calibration is not usable: " + c);
+  if (const std::string c = given.check(); !c.empty()) fail(run, "the encoder calibration is not usable: " + c);
+  EncoderCalibration cal = given;  // the per-axis coordinates of eq 3.1: the axes are what this fit measures
+  cal.axes_in_device.setIdentity();
   const Eigen::Vector3d d = s_minus_e_of(cal);
   const int n = static_cast<int>(rows.size());
   for (int i = 0; i < 3; ++i) {
@@ -418,8 +420,9 @@ EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& 
   blocks.push_back(q);
   offsets.push_back(15);
   ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.null_space_rank = 0;
+  // SPARSE_QR (SuiteSparse), not DENSE_SVD: Ceres is linked statically and its dense SVD (Eigen's BDCSVD) shares
+  // Eigen's weak template kernels with our -march=native objects; in the stiffscope binary that mix corrupted the heap.
+  co.algorithm_type = ceres::SPARSE_QR;
   ceres::Covariance covariance(co);
   std::vector<std::pair<const double*, const double*>> pairs;
   for (size_t a = 0; a < blocks.size(); ++a)

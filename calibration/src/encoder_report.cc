@@ -1,6 +1,8 @@
 #include "stiffscope/calibration/encoder_report.hpp"
 
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -180,6 +182,89 @@ nlohmann::json to_json(const EncoderReport& r) {
   j["held_out"] = h;
   j["calibration"] = to_json(ls.calibration);
   return j;
+}
+
+namespace {
+std::string vformat(const char* format, va_list args) {
+  char buf[512];
+  std::vsnprintf(buf, sizeof buf, format, args);
+  return buf;
+}
+// printf into a string, and the same as a line.
+std::string printf_text(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string printf_text(const char* format, ...) {
+  va_list args;
+  va_start(args, format);
+  std::string s = vformat(format, args);
+  va_end(args);
+  return s;
+}
+std::string printf_line(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string printf_line(const char* format, ...) {
+  va_list args;
+  va_start(args, format);
+  std::string s = vformat(format, args);
+  va_end(args);
+  return s + "\n";
+}
+}  // namespace
+
+std::string summary_text(const DeviceAxesResult& d, bool linear_fit) {
+  const auto& a = d.axes;
+  const Eigen::Vector3d rv = a.device_from_rig.rotation_vector(), t = a.device_from_rig.t_m * 1e3;
+  std::string s;
+  s += printf_line("device axes (%s, %d rows): fit RMS %.4f mm, chi2/dof %.2f", linear_fit ? "linear fit" : "joint fit",
+                   d.rows, a.fit_rms_m * 1e3, d.chi2_per_dof);
+  s += printf_line("  device_from_rig rotation (%.6f, %.6f, %.6f) rad +- (%.4f, %.4f, %.4f) mrad", rv[0], rv[1], rv[2],
+                   d.rotation_sd_rad[0] * 1e3, d.rotation_sd_rad[1] * 1e3, d.rotation_sd_rad[2] * 1e3);
+  s += printf_line("  device_from_rig translation (%.4f, %.4f, %.4f) mm +- (%.4f, %.4f, %.4f)", t[0], t[1], t[2],
+                   d.translation_sd_m[0] * 1e3, d.translation_sd_m[1] * 1e3, d.translation_sd_m[2] * 1e3);
+  s += printf_line("  non-orthogonality (angle - 90 deg) u1-u2 %+.3f +- %.3f, u1-u3 %+.3f +- %.3f, u2-u3 %+.3f +- %.3f mrad",
+                   d.non_orthogonality_rad[0] * 1e3, d.non_orthogonality_sd_rad[0] * 1e3, d.non_orthogonality_rad[1] * 1e3,
+                   d.non_orthogonality_sd_rad[1] * 1e3, d.non_orthogonality_rad[2] * 1e3, d.non_orthogonality_sd_rad[2] * 1e3);
+  if (linear_fit)
+    s += printf_line("  axis scale (camera length / encoder length) %.5f %.5f %.5f +- %.5f %.5f %.5f", d.axis_scale[0],
+                     d.axis_scale[1], d.axis_scale[2], d.axis_scale_sd[0], d.axis_scale_sd[1], d.axis_scale_sd[2]);
+  return s;
+}
+
+std::string summary_text(const EncoderReport& r) {
+  std::string s;
+  s += printf_line("run %s: %zu rows fitted, %zu held out", r.run_source.c_str(), r.split.fit.size(), r.split.held_out.size());
+  if (r.thesis) {
+    s += "thesis's method (eqs 3.63-3.65)\n";
+    s += "  axis  Wc+_mm   Wc-_mm   theta+_deg theta-_deg  Pmin      Pmid      Pmax      gain_deg/count counts/turn (vs 4096)  mid_mismatch_deg\n";
+    for (int i = 0; i < 3; ++i) {
+      const auto& in = r.thesis->inputs[i];
+      const auto& a = r.thesis->axes[i];
+      s += printf_line("  %d     %7.3f  %7.3f  %9.3f  %9.3f  %8.2f  %8.2f  %8.2f  %.6f       %8.2f (%+.2f %%)     %+.3f", i + 1,
+                       in.wc_plus_m * 1e3, in.wc_minus_m * 1e3, a.theta_plus_rad * kDeg, a.theta_minus_rad * kDeg,
+                       in.pulses_min, in.pulses_mid, in.pulses_max, a.gain_rad_per_pulse * kDeg, a.counts_per_turn(),
+                       percent_vs_nominal(a.counts_per_turn()), r.thesis->limit_mismatch_plus_rad[i] * kDeg);
+    }
+  } else {
+    s += "thesis's method: not run (" + r.thesis_skipped + ")\n";
+  }
+  const EncoderFitResult& ls = r.least_squares;
+  s += printf_line("least squares (%s): RMS %.4f mm, chi2/dof %.3f", r.options.keep_rig_axes ? "the rig's axes kept" : "axes fitted",
+                   ls.rms_m * 1e3, ls.chi2_per_dof);
+  s += "  axis  counts/turn (vs 4096)        zero_count        offset_mrad          crank_mm            S-E_mm\n";
+  for (int i = 0; i < 3; ++i) {
+    const AxisFit& f = ls.axes[i];
+    const double cpt = f.model.counts_per_turn();
+    s += printf_line("  %d     %8.2f +- %.2f (%+.2f %%)  %8.2f +- %.2f  %9.2f +- %.2f  %8.4f +- %.4f  %8.4f %s", i + 1, cpt,
+                     f.counts_per_turn_sd, percent_vs_nominal(cpt), f.model.zero_count(), f.zero_count_sd,
+                     f.model.offset_rad * 1e3, f.offset_sd * 1e3, f.model.crank_length_m * 1e3, f.crank_length_sd_m * 1e3,
+                     f.model.s_minus_e_m * 1e3,
+                     f.s_minus_e_fitted ? printf_text("+- %.4f", f.s_minus_e_sd_m * 1e3).c_str() : "(device file)");
+  }
+  s += summary_text(ls.device, false);
+  s += printf_line("held-out wrist error (%d rows, against the cameras): least squares %.4f mm RMS (max %.4f)",
+                   r.held_out_least_squares.count, r.held_out_least_squares.rms_m * 1e3, r.held_out_least_squares.max_m * 1e3);
+  if (r.thesis && r.held_out_thesis.rms_m > 0)
+    s += printf_line("  thesis's method %.4f mm RMS (max %.4f); least squares / thesis = %.3f", r.held_out_thesis.rms_m * 1e3,
+                     r.held_out_thesis.max_m * 1e3, r.held_out_least_squares.rms_m / r.held_out_thesis.rms_m);
+  return s;
 }
 
 vision::StereoRig with_device_axes(vision::StereoRig rig, const DeviceAxesResult& axes) {

@@ -161,9 +161,7 @@ TEST(EncoderFit, DeviceAxesMatchTheSimRigWithinTheirUncertainty) {
   const Eigen::Vector3d wp = rig().plate->wrist_from_plate_m;
   const EncoderFitResult f = fit_encoders(s.run, rows, thesis_method(s.run, device()).calibration, device(), {std::nullopt, wp});
   const DeviceAxesResult exact = fit_device_axes(s.run, rows, s.true_calibration, {wp});
-  EncoderCalibration fitted = f.calibration;
-  fitted.axes_in_device.setIdentity();
-  const DeviceAxesResult lin = fit_device_axes(s.run, rows, fitted, {wp});
+  const DeviceAxesResult lin = fit_device_axes(s.run, rows, f.calibration, {wp});
   print_axes("joint fit", f.device, s.true_axes);
   print_axes("linear fit, true encoders", exact, s.true_axes);
   print_axes("linear fit, least-squares encoders", lin, s.true_axes);
@@ -200,9 +198,7 @@ TEST(EncoderFit, NonOrthogonalAxesAreMeasured) {
   const auto rows = all_rows(s.run);
   const Eigen::Vector3d wp = rig().plate->wrist_from_plate_m;
   const EncoderFitResult f = fit_encoders(s.run, rows, thesis_method(s.run, device()).calibration, device(), {std::nullopt, wp});
-  EncoderCalibration orthogonal = f.calibration;
-  orthogonal.axes_in_device.setIdentity();
-  const DeviceAxesResult lin = fit_device_axes(s.run, rows, orthogonal, {wp});
+  const DeviceAxesResult lin = fit_device_axes(s.run, rows, f.calibration, {wp});  // measures the axes itself
   print_axes("sheared, joint fit", f.device, s.true_axes);
   for (const DeviceAxesResult* d : {&f.device, &lin}) {
     std::printf("non-orthogonality (mrad): truth (%.3f %.3f %.3f), %s (%.3f %.3f %.3f) +- (%.3f %.3f %.3f)\n",

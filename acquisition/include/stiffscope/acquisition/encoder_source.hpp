@@ -25,7 +25,9 @@ struct EncoderReading {
 // A source that has stopped (end of file, a closed pipe, nothing within the timeout) or sent a malformed line: one
 // sentence naming the source (and the line).
 struct EncoderStreamError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  enum class Kind { Ended, Timeout, Malformed, Unreadable };
+  EncoderStreamError(Kind k, const std::string& sentence) : std::runtime_error(sentence), kind(k) {}
+  Kind kind;
 };
 
 class EncoderSource {

@@ -62,7 +62,8 @@ struct DeviceAxesOptions {
   double count_step = 1;  // the counts' resolution; its variance step^2 / 12 (through dW/dc) is added to each row
 };
 
-// Section 4 with a given encoder calibration. `rows` are indices into run.rows. Throws std::runtime_error naming the
+// Section 4 with a given encoder calibration (its per-axis models; its axes_in_device are ignored, since the axes are
+// what this fit measures). `rows` are indices into run.rows. Throws std::runtime_error naming the
 // run file when the rows do not move every axis (too few positions, a degenerate sweep).
 DeviceAxesResult fit_device_axes(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& cal,
                                  const DeviceAxesOptions& options = {});

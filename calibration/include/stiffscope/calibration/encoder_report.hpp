@@ -44,6 +44,10 @@ nlohmann::json to_json(const EncoderReport& r);
 nlohmann::json to_json(const DeviceAxesResult& d, bool linear_fit);
 nlohmann::json to_json(const ThesisMethodResult& t);
 
+// Plain-text summaries for the terminal (a few lines each, units in the column names).
+std::string summary_text(const EncoderReport& r);
+std::string summary_text(const DeviceAxesResult& d, bool linear_fit);
+
 // The rig with its device block replaced by the fitted axes.
 vision::StereoRig with_device_axes(vision::StereoRig rig, const DeviceAxesResult& axes);
 
