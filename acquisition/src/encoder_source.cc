@@ -25,6 +25,13 @@ std::string seconds(std::chrono::milliseconds t) {
   return o.str();
 }
 
+// A field as a message shows it: printable characters only, at most 40.
+std::string shown(const std::string& v) {
+  std::string out;
+  for (char c : v.substr(0, 40)) out += (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) ? '?' : c;
+  return v.size() > 40 ? out + "..." : out;
+}
+
 std::string readings(std::uint64_t n) { return std::to_string(n) + (n == 1 ? " reading" : " readings"); }
 
 }  // namespace
@@ -96,8 +103,8 @@ std::optional<EncoderReading> StreamEncoderSource::parse_line(const std::string&
     double x = 0;
     const auto r = std::from_chars(s.data(), s.data() + s.size(), x);
     if (r.ec != std::errc() || r.ptr != s.data() + s.size())
-      throw EncoderStreamError(EncoderStreamError::Kind::Malformed, where + " field " + field + ": '" + s + "' is not a number.");
-    if (!std::isfinite(x)) throw EncoderStreamError(EncoderStreamError::Kind::Malformed, where + " field " + field + ": '" + s + "' is not finite.");
+      throw EncoderStreamError(EncoderStreamError::Kind::Malformed, where + " field " + field + ": '" + shown(s) + "' is not a number.");
+    if (!std::isfinite(x)) throw EncoderStreamError(EncoderStreamError::Kind::Malformed, where + " field " + field + ": '" + shown(s) + "' is not finite.");
     v[timed ? k : k + 1] = x;
   }
   EncoderReading reading;

@@ -124,11 +124,16 @@ EncoderCalibration encoder_calibration_from_json(const nlohmann::json& root, con
   const nlohmann::json& j = root.is_object() && root.contains("calibration") ? root["calibration"] : root;
   if (!j.is_object()) fail("(top level)", "is not a JSON object");
   if (!j.contains("format")) fail("format", "is missing (expected stiffscope-encoder-calibration-1)");
-  if (j["format"] != "stiffscope-encoder-calibration-1")
-    fail("format", "is " + j["format"].dump() + ", not stiffscope-encoder-calibration-1");
+  if (j["format"] != "stiffscope-encoder-calibration-1") {
+    std::string shown = j["format"].dump(-1, ' ', true);  // ASCII only
+    if (shown.size() > 40) shown = shown.substr(0, 40) + "...";
+    fail("format", "is " + shown + ", not stiffscope-encoder-calibration-1");
+  }
   if (!j.contains("axes") || !j["axes"].is_array() || j["axes"].size() != 3) fail("axes", "must be a list of three axes");
   EncoderCalibration c;
-  c.method = j.value("method", std::string("unknown"));
+  if (j.contains("method") && !j["method"].is_string()) fail("method", "is not a string");
+  c.method = j.contains("method") ? j["method"].get<std::string>() : "unknown";
+  if (c.method.size() > 40) fail("method", "is longer than 40 characters");
   const std::set<std::string> known = {"axis", "gain_rad_per_count", "offset_rad", "crank_length_mm", "s_minus_e_mm",
                                        "counts_per_turn", "zero_count"};
   for (int i = 0; i < 3; ++i) {
@@ -137,7 +142,7 @@ EncoderCalibration encoder_calibration_from_json(const nlohmann::json& root, con
     if (!a.is_object()) fail(where, "is not an object");
     for (auto it = a.begin(); it != a.end(); ++it)
       if (!known.count(it.key()))
-        fail(where + "." + it.key(), "is not a field of the format (units are part of the names: crank_length_mm, s_minus_e_mm)");
+        fail(where + "." + nlohmann::json(it.key()).dump(-1, ' ', true).substr(0, 40), "is not a field of the format (units are part of the names: crank_length_mm, s_minus_e_mm)");
     auto num = [&](const char* key) {
       if (!a.contains(key)) fail(where + "." + key, "is missing");
       if (!a[key].is_number()) fail(where + "." + key, "is not a number");
@@ -174,8 +179,10 @@ EncoderCalibration encoder_calibration_from_json(const nlohmann::json& root, con
 }
 
 EncoderCalibration load_encoder_calibration(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("encoder calibration " + path.string() + " cannot be read.");
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw std::runtime_error("encoder calibration " + path.string() + " is a folder, not a file.");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("encoder calibration " + path.string() + " cannot be read (missing or not readable).");
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string text = ss.str();
@@ -185,8 +192,14 @@ EncoderCalibration load_encoder_calibration(const std::filesystem::path& path) {
   } catch (const nlohmann::json::parse_error& e) {
     throw std::runtime_error("encoder calibration " + path.string() + " is not valid JSON (byte " +
                              std::to_string(e.byte) + ").");
+  } catch (const nlohmann::json::exception&) {
+    throw std::runtime_error("encoder calibration " + path.string() + " is not valid JSON (a number out of range).");
   }
-  return encoder_calibration_from_json(j, path.string());
+  try {
+    return encoder_calibration_from_json(j, path.string());
+  } catch (const nlohmann::json::exception&) {
+    throw std::runtime_error("encoder calibration " + path.string() + " holds a value of the wrong type.");
+  }
 }
 
 }  // namespace stiffscope::calibration

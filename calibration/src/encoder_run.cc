@@ -34,6 +34,13 @@ std::vector<std::string> split_csv(const std::string& line) {
   return out;
 }
 
+// A value of the file as a message shows it: printable characters only, at most 40 of them.
+std::string shown(const std::string& v) {
+  std::string out;
+  for (char c : v.substr(0, 40)) out += (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) ? '?' : c;
+  return v.size() > 40 ? out + "..." : out;
+}
+
 std::string g17(double v) {
   std::ostringstream o;
   o.precision(17);
@@ -83,7 +90,7 @@ EncoderRun parse_encoder_run(const std::string& text, const std::string& source)
       const std::string body = trim(t.substr(1));
       if (body.rfind("format:", 0) == 0) {
         const std::string f = trim(body.substr(7));
-        if (f != kFormat) fail(no, "the format is '" + f + "', not " + kFormat);
+        if (f != kFormat) fail(no, "the format is '" + shown(f) + "', not " + kFormat);
         format_seen = true;
       } else if (body.rfind("note:", 0) == 0) {
         run.note = trim(body.substr(5));
@@ -103,9 +110,9 @@ EncoderRun parse_encoder_run(const std::string& text, const std::string& source)
             hint = " (positions are in mm: x_mm, y_mm, z_mm)";
           else if (h.rfind("cov_", 0) == 0)
             hint = " (the covariance is in mm^2: cov_xx_mm2 ...)";
-          fail(no, "column '" + h + "' is not a column of the format" + hint);
+          fail(no, "column '" + shown(h) + "' is not a column of the format" + hint);
         }
-        if (col.count(h)) fail(no, "column '" + h + "' appears twice");
+        if (col.count(h)) fail(no, "column '" + shown(h) + "' appears twice");
         col[h] = i;
       }
       for (const auto& k : kColumns)
@@ -120,14 +127,14 @@ EncoderRun parse_encoder_run(const std::string& text, const std::string& source)
       double v = 0;
       const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
       if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size())
-        fail(no, "column " + name + ": '" + s + "' is not a number");
-      if (!std::isfinite(v)) fail(no, "column " + name + ": '" + s + "' is not finite");
+        fail(no, "column " + name + ": '" + shown(s) + "' is not a number");
+      if (!std::isfinite(v)) fail(no, "column " + name + ": '" + shown(s) + "' is not finite");
       return v;
     };
     RunRow r;
     r.line = no;
     const auto role = RunRole::parse(f[col.at("role")]);
-    if (!role) fail(no, "column role: '" + f[col.at("role")] + "' is not sweep, check, mid or u1+ .. u3-");
+    if (!role) fail(no, "column role: '" + shown(f[col.at("role")]) + "' is not sweep, check, mid or u1+ .. u3-");
     r.role = *role;
     r.counts = {num("c1"), num("c2"), num("c3")};
     r.p_rig_m = Eigen::Vector3d(num("x_mm"), num("y_mm"), num("z_mm")) * 1e-3;
@@ -150,8 +157,10 @@ EncoderRun parse_encoder_run(const std::string& text, const std::string& source)
 }
 
 EncoderRun load_encoder_run(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("run file " + path.string() + " cannot be read.");
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw std::runtime_error("run file " + path.string() + " is a folder, not a file.");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("run file " + path.string() + " cannot be read (missing or not readable).");
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_encoder_run(ss.str(), path.string());

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <thread>
 
+#include "common/fuzz.hpp"
 #include "stiffscope/acquisition/encoder_source.hpp"
 #include "stiffscope/analysis/kinematics.hpp"
 
@@ -167,5 +168,19 @@ TEST(EncoderSource, NamedPipeWithoutWriterTimesOut) {
   EXPECT_EQ(s.read(2000ms).counts, Eigen::Vector3d(10, 20, 30));
   EXPECT_NE(message(s, 2000ms).find("ended (end of file or closed pipe) after 1 reading."), std::string::npos);
   writer.join();
+  std::filesystem::remove(path);
+}
+
+// Mutants of a stream file (common/fuzz.hpp): every read returns a reading or ends the stream with one sentence naming
+// it; nothing hangs.
+TEST(EncoderSource, FuzzedStreamsEndWithOneSentence) {
+  const auto path = temp_path("fuzz.txt");
+  const std::string seed = "# DAQ\n795 768 798\n0.5,800,770,801\n1.0\t810\t760\t790\n-3 1e3 7.5\n";
+  const auto t = stiffscope::test::fuzz::run_file(path, seed, stiffscope::test::fuzz::Syntax::yaml, 1000, 9, [&] {
+    StreamEncoderSource s(path.string());
+    for (int k = 0; k < 100; ++k) s.read(200ms);
+  });
+  t.print("encoder stream");
+  EXPECT_EQ(t.accepted, 0);  // every stream ends, with its sentence
   std::filesystem::remove(path);
 }

@@ -142,6 +142,23 @@ TEST(EncodersCli, BadInputIsOneSentence) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--offset-mrad: 'nan' is not a finite number (mrad)"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(at("y.csv")));
+  // Rig files: keeping the axes of a rig without a device block; a device block in the wrong unit.
+  std::string rig = slurp(kRigSim);
+  const size_t dev = rig.find("\ndevice:"), plate = rig.find("\nplate:");
+  std::ofstream(at("no_device.yaml")) << rig.substr(0, dev) + rig.substr(plate);
+  r = run_stiffscope("encoders --run " + at("run.csv") + " --rig " + at("no_device.yaml") + " --keep-rig-axes", dir() / "bad7");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "stiffscope encoders: rig " + at("no_device.yaml") +
+                       ": keeping the rig's device axes needs a rig file with a device block.\n");
+  const size_t unit = rig.find("translation_mm: [77.");
+  ASSERT_NE(unit, std::string::npos);
+  rig.replace(unit, 14, "translation_m:");
+  std::ofstream(at("metres.yaml")) << rig;
+  r = run_stiffscope("encoders --run " + at("run.csv") + " --rig " + at("metres.yaml") + " --rig-out " + at("z.yaml"), dir() / "bad8");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find(at("metres.yaml")), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("device.device_from_rig"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(at("z.yaml")));
 }
 
 // An encoder stream that stops: fewer readings than asked (end of file), and a named pipe no DAQ writes to (the
