@@ -40,6 +40,9 @@ EncoderReport calibrate_encoders(const EncoderRun& run, const analysis::DeviceMo
   r.options = opt;
   r.split = split_rows(run, opt.holdout_fraction, opt.seed);
   if (rig && rig->plate) r.wrist_from_plate_m = rig->plate->wrist_from_plate_m;
+  else
+    r.notes.push_back("no plate mount (no rig, or the rig has none): wrist_from_plate is taken as zero, so the device "
+                      "axes' translation and the held-out wrist are those of the plate origin");
 
   // Start from the thesis's method when the run has its rows, else from the nominal gain with the zero count at the
   // middle of each axis's counts.
@@ -136,6 +139,7 @@ nlohmann::json to_json(const EncoderReport& r) {
   j["seed"] = r.options.seed;
   j["count_step"] = r.options.count_step;
   j["wrist_from_plate_mm"] = vec(r.wrist_from_plate_m, 1e3);
+  j["notes"] = r.notes;
   if (r.thesis) {
     j["thesis"] = to_json(*r.thesis);
   } else {
@@ -231,6 +235,7 @@ std::string summary_text(const DeviceAxesResult& d, bool linear_fit) {
 std::string summary_text(const EncoderReport& r) {
   std::string s;
   s += printf_line("run %s: %zu rows fitted, %zu held out", r.run_source.c_str(), r.split.fit.size(), r.split.held_out.size());
+  for (const auto& n : r.notes) s += "note: " + n + "\n";
   if (r.thesis) {
     s += "thesis's method (eqs 3.63-3.65)\n";
     s += "  axis  Wc+_mm   Wc-_mm   theta+_deg theta-_deg  Pmin      Pmid      Pmax      gain_deg/count counts/turn (vs 4096)  mid_mismatch_deg\n";

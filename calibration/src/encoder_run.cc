@@ -8,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "shown.hpp"
+
 namespace stiffscope::calibration {
 
 namespace {
@@ -34,12 +36,7 @@ std::vector<std::string> split_csv(const std::string& line) {
   return out;
 }
 
-// A value of the file as a message shows it: printable characters only, at most 40 of them.
-std::string shown(const std::string& v) {
-  std::string out;
-  for (char c : v.substr(0, 40)) out += (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) ? '?' : c;
-  return v.size() > 40 ? out + "..." : out;
-}
+using detail::shown;
 
 std::string g17(double v) {
   std::ostringstream o;

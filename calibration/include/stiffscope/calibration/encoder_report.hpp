@@ -6,6 +6,7 @@
 #include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "stiffscope/calibration/encoder_fit.hpp"
 
@@ -28,6 +29,7 @@ struct EncoderReport {
   std::string thesis_skipped;                // why it is empty
   EncoderFitResult least_squares;
   Eigen::Vector3d wrist_from_plate_m = Eigen::Vector3d::Zero();
+  std::vector<std::string> notes;  // what the result assumes (e.g. no plate mount in the rig)
   // The wrist-position error of each calibration on the held-out rows, against the wrist the cameras see through the
   // least-squares fit's device axes (the thesis's method has no axes of its own).
   HeldOutError held_out_thesis, held_out_least_squares;
