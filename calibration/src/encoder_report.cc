@@ -48,10 +48,16 @@ EncoderReport calibrate_encoders(const EncoderRun& run, const analysis::DeviceMo
   // middle of each axis's counts.
   EncoderCalibration start;
   if (has_thesis_rows(run)) {
-    r.thesis = thesis_method(run, device);
-    start = r.thesis->calibration;
+    try {
+      r.thesis = thesis_method(run, device);
+      start = r.thesis->calibration;
+    } catch (const std::runtime_error& e) {
+      r.thesis_skipped = e.what();  // e.g. a limit farther than the crank reaches; least squares still runs
+    }
   } else {
     r.thesis_skipped = "the run has no mid and limit rows (u1+ .. u3-)";
+  }
+  if (!r.thesis) {
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (size_t k : r.split.fit) lo = lo.cwiseMin(run.rows[k].counts), hi = hi.cwiseMax(run.rows[k].counts);
     start = nominal_calibration(device, r.split.fit.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.5 * (lo + hi)));

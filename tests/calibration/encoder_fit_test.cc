@@ -269,3 +269,17 @@ TEST(EncoderFit, FittedAxesRoundTripThroughTheRigFile) {
   EXPECT_TRUE(a.covariance.isApprox(b.covariance, 1e-9));
   EXPECT_EQ(back.cameras.size(), rig().cameras.size());
 }
+
+// When the thesis's method cannot run on the run (here the cranks are 70 mm, so a limit lies farther than the 65 mm it
+// assumes), the report says why and least squares still calibrates, starting from the nominal gain.
+TEST(EncoderFit, AThesisMethodThatFailsDoesNotStopLeastSquares) {
+  EncoderSweepSpec spec;
+  spec.crank_length_m = Eigen::Vector3d::Constant(0.070);
+  spec.stop_plus_rad = spec.stop_minus_rad = Eigen::Vector3d::Constant(1.2);  // 68.8 deg: Wc = 65.2 mm
+  spec.points_per_axis = 25;
+  const SimulatedSweep s = simulate_sweep(device(), rig(), spec);
+  const EncoderReport r = calibrate_encoders(s.run, device(), rig(), EncoderReportOptions{});
+  EXPECT_FALSE(r.thesis.has_value());
+  EXPECT_NE(r.thesis_skipped.find("wc_plus must be between 0 and the crank length"), std::string::npos) << r.thesis_skipped;
+  for (double z : encoder_z(r.least_squares, s.true_calibration)) EXPECT_LT(std::abs(z), 4);
+}
