@@ -27,20 +27,21 @@ int run(const Options& o) {
   const auto timeout = std::chrono::milliseconds(static_cast<long>(o.timeout_s * 1000));
   const bool table = o.json != "-";
   nlohmann::json rows = nlohmann::json::array();
-  if (table) std::printf("index  c1        c2        c3        theta1_deg theta2_deg theta3_deg  W1_mm     W2_mm     W3_mm\n");
-  int code = 0;
   for (std::uint64_t n = 0; o.count == 0 || n < o.count; ++n) {
     acq::WristReading w;
     try {
       w = acq::to_wrist(src.read(timeout), cal);
     } catch (const acq::EncoderStreamError& e) {
-      // The end of a file or pipe ends the reading; with --count it is short of what was asked.
-      if (e.kind != acq::EncoderStreamError::Kind::Ended || o.count) throw stiffscope::app::RunError(e.what());
+      // The end of a file or pipe ends the reading; with --count it is short of what was asked, and a stream that
+      // ends before its first reading gave nothing.
+      if (e.kind != acq::EncoderStreamError::Kind::Ended || o.count || n == 0) throw stiffscope::app::RunError(e.what());
       std::cerr << e.what() << "\n";
       break;
     }
     const auto& c = w.raw.counts;
     const Eigen::Vector3d deg = w.angles_rad * 180 / M_PI, mm = w.wrist_m * 1e3;
+    if (table && n == 0)  // the header with the first reading: nothing on stdout when nothing can be read
+      std::printf("index  c1        c2        c3        theta1_deg theta2_deg theta3_deg  W1_mm     W2_mm     W3_mm\n");
     if (table)
       std::printf("%5llu  %8.2f  %8.2f  %8.2f  %9.4f  %9.4f  %9.4f  %8.4f  %8.4f  %8.4f\n",
                   static_cast<unsigned long long>(w.raw.index), c[0], c[1], c[2], deg[0], deg[1], deg[2], mm[0], mm[1], mm[2]);
@@ -55,7 +56,7 @@ int run(const Options& o) {
     stiffscope::recordings::write_file_atomically(
         o.json, nlohmann::json{{"format", "stiffscope-encoder-readings-1"}, {"calibration", o.calibration}, {"readings", rows}}
                         .dump(2) + "\n");
-  return code;
+  return 0;
 }
 
 stiffscope::app::Register reg(
