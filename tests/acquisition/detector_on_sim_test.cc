@@ -118,6 +118,47 @@ TEST(DetectorOnSim, AccuracyAndCovarianceHonestyOver200RandomPoses) {
   EXPECT_GT(sbd_rms, 2 * rms);  // the reason for the sub-pixel refinement
 }
 
+// Shot noise (full well 10 000 e-, the renderer's gain 10000/255 e-/DN): the refinement estimates the noise model
+// var(I) = a + b I from each dot's residuals and weights by it, with the background ring pinning the illumination
+// gradient. Against the renderer's truth on 60 random poses, beside the band-only, unweighted fit on the same images.
+// (The 200-pose figure, <= 0.005 px, is BM_AccuracyReport/10000 in stiffscope_bench.)
+TEST(DetectorOnSim, ShotNoiseWeightedFitOverSixtyRandomPoses) {
+  const auto tgt = vision::hiphad_four_circle_target();
+  const CameraModel cam = vision::genie_c1600_16mm();
+  vision::DetectorOptions plain;
+  plain.refine.weight_by_noise = false;
+  plain.refine.background_ring_min_px = plain.refine.background_ring_radii = 0;
+  std::mt19937 g(77);
+  double se = 0, se_plain = 0, zs = 0, a = 0, b = 0;
+  int n = 0;
+  for (int k = 0; k < 60; ++k) {
+    RenderOptions o = reference_options(3000 + k);
+    o.full_well_e = 10000;
+    const Rendered r = render(tgt, random_pose(tgt, g), cam, o);
+    const vision::Detection d = vision::detect_target(r.image, tgt), dp = vision::detect_target(r.image, tgt, plain);
+    ASSERT_TRUE(d.ok && dp.ok) << "pose " << k << ": " << d.error << dp.error;
+    for (int i = 0; i < 4; ++i) {
+      const auto& f = d.circles[i].fit;
+      const Eigen::Vector2d e = f.ellipse.center_px - r.truth[i].ellipse_center_px;
+      se += e.squaredNorm();
+      se_plain += (dp.circles[i].fit.ellipse.center_px - r.truth[i].ellipse_center_px).squaredNorm();
+      zs += e.dot(f.center_cov_px2.inverse() * e);
+      a += f.noise_variance_dn2, b += f.noise_variance_per_dn;
+      ++n;
+    }
+  }
+  const double rms = std::sqrt(se / n), rms_plain = std::sqrt(se_plain / n), zsd = std::sqrt(zs / (2 * n));
+  const double a_true = 4 + 1.0 / 12, b_true = 255.0 / 10000;  // read noise 2 DN + quantisation; 1 / gain
+  std::printf("shot noise, %d circles: RMS %.5f px (band-only unweighted fit %.5f px), normalised sd %.3f; noise model "
+              "%.3f + %.5f I DN^2 (truth %.3f + %.5f I)\n", n, rms, rms_plain, zsd, a / n, b / n, a_true, b_true);
+  EXPECT_LE(rms, 0.0053);
+  EXPECT_LT(rms, 0.93 * rms_plain);
+  EXPECT_GT(zsd, 0.85);
+  EXPECT_LT(zsd, 1.15);
+  EXPECT_NEAR(a / n, a_true, 0.1 * a_true);
+  EXPECT_NEAR(b / n, b_true, 0.1 * b_true);
+}
+
 TEST(DetectorOnSim, DiameterRepeatabilityOverTwentyStaticFrames) {
   const auto tgt = vision::hiphad_four_circle_target();
   const CameraModel cam = vision::genie_c1600_16mm();

@@ -12,8 +12,10 @@ using namespace stiffscope::vision;
 
 namespace {
 // An independent renderer (not the simulator): a dark ellipse drawn on a 16x finer grid by point sampling,
-// blurred there by OpenCV's Gaussian, then averaged down to pixels (exact pixel area).
-cv::Mat draw_ellipse(int size, Eigen::Vector2d c, double a, double b, double ang, double sigma, double noise, unsigned seed) {
+// blurred there by OpenCV's Gaussian, then averaged down to pixels (exact pixel area). Noise: Gaussian of variance
+// noise^2 + shot_per_dn * I (read noise and shot noise); `gradient`: the illumination's relative change across the image.
+cv::Mat draw_ellipse(int size, Eigen::Vector2d c, double a, double b, double ang, double sigma, double noise, unsigned seed,
+                     double shot_per_dn = 0, double gradient = 0) {
   const int f = 16, S = size * f;
   cv::Mat big(S, S, CV_32F);
   const double ca = std::cos(ang), sa = std::sin(ang);
@@ -28,11 +30,14 @@ cv::Mat draw_ellipse(int size, Eigen::Vector2d c, double a, double b, double ang
   cv::Mat small;
   cv::resize(big, small, cv::Size(size, size), 0, 0, cv::INTER_AREA);
   std::mt19937 g(seed);
-  std::normal_distribution<float> n(0, static_cast<float>(noise));
+  std::normal_distribution<double> n(0, 1);
   cv::Mat out(size, size, CV_8U);
   for (int y = 0; y < size; ++y)
-    for (int x = 0; x < size; ++x)
-      out.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(std::round(small.at<float>(y, x) + (noise > 0 ? n(g) : 0.f)));
+    for (int x = 0; x < size; ++x) {
+      const double I = small.at<float>(y, x) * (1 + gradient * (x - size / 2.0) / size);
+      const double sd = std::sqrt(noise * noise + shot_per_dn * I);
+      out.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(std::round(I + (sd > 0 ? sd * n(g) : 0.0)));
+    }
   return out;
 }
 }  // namespace
@@ -76,6 +81,60 @@ TEST(DotRefine, CovarianceMatchesScatterOverNoiseDraws) {
   EXPECT_GT(chi2 / (2 * n), 0.6);
   EXPECT_LT(chi2 / (2 * n), 1.5);
   EXPECT_NEAR(std::sqrt(se / n), std::sqrt(var_rep / n), 0.4 * std::sqrt(var_rep / n));
+}
+
+// Shot noise: the noise model var(I) = a + b I is estimated from the dot's own residuals (truth: a = 1.5^2 + 1/12 for
+// quantisation, b = 0.05), and the weighted fit's covariance still matches the scatter.
+TEST(DotRefine, EstimatesAnIntensityDependentNoiseModelAndStaysHonest) {
+  const Eigen::Vector2d c(40.37, 39.81);
+  const int n = 40;
+  double a = 0, b = 0, chi2 = 0;
+  for (int k = 0; k < n; ++k) {
+    const cv::Mat img = draw_ellipse(80, c, 14, 12.5, 0.3, 1.0, 1.5, 300 + k, 0.05);
+    Ellipse seed;
+    seed.center_px = c + Eigen::Vector2d(0.4, -0.3);
+    seed.a_px = seed.b_px = 13;
+    const DotFit f = refine_dot(img, seed);
+    ASSERT_TRUE(f.ok) << f.error;
+    a += f.noise_variance_dn2 / n;
+    b += f.noise_variance_per_dn / n;
+    const Eigen::Vector2d e = f.ellipse.center_px - c;
+    chi2 += e.dot(f.center_cov_px2.inverse() * e);
+  }
+  std::printf("noise model var = %.3f + %.4f I (truth %.3f + %.4f I); centre chi2 per dof %.3f\n", a, b, 1.5 * 1.5 + 1.0 / 12,
+              0.05, chi2 / (2 * n));
+  EXPECT_NEAR(a, 1.5 * 1.5 + 1.0 / 12, 0.15 * (1.5 * 1.5 + 1.0 / 12));
+  EXPECT_NEAR(b, 0.05, 0.1 * 0.05);
+  EXPECT_GT(chi2 / (2 * n), 0.6);  // chi2 with 80 dof: sd 0.16 per dof
+  EXPECT_LT(chi2 / (2 * n), 1.5);
+}
+
+// Under an illumination gradient, the background ring beyond the edge band pins the gradient, which otherwise trades
+// off against the centre: the centre's variance drops, and stays honest; without the ring the fit is the band alone.
+TEST(DotRefine, BackgroundRingPinsTheIlluminationGradient) {
+  const Eigen::Vector2d c(50.2, 49.7);
+  const int n = 30;
+  RefineOptions band_only;
+  band_only.background_ring_min_px = band_only.background_ring_radii = 0;
+  double var_ring = 0, var_band = 0, chi2_ring = 0, chi2_band = 0;
+  for (int k = 0; k < n; ++k) {
+    const cv::Mat img = draw_ellipse(100, c, 15, 15, 0, 1.0, 2.0, 700 + k, 0.0, 0.3);
+    Ellipse seed;
+    seed.center_px = c + Eigen::Vector2d(-0.3, 0.5);
+    seed.a_px = seed.b_px = 14;
+    const DotFit fr = refine_dot(img, seed), fb = refine_dot(img, seed, band_only);
+    ASSERT_TRUE(fr.ok && fb.ok) << fr.error << fb.error;
+    var_ring += fr.center_cov_px2.trace() / n;
+    var_band += fb.center_cov_px2.trace() / n;
+    const Eigen::Vector2d er = fr.ellipse.center_px - c, eb = fb.ellipse.center_px - c;
+    chi2_ring += er.dot(fr.center_cov_px2.inverse() * er) / (2 * n);
+    chi2_band += eb.dot(fb.center_cov_px2.inverse() * eb) / (2 * n);
+  }
+  std::printf("centre sd (radial) with the ring %.5f px, band alone %.5f px; chi2 per dof %.3f and %.3f\n",
+              std::sqrt(var_ring), std::sqrt(var_band), chi2_ring, chi2_band);
+  EXPECT_LT(var_ring, 0.85 * var_band);
+  EXPECT_GT(chi2_ring, 0.55);
+  EXPECT_LT(chi2_ring, 1.6);
 }
 
 TEST(DotRefine, RefusesDotAtTheBorderAndFlatPatches) {

@@ -3,6 +3,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <vector>
 
 namespace stiffscope::vision {
@@ -124,18 +126,25 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
     out.error = "is too close to the image border for a complete edge";
     return out;
   }
+  // The background ring beyond the edge band (clipped to the image): it pins the illumination gradient.
+  const double ring = std::max({0.0, opt.background_ring_min_px, opt.background_ring_radii * std::sqrt(seed.a_px * seed.b_px)});
+  const int X_lo = std::max(0, static_cast<int>(std::floor(x_lo - ring))), X_hi = std::min(grey.cols - 1, static_cast<int>(std::ceil(x_hi + ring)));
+  const int Y_lo = std::max(0, static_cast<int>(std::floor(y_lo - ring))), Y_hi = std::min(grey.rows - 1, static_cast<int>(std::ceil(y_hi + ring)));
   // Window pixels.
   std::vector<Pixel> win;
-  win.reserve(static_cast<size_t>(x_hi - x_lo + 1) * (y_hi - y_lo + 1));
-  int clipped = 0;
-  for (int y = y_lo; y <= y_hi; ++y) {
-    for (int x = x_lo; x <= x_hi; ++x) {
+  win.reserve(static_cast<size_t>(X_hi - X_lo + 1) * (Y_hi - Y_lo + 1));
+  int clipped = 0, inner_count = 0;
+  for (int y = Y_lo; y <= Y_hi; ++y) {
+    for (int x = X_lo; x <= X_hi; ++x) {
       const double v = grey.depth() == CV_8U ? grey.at<uint8_t>(y, x) : grey.at<uint16_t>(y, x);
-      if (v >= opt.full_scale - 0.5) ++clipped;
+      if (x >= x_lo && x <= x_hi && y >= y_lo && y <= y_hi) {
+        ++inner_count;
+        if (v >= opt.full_scale - 0.5) ++clipped;
+      }
       win.push_back({static_cast<double>(x), static_cast<double>(y), v});
     }
   }
-  out.clipped_fraction = static_cast<double>(clipped) / win.size();
+  out.clipped_fraction = static_cast<double>(clipped) / inner_count;
 
   const double x0 = seed.center_px.x(), y0 = seed.center_px.y();
   Vec p;
@@ -147,6 +156,7 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
     double so = 0, si = 0;
     int no = 0, ni = 0;
     for (const auto& px : win) {
+      if (px.x < x_lo || px.x > x_hi || px.y < y_lo || px.y > y_hi) continue;
       const double dx = px.x - x0, dy = px.y - y0;
       const double F = p[2] * dx * dx + 2 * p[3] * dx * dy + p[4] * dy * dy;
       if (F > 1.45 * 1.45) so += px.v, ++no;
@@ -164,45 +174,99 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
     }
   }
 
+  // The edge band (the full model), and the two plateaus beyond it where the model is exactly linear in the
+  // background: outside I = B(x), inside I = (1 - k) B(x), with B = b0 + bx u + by w, (u, w) = kGradScale (x - x0, y - y0).
+  // The plateaus enter the normal equations through their weighted moments, so they cost nothing per iteration.
   std::vector<Pixel> band;
-  auto select_band = [&](const Vec& q) {
+  std::vector<double> wts;  // per band pixel weights 1 / var(I) of the noise model (empty: unweighted)
+  struct Plateau {
+    bool inside = false;
+    std::vector<Pixel> px;
+    std::vector<double> w;
+    Eigen::Matrix3d M = Eigen::Matrix3d::Zero();  // sum w a a^T, a = (1, u, w)
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();  // sum w a v
+    double c = 0;                                  // sum w v^2
+  };
+  Plateau plateaus[2];
+  plateaus[1].inside = true;
+  auto regressor = [&](const Pixel& px) { return Eigen::Vector3d(1, (px.x - x0) * kGradScale, (px.y - y0) * kGradScale); };
+  auto plateau_level = [](const Plateau& pl, const Vec& q, const Eigen::Vector3d& a) {
+    return (pl.inside ? 1 - q[9] : 1.0) * a.dot(q.segment<3>(6));
+  };
+  // noise_var(I): the variance model for the weights and the plateaus' outlier test (nullptr: unweighted, no test).
+  auto select_band = [&](const Vec& q, const std::function<double(double)>* noise_var) {
     band.clear();
     Model m(q, x0, y0);
     const double W = std::max(opt.band_min_px, opt.band_sigmas * q[5] + 1.0);
+    for (auto& pl : plateaus) {
+      const bool inside = pl.inside;
+      pl = Plateau();
+      pl.inside = inside;
+    }
     double de, g1, g2;
-    for (const auto& px : win)
-      if (m.distance(px.x, px.y, de, g1, g2) && std::abs(de) <= W) band.push_back(px);
+    for (const auto& px : win) {
+      if (!m.distance(px.x, px.y, de, g1, g2)) continue;
+      if (std::abs(de) <= W) {
+        if (px.x >= x_lo && px.x <= x_hi && px.y >= y_lo && px.y <= y_hi) band.push_back(px);
+        continue;
+      }
+      if (ring <= 0 || de > W + ring || std::abs(de) < W + 1) continue;
+      if (px.v >= opt.full_scale - 0.5 || px.v <= 0) continue;  // clipped: not on the linear model
+      Plateau& pl = plateaus[de < 0 ? 1 : 0];
+      const Eigen::Vector3d a = regressor(px);
+      double w = 1;
+      if (noise_var) {
+        const double I = plateau_level(pl, q, a), var = (*noise_var)(I);
+        if (std::abs(px.v - I) > 5 * std::sqrt(var)) continue;  // a speck, a neighbour, a mark: not background
+        w = 1 / var;
+      }
+      pl.px.push_back(px);
+      pl.w.push_back(w);
+      pl.M += w * a * a.transpose();
+      pl.m += w * px.v * a;
+      pl.c += w * px.v * px.v;
+    }
   };
-  // One pass: cost and (optionally) normal equations.
+  // One pass: cost and (optionally) normal equations, weighted by `wts` when it is set.
   auto pass = [&](const Vec& q, Mat* H, Vec* g) {
     Model m(q, x0, y0);
     double cost = 0;
     double J[NP];
     if (H) H->setZero(), g->setZero();
-    for (const auto& px : band) {
+    for (size_t i = 0; i < band.size(); ++i) {
+      const auto& px = band[i];
       double I;
       if (!m.eval(px.x, px.y, I, H ? J : nullptr)) return std::numeric_limits<double>::infinity();
-      const double r = px.v - I;
-      cost += r * r;
+      const double r = px.v - I, w = wts.empty() ? 1.0 : wts[i];
+      cost += w * r * r;
       if (H) {
         Eigen::Map<const Vec> j(J);
-        H->selfadjointView<Eigen::Upper>().rankUpdate(j);
-        *g += j * r;
+        H->selfadjointView<Eigen::Upper>().rankUpdate(j, w);
+        *g += j * (w * r);
       }
     }
     if (H) *H = H->selfadjointView<Eigen::Upper>();
+    const Eigen::Vector3d beta = q.segment<3>(6);
+    for (const auto& pl : plateaus) {
+      if (pl.px.empty()) continue;
+      const double f = pl.inside ? 1 - q[9] : 1.0;
+      const Eigen::Vector3d Mb = pl.M * beta;
+      cost += pl.c - 2 * f * beta.dot(pl.m) + f * f * beta.dot(Mb);
+      if (!H) continue;
+      H->block<3, 3>(6, 6) += f * f * pl.M;
+      g->segment<3>(6) += f * (pl.m - f * Mb);
+      if (pl.inside) {  // dI/dk = -a.beta
+        H->block<3, 1>(6, 9) -= f * Mb;
+        H->block<1, 3>(9, 6) -= f * Mb.transpose();
+        (*H)(9, 9) += beta.dot(Mb);
+        (*g)[9] -= beta.dot(pl.m) - f * beta.dot(Mb);
+      }
+    }
     return cost;
   };
-
   int total_it = 0;
-  Vec prev = p;
-  bool converged = false;
-  for (int outer = 0; outer < 6 && !converged; ++outer) {
-    select_band(p);
-    if (band.size() < 30) {
-      out.error = "has too few edge pixels to refine";
-      return out;
-    }
+  // Levenberg-Marquardt on the current band (and weights) from p.
+  auto levenberg_marquardt = [&]() {
     double lambda = 1e-3;
     Mat H;
     Vec g;
@@ -236,6 +300,63 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
       }
       if (!accepted) break;  // no downhill step: at the minimum (to numerical precision)
     }
+  };
+  // The noise model var(I) = a + b I at p, from the residuals: with weight_by_noise a regression of r^2 on the model's
+  // grey level over the band and the plateaus (which span the dark inside and the bright outside, so shot noise, which
+  // grows with intensity, shows as the slope b); otherwise flat (b = 0). False when there is too little to estimate it.
+  auto estimate_noise = [&](Eigen::Vector2d* ab) {
+    Model m(p, x0, y0);
+    Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d b = Eigen::Vector2d::Zero();
+    auto add = [&](double v, double I) {
+      const Eigen::Vector2d row(1, I);
+      A += row * row.transpose();
+      b += row * (v - I) * (v - I);
+    };
+    for (const auto& px : band) {
+      double I;
+      if (m.eval(px.x, px.y, I, nullptr)) add(px.v, I);
+    }
+    if (opt.weight_by_noise)
+      for (const auto& pl : plateaus)
+        for (const auto& px : pl.px) add(px.v, plateau_level(pl, p, regressor(px)));
+    const double n = A(0, 0);
+    if (n < 30) return false;
+    const double dof = n / std::max(n - NP, 1.0), mean_var = b[0] / n * dof;
+    *ab = {mean_var, 0.0};
+    if (opt.weight_by_noise) {
+      const Eigen::Vector2d fit = A.ldlt().solve(b) * dof;
+      // Kept positive: a negative slope (no shot noise, or a poor estimate) is flattened.
+      if (fit.allFinite()) *ab = {std::max(fit[0], 0.05 * mean_var), std::max(fit[1], 0.0)};
+    }
+    return (*ab)[0] > 0;
+  };
+  // Rounds of band selection and Levenberg-Marquardt. From the second on, the pixels are weighted by 1 / var(I) of the
+  // noise model estimated from the previous round's residuals, and plateau pixels far off the model (specks, marks,
+  // a neighbour) are left out.
+  Vec prev = p;
+  bool converged = false;
+  for (int outer = 0; outer < 6 && !converged; ++outer) {
+    Eigen::Vector2d ab;
+    if (outer > 0 && estimate_noise(&ab)) {
+      const std::function<double(double)> var = [ab](double I) { return ab[0] + ab[1] * std::max(I, 0.0); };
+      select_band(p, &var);
+      Model m(p, x0, y0);
+      wts.assign(band.size(), 1.0 / ab[0]);
+      for (size_t i = 0; i < band.size(); ++i) {
+        double I;
+        if (m.eval(band[i].x, band[i].y, I, nullptr)) wts[i] = 1.0 / var(I);
+      }
+      if (opt.weight_by_noise) out.noise_variance_dn2 = ab[0], out.noise_variance_per_dn = ab[1];
+    } else {
+      select_band(p, nullptr);
+      wts.clear();
+    }
+    if (band.size() < 30) {
+      out.error = "has too few edge pixels to refine";
+      return out;
+    }
+    levenberg_marquardt();
     const double moved = (p.head<2>() - prev.head<2>()).norm();
     const double shape = std::abs(p[2] - prev[2]) / p[2] + std::abs(p[4] - prev[4]) / p[4];
     converged = outer > 0 && moved < 1e-4 && shape < 1e-4;
@@ -253,7 +374,7 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
     return out;
   }
 
-  // Final pass on the converged band: covariance (HC1 sandwich), noise, sector offsets and blurs.
+  // Final pass on the converged band: covariance (HC1 sandwich of the weighted fit), noise, sector offsets and blurs.
   Model m(p, x0, y0);
   Mat H = Mat::Zero(), meat = Mat::Zero();
   const int S = std::max(opt.sectors, 4);
@@ -264,15 +385,16 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
   double rss = 0;
   std::vector<double> absres;
   absres.reserve(band.size());
-  for (const auto& px : band) {
+  for (size_t i = 0; i < band.size(); ++i) {
+    const auto& px = band[i];
     double I, J[NP], dIde, gg[2];
     if (!m.eval(px.x, px.y, I, J, &dIde, gg)) continue;
-    const double r = px.v - I;
+    const double r = px.v - I, w = wts.empty() ? 1.0 : wts[i];
     rss += r * r;
     absres.push_back(std::abs(r));
     Eigen::Map<const Vec> j(J);
-    H.selfadjointView<Eigen::Upper>().rankUpdate(j);
-    meat.selfadjointView<Eigen::Upper>().rankUpdate(j, r * r);
+    H.selfadjointView<Eigen::Upper>().rankUpdate(j, w);
+    meat.selfadjointView<Eigen::Upper>().rankUpdate(j, w * w * r * r);
     const double ang = std::atan2(gg[1], gg[0]);
     int k = static_cast<int>(std::floor((ang + M_PI) / (2 * M_PI) * S));
     k = std::clamp(k, 0, S - 1);
@@ -283,6 +405,20 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
   }
   H = H.selfadjointView<Eigen::Upper>();
   meat = meat.selfadjointView<Eigen::Upper>();
+  int plateau_pixels = 0;
+  for (const auto& pl : plateaus) {
+    const double f = pl.inside ? 1 - p[9] : 1.0;
+    for (size_t i = 0; i < pl.px.size(); ++i) {
+      const Eigen::Vector3d a = regressor(pl.px[i]);
+      Vec j = Vec::Zero();
+      j.segment<3>(6) = f * a;
+      if (pl.inside) j[9] = -a.dot(p.segment<3>(6));
+      const double r = pl.px[i].v - f * a.dot(p.segment<3>(6)), w = pl.w[i];
+      H += w * j * j.transpose();
+      meat += w * w * r * r * j * j.transpose();
+    }
+    plateau_pixels += static_cast<int>(pl.px.size());
+  }
   const int N = static_cast<int>(band.size());
   out.pixels = N;
   out.noise = std::sqrt(rss / std::max(N - NP, 1));
@@ -298,7 +434,8 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
     return out;
   }
   const Mat Hi = dsc.asDiagonal() * ldlt.solve(Mat::Identity()) * dsc.asDiagonal();
-  const Mat cov = Hi * meat * Hi * (static_cast<double>(N) / std::max(N - NP, 1));
+  const int Nall = N + plateau_pixels;
+  const Mat cov = Hi * meat * Hi * (static_cast<double>(Nall) / std::max(Nall - NP, 1));
   out.center_cov_px2 = cov.topLeftCorner<2, 2>();
   {
     // diameter 2 R = 2 D^(-1/4)

@@ -21,9 +21,17 @@ struct RefineOptions {
   double initial_blur_px = 1.0;    // starting value of the fitted edge blur (Gaussian sigma incl. pixel)
   double band_min_px = 3.0;        // the fit uses pixels within max(band_min, band_sigmas * blur + 1) of the edge
   double band_sigmas = 3.0;
+  // Beyond the band, a ring of background (and the dot's dark inside) where the model is linear in the illumination:
+  // it pins the illumination gradient, which otherwise trades off against the centre. Its width is
+  // max(background_ring_min_px, background_ring_radii * the dot's radius) (0 and 0: no ring, the band alone).
+  double background_ring_min_px = 12.0;
+  double background_ring_radii = 1.0;
   int max_iterations = 40;
   int sectors = 16;                // angular sectors for the edge-offset residual and blur anisotropy
   double full_scale = 255;         // pixel value at which the sensor clips
+  // Weight the pixels by a noise model that grows with intensity, var(I) = a + b I (read noise + shot noise: b is
+  // 1 / gain in DN per electron), estimated from the unweighted fit's residuals. Off: ordinary least squares.
+  bool weight_by_noise = true;
 };
 
 struct DotFit {
@@ -41,6 +49,8 @@ struct DotFit {
   double background = 0;           // grey level around the dot (at the seed centre)
   double contrast = 0;             // background - dot grey level
   double noise = 0;                // RMS fit residual, grey levels
+  double noise_variance_dn2 = 0;   // the estimated noise model var(I) = noise_variance_dn2 + noise_variance_per_dn * I
+  double noise_variance_per_dn = 0;//   (zero when weight_by_noise is off)
   double clipped_fraction = 0;     // fraction of the window's pixels at full scale
   int pixels = 0;
   int iterations = 0;
@@ -49,7 +59,8 @@ struct DotFit {
 // Refines a dot whose rough position and size are known (e.g. from blob moments: within ~1 px, ~10 %).
 // Model: I = B(x) (1 - k Phi(-(d + s^2/2R)/s)), B linear in x (illumination), d the signed distance to the
 // ellipse, s the blur, R = sqrt(ab) (curvature correction of a blurred disc), fitted by Levenberg-Marquardt
-// on a band of pixels around the edge.
+// on a band of pixels around the edge, plus a ring of background beyond it (and the dot's dark inside) where the model
+// is linear in B; weighted by the noise model var(I) = a + b I estimated from the residuals (read + shot noise).
 DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& opt = {});
 
 }  // namespace stiffscope::vision
