@@ -9,6 +9,7 @@
 #include "command.hpp"
 #include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
+#include "stiffscope/vision/rig.hpp"
 #include "stiffscope/vision/target.hpp"
 
 namespace {
@@ -27,7 +28,17 @@ struct Args {
   double white = 220, contrast = 200, read_noise = 2, full_well = 0, blur = 1, vignetting = 1, gx = 0, gy = 0;
   int bits = 8, dust = 0;
   double motion_x = 0, motion_y = 0, k1 = -0.05;
+  std::string rig, node = "220,220,220", rotation = "0,0,0";
 };
+
+// "X,Y,Z" -> three finite numbers; a usage error naming the option otherwise.
+Eigen::Vector3d triple(const std::string& text, const std::string& option) {
+  Eigen::Vector3d v;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &tail) != 3 || !v.allFinite())
+    throw CLI::ValidationError(option, "must be three numbers X,Y,Z (got '" + text + "')");
+  return v;
+}
 
 stiffscope::app::Register reg(
     "render", "Render simulated camera images of the target (PNG) with their ground truth (JSON)", [](CLI::App& app) {
@@ -59,6 +70,12 @@ stiffscope::app::Register reg(
       app.add_option("--motion-x-px", a->motion_x, "linear smear during the exposure, x")->capture_default_str();
       app.add_option("--motion-y-px", a->motion_y, "linear smear during the exposure, y")->capture_default_str();
       app.add_option("--k1", a->k1, "radial distortion k1 of the lens")->capture_default_str();
+      app.add_option("--rig", a->rig,
+                     "render every camera of this rig (rig.yaml with device axes and plate mount) seeing the plate at --node: "
+                     "writes PREFIX_CAMERA.png + .json per camera");
+      app.add_option("--node", a->node, "with --rig: the wrist point W_r, X,Y,Z in the device axes, mm")->capture_default_str();
+      app.add_option("--rotation-mrad", a->rotation, "with --rig: the platform's rotation about W_r, rotation vector in the device axes")
+          ->capture_default_str();
       return [a]() {
         stiffscope::vision::Target t;
         try {
@@ -66,41 +83,28 @@ stiffscope::app::Register reg(
         } catch (const std::exception& e) {
           throw stiffscope::app::RunError(e.what());
         }
-        acq::CameraModel cam = stiffscope::vision::genie_c1600_16mm();
-        cam.params[stiffscope::vision::BrownConrady::kK1] = a->k1;
-        std::mt19937_64 g(a->seed);
-        std::uniform_real_distribution<double> U(0, 1);
-        for (int k = 0; k < a->count; ++k) {
-          acq::Pose pose;
-          json pose_j;
-          if (a->random_poses) {
-            const double tilt = a->max_tilt_deg * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
-            const double dist = (a->min_distance_mm + (a->max_distance_mm - a->min_distance_mm) * U(g)) * 1e-3;
-            const double rz = M_PI * (2 * U(g) - 1);
-            const double fov = dist / cam.fx();  // m per px
-            const double ox = (2 * U(g) - 1) * 0.3 * cam.width_px * fov, oy = (2 * U(g) - 1) * 0.25 * cam.height_px * fov;
-            pose = acq::make_pose(t, dist, tilt * std::cos(az), tilt * std::sin(az), rz, ox, oy);
-          } else {
-            pose = acq::make_pose(t, a->distance_mm * 1e-3, a->rx_deg * kDeg, a->ry_deg * kDeg, a->rz_deg * kDeg,
-                                  a->x_mm * 1e-3, a->y_mm * 1e-3);
-          }
+        auto options = [&](uint64_t seed, const acq::CameraModel& cam, std::mt19937_64& g) {
+          std::uniform_real_distribution<double> U(0, 1);
           acq::RenderOptions o;
           o.white_dn8 = a->white, o.contrast_dn8 = a->contrast, o.read_noise_dn8 = a->read_noise;
           o.full_well_e = a->full_well, o.blur_sigma_px = a->blur, o.bits = a->bits, o.vignetting = a->vignetting;
           o.illumination_gradient = {a->gx, a->gy};
           o.motion_px = {a->motion_x, a->motion_y};
-          o.seed = a->seed * 1000003ULL + k;
+          o.seed = seed;
           for (int s = 0; s < a->dust; ++s)
             o.specks.push_back({{U(g) * (cam.width_px - 1), U(g) * (cam.height_px - 1)}, 2 + 6 * U(g), 0.3 + 0.7 * U(g)});
+          return o;
+        };
+        // Renders one image and writes PREFIX.png and its truth PREFIX.json.
+        auto emit = [&](const std::string& prefix, const acq::Pose& pose, const acq::CameraModel& cam, const acq::RenderOptions& o,
+                        const json& extra) {
           acq::Rendered r;
           try {
             r = acq::render(t, pose, cam, o);
           } catch (const std::exception& e) {
             throw stiffscope::app::RunError(e.what());
           }
-          char suffix[32] = "";
-          if (a->count > 1) std::snprintf(suffix, sizeof suffix, "_%03d", k);
-          const std::string png = a->out + suffix + ".png", js = a->out + suffix + ".json";
+          const std::string png = prefix + ".png", js = prefix + ".json";
           std::vector<uchar> bytes;
           cv::imencode(".png", r.image, bytes);
           json circles = json::array();
@@ -125,9 +129,58 @@ stiffscope::app::Register reg(
                                      {"vignetting", o.vignetting}, {"gradient", {a->gx, a->gy}}, {"motion_px", {a->motion_x, a->motion_y}},
                                      {"seed", o.seed}, {"specks", specks}}},
                         {"circles", circles}};
+          truth.update(extra);
           stiffscope::recordings::write_file_atomically(png, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
           stiffscope::recordings::write_file_atomically(js, truth.dump(2) + "\n");
           std::cout << png << "\n";
+        };
+        std::mt19937_64 g(a->seed);
+        if (!a->rig.empty()) {  // every camera of the rig, the plate at a node of the device
+          if (a->count != 1 || a->random_poses)
+            throw CLI::ValidationError("--rig", "renders one pose (--node, --rotation-mrad): --count and --random-poses do not apply");
+          const Eigen::Vector3d node_m = triple(a->node, "--node") * 1e-3, rot_rad = triple(a->rotation, "--rotation-mrad") * 1e-3;
+          if (rot_rad.norm() > 0.1) throw CLI::ValidationError("--rotation-mrad", "is a small compliant rotation (at most 100 mrad)");
+          const stiffscope::vision::StereoRig rig = stiffscope::vision::load_rig(a->rig);
+          if (!rig.device || !rig.plate || !rig.plate->device_from_plate_R)
+            throw stiffscope::app::RunError(a->rig + ": render --rig needs the device axes (device) and the plate's mount with its "
+                                            "rotation (plate.device_from_plate_rotation_vector_rad).");
+          const auto dp = stiffscope::vision::device_from_plate(*rig.plate, node_m, rot_rad);
+          const auto rig_from_plate = rig.device->device_from_rig.inverse() * dp;
+          for (size_t c = 0; c < rig.cameras.size(); ++c) {
+            const auto& cam = rig.cameras[c];
+            const json extra = {{"rig", a->rig},
+                                {"rig_camera", cam.name},
+                                {"node_mm", {node_m.x() * 1e3, node_m.y() * 1e3, node_m.z() * 1e3}},
+                                {"rotation_mrad", {rot_rad.x() * 1e3, rot_rad.y() * 1e3, rot_rad.z() * 1e3}},
+                                {"rig_from_plate", {{"rotation_vector_rad", {rig_from_plate.rotation_vector().x(), rig_from_plate.rotation_vector().y(),
+                                                                             rig_from_plate.rotation_vector().z()}},
+                                                    {"translation_mm", {rig_from_plate.t_m.x() * 1e3, rig_from_plate.t_m.y() * 1e3,
+                                                                        rig_from_plate.t_m.z() * 1e3}}}}};
+            emit(a->out + "_" + cam.name, stiffscope::vision::cam_from_plate(rig, static_cast<int>(c), dp), cam.model,
+                 options(a->seed * 1000003ULL + c, cam.model, g), extra);
+          }
+          return 0;
+        }
+        acq::CameraModel cam = stiffscope::vision::genie_c1600_16mm();
+        cam.params[stiffscope::vision::BrownConrady::kK1] = a->k1;
+        std::uniform_real_distribution<double> U(0, 1);
+        for (int k = 0; k < a->count; ++k) {
+          acq::Pose pose;
+          json pose_j;
+          if (a->random_poses) {
+            const double tilt = a->max_tilt_deg * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
+            const double dist = (a->min_distance_mm + (a->max_distance_mm - a->min_distance_mm) * U(g)) * 1e-3;
+            const double rz = M_PI * (2 * U(g) - 1);
+            const double fov = dist / cam.fx();  // m per px
+            const double ox = (2 * U(g) - 1) * 0.3 * cam.width_px * fov, oy = (2 * U(g) - 1) * 0.25 * cam.height_px * fov;
+            pose = acq::make_pose(t, dist, tilt * std::cos(az), tilt * std::sin(az), rz, ox, oy);
+          } else {
+            pose = acq::make_pose(t, a->distance_mm * 1e-3, a->rx_deg * kDeg, a->ry_deg * kDeg, a->rz_deg * kDeg,
+                                  a->x_mm * 1e-3, a->y_mm * 1e-3);
+          }
+          char suffix[32] = "";
+          if (a->count > 1) std::snprintf(suffix, sizeof suffix, "_%03d", k);
+          emit(a->out + suffix, pose, cam, options(a->seed * 1000003ULL + k, cam, g), json::object());
         }
         return 0;
       };
