@@ -17,16 +17,17 @@ std::optional<fs::path> recorded_rig_of(const fs::path& image) {
   return session / "inputs" / "rig.yaml";
 }
 
-StereoTrack track_stereo(const vision::StereoRig& rig, const vision::Target& target, const std::vector<fs::path>& before,
-                         const std::vector<fs::path>& after, const vision::DetectorOptions& detector) {
+CaptureMeasurement measure_capture(const vision::StereoRig& rig, const vision::Target& target, const std::vector<fs::path>& images,
+                                   int capture, const vision::DetectorOptions& detector) {
   const std::string rig_name = rig.source.empty() ? "the rig" : rig.source;
   const size_t n = rig.cameras.size();
-  if (before.size() != n || after.size() != n)
-    throw std::runtime_error(rig_name + " has " + std::to_string(n) + " cameras, so a before/after set is " + std::to_string(n) +
-                             " images before and " + std::to_string(n) + " after, one per camera in its order (got " +
-                             std::to_string(before.size()) + " and " + std::to_string(after.size()) + ").");
+  if (images.size() != n)
+    throw std::runtime_error(rig_name + " has " + std::to_string(n) + " cameras, so a capture is " + std::to_string(n) +
+                             " images, one per camera in its order (got " + std::to_string(images.size()) + ").");
   const uint64_t fingerprint = rig_fingerprint(rig);
-  auto detect = [&](const fs::path& file, size_t k) {
+  CaptureMeasurement out;
+  for (size_t k = 0; k < n; ++k) {
+    const fs::path& file = images[k];
     if (const auto recorded = recorded_rig_of(file)) {
       vision::StereoRig r;
       try {
@@ -52,24 +53,33 @@ StereoTrack track_stereo(const vision::StereoRig& rig, const vision::Target& tar
                                " x " + std::to_string(cam.model.height_px) + " px: the image and the rig do not belong together.");
     vision::Detection d = vision::detect_target(img, target, detector);
     if (!d.ok) throw std::runtime_error("image " + file.string() + ": " + d.error);
-    return d;
-  };
+    out.detections.push_back(std::move(d));
+  }
+  try {
+    out.pose = estimate_plate_pose(rig, target, out.detections);
+  } catch (const std::exception& e) {
+    std::string names;
+    for (const auto& f : images) names += (names.empty() ? "" : ", ") + f.string();
+    throw std::runtime_error("images " + names + ": " + e.what());
+  }
+  out.pose.capture = capture;
+  return out;
+}
+
+StereoTrack track_stereo(const vision::StereoRig& rig, const vision::Target& target, const std::vector<fs::path>& before,
+                         const std::vector<fs::path>& after, const vision::DetectorOptions& detector) {
+  const size_t n = rig.cameras.size();
+  if (before.size() != n || after.size() != n)
+    throw std::runtime_error((rig.source.empty() ? std::string("the rig") : rig.source) + " has " + std::to_string(n) +
+                             " cameras, so a before/after set is " + std::to_string(n) + " images before and " + std::to_string(n) +
+                             " after, one per camera in its order (got " + std::to_string(before.size()) + " and " +
+                             std::to_string(after.size()) + ").");
+  CaptureMeasurement b = measure_capture(rig, target, before, 0, detector), a = measure_capture(rig, target, after, 1, detector);
   StereoTrack out;
-  for (size_t k = 0; k < n; ++k) out.before_detections.push_back(detect(before[k], k));
-  for (size_t k = 0; k < n; ++k) out.after_detections.push_back(detect(after[k], k));
-  auto pose = [&](const std::vector<vision::Detection>& d, const std::vector<fs::path>& files, int capture) {
-    try {
-      PlatePose p = estimate_plate_pose(rig, target, d);
-      p.capture = capture;
-      return p;
-    } catch (const std::exception& e) {
-      std::string names;
-      for (const auto& f : files) names += (names.empty() ? "" : ", ") + f.string();
-      throw std::runtime_error("images " + names + ": " + e.what());
-    }
-  };
-  out.before = pose(out.before_detections, before, 0);
-  out.after = pose(out.after_detections, after, 1);
+  out.before_detections = std::move(b.detections);
+  out.after_detections = std::move(a.detections);
+  out.before = b.pose;
+  out.after = a.pose;
   out.displacement = plate_displacement(rig, out.before, out.after);
   return out;
 }

@@ -10,6 +10,10 @@
 #include "plate_study.hpp"
 #include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/calibration/plate_pose.hpp"
+#include "stiffscope/calibration/stereo_track.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 
 using namespace stiffscope;
 using namespace stiffscope::calibration;
@@ -316,4 +320,33 @@ TEST(PlatePose, RefusesTooFewCamerasAndPosesFromAnotherRig) {
   EXPECT_EQ(message([&] { plate_displacement(other, pa, pa); }), "");
   EXPECT_NE(message([&] { plate_displacement(rig, pa, pa); }).find("another rig"), std::string::npos);
   EXPECT_NE(rig_fingerprint(rig), rig_fingerprint(other));
+}
+
+// From image files (what a session's processing calls per capture): the rendered pose within its uncertainty, and
+// a capture with the wrong number of images refused.
+TEST(MeasureCapture, FromImageFilesGivesTheRenderedPose) {
+  const vision::StereoRig rig = vision::load_default_sim_rig();
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("stiffscope_measure_capture_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const vision::Rigid3 truth = plate_in_rig(rig, {0.23, 0.21, 0.215}, {1e-3, 0, -1e-3});
+  std::vector<std::filesystem::path> files;
+  for (int c = 0; c < 2; ++c) {
+    const auto r = acquisition::render(target(), rig.cameras[c].cam_from_rig * truth, rig.cameras[c].model,
+                                       stiffscope_test::study_render_options(40 + c));
+    files.push_back(dir / (rig.cameras[c].name + ".png"));
+    ASSERT_TRUE(cv::imwrite(files.back().string(), r.image));
+  }
+  const CaptureMeasurement m = measure_capture(rig, target(), files, 7);
+  EXPECT_EQ(m.pose.capture, 7);
+  ASSERT_EQ(m.detections.size(), 2u);
+  const Vector6d e = pose_error(m.pose.rig_from_plate, truth);
+  EXPECT_LT(std::sqrt(whitened_sq(e, m.pose.covariance) / 6), 3.0) << e.transpose();
+  EXPECT_LT(m.pose.chi2 / m.pose.dof, 3.0);
+  try {
+    measure_capture(rig, target(), {files[0]}, 0);
+    ADD_FAILURE() << "one image for a two-camera rig was accepted";
+  } catch (const std::runtime_error& err) {
+    EXPECT_NE(std::string(err.what()).find("one per camera"), std::string::npos) << err.what();
+  }
+  std::filesystem::remove_all(dir);
 }

@@ -3,7 +3,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <limits>
 #include <vector>
 
@@ -19,6 +18,7 @@ constexpr double kGradScale = 0.05;  // illumination-gradient parameters are per
 
 struct Pixel {
   double x, y, v;
+  double u = 0, w = 0;  // kGradScale (x - x0, y - y0): the illumination gradient's regressors
 };
 
 // The model at one pixel; J (if given) receives dI/dp. Returns false where the distance is undefined.
@@ -141,7 +141,8 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
         ++inner_count;
         if (v >= opt.full_scale - 0.5) ++clipped;
       }
-      win.push_back({static_cast<double>(x), static_cast<double>(y), v});
+      win.push_back({static_cast<double>(x), static_cast<double>(y), v, (x - seed.center_px.x()) * kGradScale,
+                     (y - seed.center_px.y()) * kGradScale});
     }
   }
   out.clipped_fraction = static_cast<double>(clipped) / inner_count;
@@ -189,12 +190,14 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
   };
   Plateau plateaus[2];
   plateaus[1].inside = true;
-  auto regressor = [&](const Pixel& px) { return Eigen::Vector3d(1, (px.x - x0) * kGradScale, (px.y - y0) * kGradScale); };
+  auto regressor = [](const Pixel& px) { return Eigen::Vector3d(1, px.u, px.w); };
+  // The noise model var(I) = ab[0] + ab[1] I.
+  auto variance = [](const Eigen::Vector2d& ab, double I) { return ab[0] + ab[1] * std::max(I, 0.0); };
   auto plateau_level = [](const Plateau& pl, const Vec& q, const Eigen::Vector3d& a) {
     return (pl.inside ? 1 - q[9] : 1.0) * a.dot(q.segment<3>(6));
   };
-  // noise_var(I): the variance model for the weights and the plateaus' outlier test (nullptr: unweighted, no test).
-  auto select_band = [&](const Vec& q, const std::function<double(double)>* noise_var) {
+  // noise: the variance model for the weights and the plateaus' outlier test (nullptr: unweighted, no test).
+  auto select_band = [&](const Vec& q, const Eigen::Vector2d* noise) {
     band.clear();
     Model m(q, x0, y0);
     const double W = std::max(opt.band_min_px, opt.band_sigmas * q[5] + 1.0);
@@ -203,21 +206,32 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
       pl = Plateau();
       pl.inside = inside;
     }
+    // Classify by the normalised radius rho = sqrt(F) first (no square root): a point on rho E lies between (rho - 1) b
+    // and (rho - 1) a from the ellipse E (semi-axes a >= b), so only the band's candidates need the exact distance.
+    const double ia = std::sqrt(0.5 * (q[2] + q[4]) - std::hypot(0.5 * (q[2] - q[4]), q[3]));  // 1 / a
+    const double ib = std::sqrt(0.5 * (q[2] + q[4]) + std::hypot(0.5 * (q[2] - q[4]), q[3]));  // 1 / b
+    auto sq = [](double x) { return x * x; };
+    const double band_lo = sq(std::max(0.0, 1 - (W + 0.5) * ib)), band_hi = sq(1 + (W + 0.5) * ib);
+    const double out_lo = sq(1 + (W + 1) * ib), out_hi = sq(1 + (W + ring) * ia);
+    const double in_hi = 1 - (W + 1) * ib > 0 ? sq(1 - (W + 1) * ib) : -1.0;
     double de, g1, g2;
     for (const auto& px : win) {
-      if (!m.distance(px.x, px.y, de, g1, g2)) continue;
-      if (std::abs(de) <= W) {
-        if (px.x >= x_lo && px.x <= x_hi && px.y >= y_lo && px.y <= y_hi) band.push_back(px);
+      const double dx = px.x - q[0], dy = px.y - q[1];
+      const double F = dx * (q[2] * dx + q[3] * dy) + dy * (q[3] * dx + q[4] * dy);
+      if (F >= band_lo && F <= band_hi) {
+        if (px.x >= x_lo && px.x <= x_hi && px.y >= y_lo && px.y <= y_hi && m.distance(px.x, px.y, de, g1, g2) && std::abs(de) <= W)
+          band.push_back(px);
         continue;
       }
-      if (ring <= 0 || de > W + ring || std::abs(de) < W + 1) continue;
+      const bool inside = F < in_hi;
+      if (ring <= 0 || !(inside || (F > out_lo && F <= out_hi))) continue;
       if (px.v >= opt.full_scale - 0.5 || px.v <= 0) continue;  // clipped: not on the linear model
-      Plateau& pl = plateaus[de < 0 ? 1 : 0];
+      Plateau& pl = plateaus[inside ? 1 : 0];
       const Eigen::Vector3d a = regressor(px);
       double w = 1;
-      if (noise_var) {
-        const double I = plateau_level(pl, q, a), var = (*noise_var)(I);
-        if (std::abs(px.v - I) > 5 * std::sqrt(var)) continue;  // a speck, a neighbour, a mark: not background
+      if (noise) {
+        const double I = plateau_level(pl, q, a), var = variance(*noise, I);
+        if (sq(px.v - I) > 25 * var) continue;  // a speck, a neighbour, a mark: not background
         w = 1 / var;
       }
       pl.px.push_back(px);
@@ -339,13 +353,12 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
   for (int outer = 0; outer < 6 && !converged; ++outer) {
     Eigen::Vector2d ab;
     if (outer > 0 && estimate_noise(&ab)) {
-      const std::function<double(double)> var = [ab](double I) { return ab[0] + ab[1] * std::max(I, 0.0); };
-      select_band(p, &var);
+      select_band(p, &ab);
       Model m(p, x0, y0);
       wts.assign(band.size(), 1.0 / ab[0]);
       for (size_t i = 0; i < band.size(); ++i) {
         double I;
-        if (m.eval(band[i].x, band[i].y, I, nullptr)) wts[i] = 1.0 / var(I);
+        if (m.eval(band[i].x, band[i].y, I, nullptr)) wts[i] = 1.0 / variance(ab, I);
       }
       if (opt.weight_by_noise) out.noise_variance_dn2 = ab[0], out.noise_variance_per_dn = ab[1];
     } else {
