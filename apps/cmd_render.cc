@@ -14,6 +14,7 @@
 #include "progress.hpp"
 #include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
+#include "stiffscope/vision/rig.hpp"
 #include "stiffscope/vision/target.hpp"
 
 namespace {
@@ -34,6 +35,7 @@ struct Args {
   int bits = 8, dust = 0;
   std::string bits_text = "8";
   double motion_x = 0, motion_y = 0, k1 = -0.05;
+  std::string rig, node = "220,220,220", rotation = "0,0,0";
 };
 
 std::string fmt(double v) {
@@ -47,6 +49,11 @@ std::string image_name(int k, const char* ext) {
   std::snprintf(b, sizeof b, "image_%03d%s", k, ext);
   return b;
 }
+// "X,Y,Z" -> three finite numbers (a usage error naming the option otherwise).
+Eigen::Vector3d triple(const std::string& text, const std::string& option, const std::string& unit) {
+  const auto v = stiffscope::app::parse_triple(text, option, unit);
+  return {v[0], v[1], v[2]};
+}
 
 stiffscope::app::Register reg(
     "render", "Render simulated camera images of the target (PNG) with their ground truth (JSON)",
@@ -58,6 +65,13 @@ stiffscope::app::Register reg(
       };
       o::add_output_dir(app, io, "--out", a->out, "output folder: writes image_NNN.png and image_NNN.json there", [a] {
         std::vector<std::string> names;
+        if (!a->rig.empty()) {  // CAMERA.png and CAMERA.json per camera of the rig (none if the rig cannot be read yet)
+          try {
+            for (const auto& c : stiffscope::vision::load_rig(a->rig).cameras) names.push_back(c.name + ".png"), names.push_back(c.name + ".json");
+          } catch (const std::exception&) {
+          }
+          return names;
+        }
         for (int k = 0; k < a->count; ++k) names.push_back(image_name(k, ".png")), names.push_back(image_name(k, ".json"));
         return names;
       })->required();
@@ -87,7 +101,14 @@ stiffscope::app::Register reg(
       real("--motion-x-px", a->motion_x, -200, 200, "px", "linear smear during the exposure, x");
       real("--motion-y-px", a->motion_y, -200, 200, "px", "linear smear during the exposure, y");
       real("--k1", a->k1, -1, 1, "", "radial distortion k1 of the lens");
+      o::add_input(app, io, "--rig", a->rig, "rig file",
+                   "render every camera of this rig (rig.yaml with device axes and plate mount) seeing the plate at --node: "
+                   "writes CAMERA.png and CAMERA.json per camera into --out");
+      app.add_option("--node", a->node, "with --rig: the wrist point W_r, X,Y,Z in the device axes, mm (default 220,220,220)");
+      app.add_option("--rotation-mrad", a->rotation,
+                     "with --rig: the platform's rotation about W_r, rotation vector in the device axes, mrad (default 0,0,0)");
       app.footer(o::examples({"stiffscope render --out frames --rx-deg 8 --ry-deg -5",
+                              "stiffscope render --rig config/rig_sim.yaml --node 215,225,218 --out pair",
                               "stiffscope render --out frames --count 50 --random-poses --bits 12 --seed 3"}));
       return [a, &io]() {
         if (a->min_distance_mm > a->max_distance_mm)
@@ -102,40 +123,29 @@ stiffscope::app::Register reg(
         }
         stiffscope::app::make_output_dir(a->out, "--out");
         stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("render", "images");
-        acq::CameraModel cam = stiffscope::vision::genie_c1600_16mm();
-        cam.params[stiffscope::vision::BrownConrady::kK1] = a->k1;
-        std::mt19937_64 g(a->seed);
-        std::uniform_real_distribution<double> U(0, 1);
-        for (int k = 0; k < a->count; ++k) {
-          acq::Pose pose;
-          json pose_j;
-          if (a->random_poses) {
-            const double tilt = a->max_tilt_deg * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
-            const double dist = (a->min_distance_mm + (a->max_distance_mm - a->min_distance_mm) * U(g)) * 1e-3;
-            const double rz = M_PI * (2 * U(g) - 1);
-            const double fov = dist / cam.fx();  // m per px
-            const double ox = (2 * U(g) - 1) * 0.3 * cam.width_px * fov, oy = (2 * U(g) - 1) * 0.25 * cam.height_px * fov;
-            pose = acq::make_pose(t, dist, tilt * std::cos(az), tilt * std::sin(az), rz, ox, oy);
-          } else {
-            pose = acq::make_pose(t, a->distance_mm * 1e-3, a->rx_deg * kDeg, a->ry_deg * kDeg, a->rz_deg * kDeg,
-                                  a->x_mm * 1e-3, a->y_mm * 1e-3);
-          }
+        auto options = [&](uint64_t seed, const acq::CameraModel& cam, std::mt19937_64& g) {
+          std::uniform_real_distribution<double> U(0, 1);
           acq::RenderOptions o;
           o.white_dn8 = a->white, o.contrast_dn8 = a->contrast, o.read_noise_dn8 = a->read_noise;
           o.full_well_e = a->full_well.value_or(0), o.blur_sigma_px = a->blur, o.bits = a->bits, o.vignetting = a->vignetting;
           o.illumination_gradient = {a->gx, a->gy};
           o.motion_px = {a->motion_x, a->motion_y};
-          o.seed = a->seed * 1000003ULL + k;
+          o.seed = seed;
           for (int s = 0; s < a->dust; ++s)
             o.specks.push_back({{U(g) * (cam.width_px - 1), U(g) * (cam.height_px - 1)}, 2 + 6 * U(g), 0.3 + 0.7 * U(g)});
+          return o;
+        };
+        // Renders one image and writes PREFIX.png and its truth PREFIX.json.
+        auto emit = [&](const std::string& name, const acq::Pose& pose, const acq::CameraModel& cam, const acq::RenderOptions& o,
+                        const json& extra) {
           acq::Rendered r;
           try {
             r = acq::render(t, pose, cam, o);
           } catch (const std::exception& e) {
             throw stiffscope::app::RunError(e.what());
           }
-          const std::string png = (std::filesystem::path(a->out) / image_name(k, ".png")).string();
-          const std::string js = (std::filesystem::path(a->out) / image_name(k, ".json")).string();
+          const std::string png = (std::filesystem::path(a->out) / (name + ".png")).string();
+          const std::string js = (std::filesystem::path(a->out) / (name + ".json")).string();
           std::vector<uchar> bytes;
           cv::imencode(".png", r.image, bytes);
           json circles = json::array();
@@ -160,9 +170,56 @@ stiffscope::app::Register reg(
                                      {"vignetting", o.vignetting}, {"gradient", {a->gx, a->gy}}, {"motion_px", {a->motion_x, a->motion_y}},
                                      {"seed", o.seed}, {"specks", specks}}},
                         {"circles", circles}};
+          truth.update(extra);
           stiffscope::recordings::write_file_atomically(png, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
           stiffscope::recordings::write_file_atomically(js, truth.dump(2) + "\n");
           if (!io.stdout_taken()) std::cout << png << "\n";
+        };
+        std::mt19937_64 g(a->seed);
+        if (!a->rig.empty()) {  // every camera of the rig, the plate at a node of the device
+          if (a->count != 1 || a->random_poses)
+            throw CLI::ValidationError("--rig", "renders one pose (--node, --rotation-mrad): --count and --random-poses do not apply");
+          const Eigen::Vector3d node_m = triple(a->node, "--node", "mm") * 1e-3, rot_rad = triple(a->rotation, "--rotation-mrad", "mrad") * 1e-3;
+          if (rot_rad.norm() > 0.1) throw CLI::ValidationError("--rotation-mrad", "is a small compliant rotation (at most 100 mrad)");
+          const stiffscope::vision::StereoRig rig = stiffscope::vision::load_rig(a->rig);
+          if (!rig.device || !rig.plate || !rig.plate->device_from_plate_R)
+            throw stiffscope::app::RunError(a->rig + ": render --rig needs the device axes (device) and the plate's mount with its "
+                                            "rotation (plate.device_from_plate_rotation_vector_rad).");
+          const auto dp = stiffscope::vision::device_from_plate(*rig.plate, node_m, rot_rad);
+          const auto rig_from_plate = rig.device->device_from_rig.inverse() * dp;
+          for (size_t c = 0; c < rig.cameras.size(); ++c) {
+            const auto& cam = rig.cameras[c];
+            const json extra = {{"rig", a->rig},
+                                {"rig_camera", cam.name},
+                                {"node_mm", {node_m.x() * 1e3, node_m.y() * 1e3, node_m.z() * 1e3}},
+                                {"rotation_mrad", {rot_rad.x() * 1e3, rot_rad.y() * 1e3, rot_rad.z() * 1e3}},
+                                {"rig_from_plate", {{"rotation_vector_rad", {rig_from_plate.rotation_vector().x(), rig_from_plate.rotation_vector().y(),
+                                                                             rig_from_plate.rotation_vector().z()}},
+                                                    {"translation_mm", {rig_from_plate.t_m.x() * 1e3, rig_from_plate.t_m.y() * 1e3,
+                                                                        rig_from_plate.t_m.z() * 1e3}}}}};
+            emit(cam.name, stiffscope::vision::cam_from_plate(rig, static_cast<int>(c), dp), cam.model,
+                 options(a->seed * 1000003ULL + c, cam.model, g), extra);
+          }
+          return 0;
+        }
+        acq::CameraModel cam = stiffscope::vision::genie_c1600_16mm();
+        cam.params[stiffscope::vision::BrownConrady::kK1] = a->k1;
+        std::uniform_real_distribution<double> U(0, 1);
+        for (int k = 0; k < a->count; ++k) {
+          acq::Pose pose;
+          json pose_j;
+          if (a->random_poses) {
+            const double tilt = a->max_tilt_deg * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
+            const double dist = (a->min_distance_mm + (a->max_distance_mm - a->min_distance_mm) * U(g)) * 1e-3;
+            const double rz = M_PI * (2 * U(g) - 1);
+            const double fov = dist / cam.fx();  // m per px
+            const double ox = (2 * U(g) - 1) * 0.3 * cam.width_px * fov, oy = (2 * U(g) - 1) * 0.25 * cam.height_px * fov;
+            pose = acq::make_pose(t, dist, tilt * std::cos(az), tilt * std::sin(az), rz, ox, oy);
+          } else {
+            pose = acq::make_pose(t, a->distance_mm * 1e-3, a->rx_deg * kDeg, a->ry_deg * kDeg, a->rz_deg * kDeg,
+                                  a->x_mm * 1e-3, a->y_mm * 1e-3);
+          }
+          emit(image_name(k, ""), pose, cam, options(a->seed * 1000003ULL + k, cam, g), json::object());
           progress.update(k + 1, a->count);
         }
         return 0;
