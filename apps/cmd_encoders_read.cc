@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
-#include "encoder_options.hpp"
+#include "options.hpp"
 #include "stiffscope/acquisition/encoder_source.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 
@@ -19,13 +19,12 @@ struct Options {
   double timeout_s = 2;
   std::uint64_t count = 0;
 };
-auto opts = std::make_shared<Options>();
 
-int run(const Options& o) {
+int run(const Options& o, bool quiet) {
   const auto cal = stiffscope::calibration::load_encoder_calibration(o.calibration);
   acq::StreamEncoderSource src(o.stream);
   const auto timeout = std::chrono::milliseconds(static_cast<long>(o.timeout_s * 1000));
-  const bool table = o.json != "-";
+  const bool table = !quiet;
   nlohmann::json rows = nlohmann::json::array();
   for (std::uint64_t n = 0; o.count == 0 || n < o.count; ++n) {
     acq::WristReading w;
@@ -61,15 +60,19 @@ int run(const Options& o) {
 
 stiffscope::app::Register reg(
     "encoders-read", "Encoder counts from a file, a pipe or standard input -> crank angles and wrist positions",
-    [](CLI::App& app) {
-      app.add_option("--stream", opts->stream, "counts: a file, a named pipe or '-' (standard input)")->required();
-      app.add_option("--calibration", opts->calibration, "encoder calibration JSON (from `stiffscope encoders --json`)")->required();
-      app.add_option("--timeout-s", opts->timeout_s, "longest wait for a reading")
-          ->check(stiffscope::app::finite_in(0.001, 3600, "s"))->capture_default_str();
-      app.add_option("--count", opts->count, "stop after this many readings (fewer is an error); 0 = until the stream ends")
-          ->capture_default_str();
-      app.add_option("--json", opts->json, "the readings as JSON ('-' = standard output)");
-      return [] { return run(*opts); };
+    [](CLI::App& app, stiffscope::app::Files& io) {
+      namespace a = stiffscope::app;
+      auto o = std::make_shared<Options>();
+      app.add_option("--stream", o->stream, "counts: a file, a named pipe or '-' (standard input)")->required()->type_name("FILE");
+      io.batch_input("--stream", [o] { return o->stream == "-" ? std::vector<std::string>{} : std::vector<std::string>{o->stream}; });
+      a::add_input(app, io, "--calibration", o->calibration, "encoder calibration",
+                   "encoder calibration JSON (from `stiffscope encoders --json`)")->required();
+      a::add_real(app, "--timeout-s", o->timeout_s, {0.001, 3600, false, false, "s"}, "longest wait for a reading (default 2)");
+      a::add_integer(app, "--count", o->count, 1000000000ULL, "stop after this many readings (fewer is an error); default: until the stream ends");
+      a::add_json(app, io, o->json, "the readings as JSON");
+      app.footer(a::examples({"stiffscope encoders-read --stream counts.txt --calibration enc.json",
+                              "my_daq | stiffscope encoders-read --stream - --calibration enc.json --json readings.json"}));
+      return [o, &io] { return run(*o, io.stdout_taken()); };
     });
 
 }  // namespace

@@ -104,12 +104,13 @@ stiffscope::app::Register reg(
       o::add_input(app, io, "--rig", a->rig, "rig file",
                    "render every camera of this rig (rig.yaml with device axes and plate mount) seeing the plate at --node: "
                    "writes CAMERA.png and CAMERA.json per camera into --out");
-      app.add_option("--node", a->node, "with --rig: the wrist point W_r, X,Y,Z in the device axes, mm (default 220,220,220)");
+      app.add_option("--node", a->node, "with --rig: the wrist point W_r, X,Y,Z in the device axes, mm (default 220,220,220)")
+          ->type_name("X,Y,Z");
       app.add_option("--rotation-mrad", a->rotation,
-                     "with --rig: the platform's rotation about W_r, rotation vector in the device axes, mrad (default 0,0,0)");
-      app.footer(o::examples({"stiffscope render --out frames --rx-deg 8 --ry-deg -5",
-                              "stiffscope render --rig config/rig_sim.yaml --node 215,225,218 --out pair",
-                              "stiffscope render --out frames --count 50 --random-poses --bits 12 --seed 3"}));
+                     "with --rig: the platform's rotation about W_r, rotation vector in the device axes, mrad (default 0,0,0)")
+          ->type_name("X,Y,Z");
+      app.footer(o::examples({"stiffscope render --out frames --count 50 --random-poses --bits 12 --seed 3",
+                              "stiffscope render --rig config/rig_sim.yaml --node 215,225,218 --out pair"}));
       return [a, &io]() {
         if (a->min_distance_mm > a->max_distance_mm)
           throw CLI::ValidationError("--min-distance-mm must not exceed --max-distance-mm");
@@ -120,6 +121,17 @@ stiffscope::app::Register reg(
           t = stiffscope::vision::load_target(a->target);
         } catch (const std::exception& e) {
           throw stiffscope::app::RunError(e.what());
+        }
+        std::optional<stiffscope::vision::StereoRig> rig;  // read (and refused) before the output folder is made
+        const Eigen::Vector3d node_m = triple(a->node, "--node", "mm") * 1e-3, rot_rad = triple(a->rotation, "--rotation-mrad", "mrad") * 1e-3;
+        if (!a->rig.empty()) {
+          if (a->count != 1 || a->random_poses)
+            throw CLI::ValidationError("--rig", "renders one pose (--node, --rotation-mrad): --count and --random-poses do not apply");
+          if (rot_rad.norm() > 0.1) throw CLI::ValidationError("--rotation-mrad", "is a small compliant rotation (at most 100 mrad)");
+          rig = stiffscope::vision::load_rig(a->rig);
+          if (!rig->device || !rig->plate || !rig->plate->device_from_plate_R)
+            throw stiffscope::app::RunError(a->rig + ": render --rig needs the device axes (device) and the plate's mount with its "
+                                            "rotation (plate.device_from_plate_rotation_vector_rad).");
         }
         stiffscope::app::make_output_dir(a->out, "--out");
         stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("render", "images");
@@ -176,19 +188,11 @@ stiffscope::app::Register reg(
           if (!io.stdout_taken()) std::cout << png << "\n";
         };
         std::mt19937_64 g(a->seed);
-        if (!a->rig.empty()) {  // every camera of the rig, the plate at a node of the device
-          if (a->count != 1 || a->random_poses)
-            throw CLI::ValidationError("--rig", "renders one pose (--node, --rotation-mrad): --count and --random-poses do not apply");
-          const Eigen::Vector3d node_m = triple(a->node, "--node", "mm") * 1e-3, rot_rad = triple(a->rotation, "--rotation-mrad", "mrad") * 1e-3;
-          if (rot_rad.norm() > 0.1) throw CLI::ValidationError("--rotation-mrad", "is a small compliant rotation (at most 100 mrad)");
-          const stiffscope::vision::StereoRig rig = stiffscope::vision::load_rig(a->rig);
-          if (!rig.device || !rig.plate || !rig.plate->device_from_plate_R)
-            throw stiffscope::app::RunError(a->rig + ": render --rig needs the device axes (device) and the plate's mount with its "
-                                            "rotation (plate.device_from_plate_rotation_vector_rad).");
-          const auto dp = stiffscope::vision::device_from_plate(*rig.plate, node_m, rot_rad);
-          const auto rig_from_plate = rig.device->device_from_rig.inverse() * dp;
-          for (size_t c = 0; c < rig.cameras.size(); ++c) {
-            const auto& cam = rig.cameras[c];
+        if (rig) {  // every camera of the rig, the plate at a node of the device
+          const auto dp = stiffscope::vision::device_from_plate(*rig->plate, node_m, rot_rad);
+          const auto rig_from_plate = rig->device->device_from_rig.inverse() * dp;
+          for (size_t c = 0; c < rig->cameras.size(); ++c) {
+            const auto& cam = rig->cameras[c];
             const json extra = {{"rig", a->rig},
                                 {"rig_camera", cam.name},
                                 {"node_mm", {node_m.x() * 1e3, node_m.y() * 1e3, node_m.z() * 1e3}},
@@ -197,7 +201,7 @@ stiffscope::app::Register reg(
                                                                              rig_from_plate.rotation_vector().z()}},
                                                     {"translation_mm", {rig_from_plate.t_m.x() * 1e3, rig_from_plate.t_m.y() * 1e3,
                                                                         rig_from_plate.t_m.z() * 1e3}}}}};
-            emit(cam.name, stiffscope::vision::cam_from_plate(rig, static_cast<int>(c), dp), cam.model,
+            emit(cam.name, stiffscope::vision::cam_from_plate(*rig, static_cast<int>(c), dp), cam.model,
                  options(a->seed * 1000003ULL + c, cam.model, g), extra);
           }
           return 0;

@@ -129,7 +129,7 @@ stiffscope::app::Register reg(
       a::add_input(app, io, "--rig", *rig, "rig file", "rig file (rig.yaml): measure the plate's 6-DoF displacement from both cameras");
       a::add_target(app, io, *target);
       a::add_json(app, io, *out, "also write the result as JSON to this file");
-      app.footer(a::examples({"stiffscope track unloaded.png loaded.png", "stiffscope track unloaded.png loaded.png --json track.json",
+      app.footer(a::examples({"stiffscope track unloaded.png loaded.png --json track.json",
                               "stiffscope track --rig config/rig_sim.yaml b/left.png b/right.png a/left.png a/right.png"}));
       return [=, &io]() {
         if (!rig->empty()) return track_stereo_set(*rig, *target, *images, *out);

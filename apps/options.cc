@@ -121,6 +121,22 @@ std::array<double, 3> parse_triple(const std::string& text, const std::string& o
   return out;
 }
 
+CLI::Option* add_triple(CLI::App& app, const std::string& name, std::array<double, 3>& value, const RealRange& r,
+                        const std::string& help) {
+  const std::string deflt = num(value[0]) + "," + num(value[1]) + "," + num(value[2]);
+  return app
+      .add_option_function<std::string>(
+          name,
+          [&value, name, r](const std::string& s) {
+            parse_triple(s, name, r.unit);  // three finite numbers
+            std::istringstream in(s);
+            std::string item;
+            for (int k = 0; k < 3 && std::getline(in, item, ','); ++k) value[k] = parse_real(item, name, r);  // each in range
+          },
+          with_note(help, range_help(r) + " each; default " + deflt))
+      ->type_name("X,Y,Z");
+}
+
 CLI::Option* add_real(CLI::App& app, const std::string& name, double& value, const RealRange& r, const std::string& help) {
   return app
       .add_option_function<std::string>(

@@ -42,6 +42,10 @@ std::int64_t parse_integer(const std::string& text, const std::string& option, s
 // Three comma-separated finite reals ("220,220,220").
 std::array<double, 3> parse_triple(const std::string& text, const std::string& option, const std::string& unit);
 
+// Adds a three-number option "A,B,C" (type X,Y,Z), each finite and inside `r`.
+CLI::Option* add_triple(CLI::App& app, const std::string& name, std::array<double, 3>& value, const RealRange& r,
+                        const std::string& help);
+
 // Adds a real option (type X). The help text gets the range and unit appended.
 CLI::Option* add_real(CLI::App& app, const std::string& name, double& value, const RealRange& r, const std::string& help);
 CLI::Option* add_real(CLI::App& app, const std::string& name, std::optional<double>& value, const RealRange& r,

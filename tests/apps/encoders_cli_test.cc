@@ -134,13 +134,13 @@ TEST(EncodersCli, BadInputIsOneSentence) {
   r = run_stiffscope("encoders --run " + at("run.csv") + " --rig " + at("rig_fit.yaml") + " --rig-out " + at("rig_fit.yaml"),
                      dir() / "bad4");
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("is an input of this command"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("an input is never overwritten"), std::string::npos) << r.err;
   r = run_stiffscope("encoders --run " + at("run.csv") + " --rig-out " + at("x.yaml"), dir() / "bad5");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--rig-out: needs --rig"), std::string::npos) << r.err;
   r = run_stiffscope("encoders-sim --csv " + at("y.csv") + " --offset-mrad 1,nan,2", dir() / "bad6");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--offset-mrad: 'nan' is not a finite number (mrad)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--offset-mrad must be three finite numbers in mrad"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(at("y.csv")));
   // Rig files: keeping the axes of a rig without a device block; a device block in the wrong unit.
   std::string rig = slurp(kRigSim);

@@ -8,7 +8,8 @@
 //    {{"--square-mm", 0, 100, kOpen, kClosed, kReal, "mm"}},      // numeric options and their valid range
 //    {{"--camera", {"", "usb"}}}}                                  // other values that must be refused
 //   - args is a valid invocation: "@NAME" is an input file made by make_inputs() (device.yaml, plan.yaml,
-//     effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png; add a new kind there),
+//     effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png, rig.yaml, b_left.png, b_right.png,
+//     a_left.png, a_right.png, run.csv, enc.json, counts.txt; add a new kind there),
 //     "%NAME" an output file and "%NAME/" an output folder (both in out/). The option before a token names it
 //     (none for a positional).
 //   - numbers: every numeric option (given in args or not) with its range, integer or real, and its unit.
@@ -144,6 +145,36 @@ std::vector<Row> rows() {
         {"--k1", -1, 1, kClosed, kClosed, kReal, ""}},
        {{"--bits", {"10", "", "8.0"}}, {"--min-distance-mm", {"450"}} /* above the default --max-distance-mm 400 */}},
       {"track", {"track", "@image0.png", "@image1.png", "--target", "@target.yaml", "--json", "%trk.json"}, {}, {}},
+      {"track_rig", {"track", "--rig", "@rig.yaml", "@b_left.png", "@b_right.png", "@a_left.png", "@a_right.png", "--json", "%trs.json"}, {}, {}},
+      {"render_rig",
+       {"render", "--rig", "@rig.yaml", "--node", "215,225,218", "--rotation-mrad", "0.4,0,0", "--out", "%pair/"},
+       {{"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}},
+       {{"--node", {"nan,220,220", "220,220", "a,b,c", ""}}, {"--rotation-mrad", {"200,0,0", "inf,0,0", "1,2"}}}},
+      {"encoders_sim",
+       {"encoders-sim", "--csv", "%run.csv", "--truth", "%truth.json", "--rig", "@rig.yaml", "--device", "@device.yaml",
+        "--points-per-axis", "4", "--random-points", "6"},
+       {{"--points-per-axis", 0, 10000, kClosed, kClosed, kInteger, ""},
+        {"--random-points", 0, 100000, kClosed, kClosed, kInteger, ""},
+        {"--pixel-sigma-px", 0, 10, kOpen, kClosed, kReal, "px"},
+        {"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}},
+       {{"--gain-error-percent", {"nan,0,0", "1,2", "30,0,0", ""}}, {"--crank-mm", {"10,65,65", "65,65,65,"}},
+        {"--offset-mrad", {"300,0,0"}}}},
+      {"encoders",
+       {"encoders", "--run", "@run.csv", "--rig", "@rig.yaml", "--device", "@device.yaml", "--rig-out", "%rig_fit.yaml", "--json",
+        "%enc.json"},
+       {{"--holdout-fraction", 0, 0.9, kClosed, kClosed, kReal, ""},
+        {"--count-step", 0, 1000, kClosed, kClosed, kReal, ""},
+        {"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}},
+       {}},
+      {"device_axes",
+       {"device-axes", "--run", "@run.csv", "--rig", "@rig.yaml", "--calibration", "@enc.json", "--rig-out", "%rig_axes.yaml",
+        "--json", "%axes.json"},
+       {{"--count-step", 0, 1000, kClosed, kClosed, kReal, ""}},
+       {}},
+      {"encoders_read",
+       {"encoders-read", "--stream", "@counts.txt", "--calibration", "@enc.json", "--json", "%readings.json"},
+       {{"--timeout-s", 0.001, 3600, kClosed, kClosed, kReal, "s"}, {"--count", 0, 1e9, kClosed, kClosed, kInteger, ""}},
+       {}},
       {"version", {"version"}, {}, {}},
   };
 }
@@ -172,6 +203,24 @@ void make_inputs(const fs::path& in, const fs::path& capture) {
   ASSERT_EQ(r.code, 0) << r.err;
   fs::copy_file(frames / "image_000.png", in / "image0.png");
   fs::copy_file(frames / "image_001.png", in / "image1.png");
+  // The stereo and encoder inputs: the simulated rig, a before/after stereo pair, a small encoder run, its calibration
+  // and a one-line counts stream.
+  const std::string rig = std::string(STIFFSCOPE_SOURCE_DIR) + "/config/rig_sim.yaml";
+  fs::copy_file(rig, in / "rig.yaml");
+  for (const auto& [set, node] : {std::pair<std::string, std::string>{"b", "215,225,218"}, {"a", "216,224,219"}}) {
+    const CliRun q = stiffscope_test::run_in_fork({"render", "--rig", rig, "--node", node, "--out", (capture / set).string()}, capture);
+    ASSERT_EQ(q.code, 0) << q.err;
+    fs::copy_file(capture / set / "left.png", in / (set + "_left.png"));
+    fs::copy_file(capture / set / "right.png", in / (set + "_right.png"));
+    fs::remove_all(capture / set);
+  }
+  const CliRun e = stiffscope_test::run_in_fork(
+      {"encoders-sim", "--csv", (in / "run.csv").string(), "--rig", rig, "--points-per-axis", "4", "--random-points", "6"}, capture);
+  ASSERT_EQ(e.code, 0) << e.err;
+  const CliRun c = stiffscope_test::run_in_fork(
+      {"encoders", "--run", (in / "run.csv").string(), "--rig", rig, "--json", (in / "enc.json").string()}, capture);
+  ASSERT_EQ(c.code, 0) << c.err;
+  std::ofstream(in / "counts.txt") << "795 768 798\n";
 }
 
 // Every file and folder below `root`: path -> "dir", the link target of a symlink, or for a file its inode, size and
