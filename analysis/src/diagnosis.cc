@@ -457,7 +457,7 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
 }
 
 FitResult fit_candidates(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<bool>& mask) {
-  check_candidate_set(set, "fit_candidates", false);
+  check_candidate_set(set, "fit_candidates", true);  // empty: the nominal model
   const Engine eng(ctx);
   return fit_engine(eng, set, mask, {}, true);
 }

@@ -4,6 +4,8 @@
 // BM_PlateDisplacementAccuracy); here 24 moves per geometry keep the test short.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "plate_study.hpp"
 
 using namespace stiffscope_test;
@@ -21,8 +23,11 @@ void expect_accuracy(const StudyResult& r, int trials, double about_view_limit_r
   EXPECT_LE(r.rms_translation_m[2], 3e-6);
   // Rotation about the viewing axis; the tilts within 1.3x the floor four circle centres allow.
   EXPECT_LE(r.rms_rotation_rad[2], about_view_limit_rad);
-  EXPECT_LE(r.rms_rotation_rad[0], 1.3 * r.floor_rotation_rad[0]);
-  EXPECT_LE(r.rms_rotation_rad[1], 1.3 * r.floor_rotation_rad[1]);
+  // The two tilts pooled (48 samples of 24 moves: one axis alone scatters by ~15 % around its true RMS, so a per-axis
+  // 1.3x at 24 moves is decided by the seed; the 200-move per-axis figures are in calibration/README.md).
+  const double rms_tilt = std::hypot(r.rms_rotation_rad[0], r.rms_rotation_rad[1]);
+  const double floor_tilt = std::hypot(r.floor_rotation_rad[0], r.floor_rotation_rad[1]);
+  EXPECT_LE(rms_tilt, 1.3 * floor_tilt);
   // Honest covariance (144 whitened components: the sd's own standard error is ~6 %).
   EXPECT_GE(r.normalized_sd, 0.8);
   EXPECT_LE(r.normalized_sd, 1.25);
