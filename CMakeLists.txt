@@ -40,6 +40,7 @@ add_subdirectory(analysis)     # none of ours
 add_subdirectory(vision)       # none of ours
 add_subdirectory(calibration)  # vision
 add_subdirectory(acquisition)  # recordings, vision, calibration, analysis
+add_subdirectory(report)       # analysis
 add_subdirectory(apps)         # all
 add_subdirectory(bench)
 

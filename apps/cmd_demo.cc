@@ -5,7 +5,8 @@
 #include <iostream>
 
 #include "command.hpp"
-#include "diagnosis_report.hpp"
+#include "report_output.hpp"
+#include "stiffscope/report/diagnosis_report.hpp"
 #include "options.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
@@ -49,19 +50,30 @@ int run(const Options& o) {
 
   // 2. Diagnosis from the measurements alone (the campaign file as written).
   const Campaign measured = load_campaign(campaign.source, m);
-  DiagnosisContext ctx{ModelKind::Vjm, &m, joints, &measured};
+  const DiagnosisContext ctx{ModelKind::Vjm, &m, joints, &measured};
+  const CampaignModel model(ctx);
   DiagnoseOptions dopt;
   dopt.cross_validate = !o.quick;
-  const Diagnosis d = diagnose(ctx, dopt);
+  dopt.design = !o.quick;
+  const Diagnosis d = diagnose(model, dopt);
 
   // 3. Report and summary.
   const fs::path report = fs::path(o.out) / "report.html";
-  stiffscope::recordings::write_report(stiffscope::app::diagnosis_report(ctx, d, "stiffscope demo: the HIPHAD twin, thesis plan"), report);
-  stiffscope::recordings::write_file_atomically(fs::path(o.out) / "diagnosis.json", diagnosis_to_json(ctx, d));
+  stiffscope::report::KeptTruth kept;
+  kept.source = "truth/effects.yaml";
+  kept.text = stiffscope::recordings::read_text_file(effects_path);
+  {
+    Effects exact = truth;  // the same twin without noise: the truth's own displacements
+    exact.noise_sigma_m = 0;
+    exact.noise_sigma_rad = 0;
+    for (const Measurement& x : simulate(ModelKind::Vjm, m, joints, exact, plan, o.seed).measurements) kept.clean.push_back(x.displacement_m);
+  }
+  stiffscope::app::write_report(stiffscope::report::diagnosis_report(model, d, "stiffscope demo: the HIPHAD twin, thesis plan", &kept), report);
+  stiffscope::recordings::write_file_atomically(fs::path(o.out) / "diagnosis.json", diagnosis_to_json(model, d));
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::cout << "stiffscope demo: twin with " << effects_path << " (kept in " << (fs::path(o.out) / "truth").string()
             << ", not read by the diagnosis), plan " << plan.name << ", seed " << o.seed << "\n";
-  for (const auto& line : stiffscope::app::diagnosis_summary(ctx, d)) std::cout << "  " << line << "\n";
+  for (const auto& line : stiffscope::report::diagnosis_summary(model, d)) std::cout << "  " << line << "\n";
   std::cout << "  report: " << report.string() << " (figures as CSV in " << (fs::path(o.out) / "report_figures").string()
             << "), " << secs << " s\n";
   return 0;

@@ -39,6 +39,11 @@ int run(const Options& o) {
                   h.advice.c_str());
     }
   }
+  if (!r.curvature_observable)
+    std::printf("curvature in the load: not observable (%d of %d node/axis series have three levels on a side; cos %.6f with "
+                "compliance and clearance)%s%s\n",
+                r.curvature_series, r.load_series, r.curvature_cos, r.curvature_cheapest >= 0 ? " - add " : "",
+                r.curvature_cheapest >= 0 ? r.additions[r.curvature_cheapest].description.c_str() : "");
   return 0;
 }
 

@@ -22,33 +22,27 @@ auto opts = std::make_shared<Options>();
 int run(const Options& o) {
   const ModelKind kind = stiffscope::app::full_model_option(o.model);
   std::vector<int> set;
-  std::string item;
-  std::istringstream in(o.effects);
-  while (std::getline(in, item, ',')) {
-    const int c = find_candidate(item);
-    if (c < 0) throw CLI::ValidationError("--effects", "unknown candidate '" + item + "'");
-    set.push_back(c);
+  try {
+    set = parse_candidate_list(candidate_library(), o.effects);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--effects", e.what());
   }
   const DeviceModel m = stiffscope::app::device_option(o.device);
   const Campaign c = load_campaign(o.measured, m);
-  DiagnosisContext ctx{kind, &m, m.joint_set(o.joints), &c};
-  const FitResult f = fit_candidates(ctx, set);
-  const Identifiability a = audit_identifiability(ctx, set);
+  const DiagnosisContext ctx{kind, &m, m.joint_set(o.joints), &c};
+  const CampaignModel model(ctx);
+  const FitResult f = fit_candidates(model, set);
+  const Identifiability a = audit_identifiability(model, set);
   if (!o.json_out.empty()) {
-    nlohmann::json j = nlohmann::json::parse(fit_to_json(f));
+    nlohmann::json j = nlohmann::json::parse(fit_to_json(model.table(), model.statement_context(), f));
     j["condition_number"] = std::isfinite(a.condition_number) ? nlohmann::json(a.condition_number) : nlohmann::json("infinite");
+    j["condition_number_explained"] = a.condition_explained;
     for (const auto& p : a.not_separable) j["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"add", p.advice}});
     stiffscope::recordings::write_file_atomically(o.json_out, j.dump(1) + "\n");
   }
-  int q = 0;
-  for (int ci : f.candidates) {
-    const Candidate& cand = candidate_library()[ci];
-    for (const auto& pn : cand.params) {
-      std::printf("%-16s %s = %.5g +- %.2g\n", cand.name.c_str(), pn.c_str(), f.params[q], f.sigma[q]);
-      ++q;
-    }
-  }
-  std::printf("chi2/dof %.3f, condition number %.3g\n", f.chi2 / std::max(1, f.n_residuals - q), a.condition_number);
+  for (const NamedEffect& e : named_effects(model, f))
+    for (const DeviceStatement& s : e.statements) std::printf("%-16s %s\n", e.name.c_str(), s.text().c_str());
+  std::printf("chi2/dof %.3f, condition number %.3g\n", f.reduced_chi2(), a.condition_number);
   return 0;
 }
 

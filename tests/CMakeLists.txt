@@ -13,11 +13,12 @@ function(stiffscope_module_test module)
     STIFFSCOPE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endfunction()
-stiffscope_module_test(recordings stiffscope_recordings ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
+stiffscope_module_test(recordings stiffscope_recordings)
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration)
 stiffscope_module_test(acquisition stiffscope_acquisition)
+stiffscope_module_test(report stiffscope_report ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
 # CLI tests run the built binary.
 stiffscope_module_test(apps nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)

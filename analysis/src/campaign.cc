@@ -153,6 +153,8 @@ void validate_campaign(const Campaign& c, const DeviceModel& m) {
                          " exceeds 50 mm: the units cannot be right for a compliant displacement (mm expected)");
     if (x.has_rotation && x.rotation_rad.norm() > 0.5)
       throw err(src, entry(ii, "rotation_mrad") + " exceeds 500 mrad: the units cannot be right (mrad expected)");
+    if (x.unknown_axis[0] && x.unknown_axis[1] && x.unknown_axis[2])
+      throw err(src, "measurement " + std::to_string(i) + " has no measured displacement component");
     const bool six = x.has_rotation;
     const std::string cov_field = six ? "covariance_mm_mrad" : "covariance_mm2";
     const Eigen::MatrixXd cv = six ? Eigen::MatrixXd(x.covariance) : Eigen::MatrixXd(x.translation_covariance());
@@ -417,6 +419,8 @@ std::string campaign_to_json(const Campaign& c) {
   j["measurements"] = json::array();
   auto mm3 = [](const Vec3& v) { return json{v.x() * 1e3, v.y() * 1e3, v.z() * 1e3}; };
   for (const Measurement& x : c.measurements) {
+    if (x.unknown_axis[0] || x.unknown_axis[1] || x.unknown_axis[2])
+      throw std::invalid_argument(c.source + ": a campaign with unmeasured displacement components cannot be written as a file");
     json e;
     e["node_mm"] = mm3(x.node_m);
     e["load_n"] = {x.load_n.x(), x.load_n.y(), x.load_n.z()};

@@ -273,7 +273,7 @@ TEST(HysteresisDiagnosis, LoadDimensionHysteresisTermMatchesItsClosedForm) {
   for (int s = 0; s < 5; ++s) c.measurements[s].displacement_m = nominal[s] + Vec3(off[s], 0, 0);
   const Diagnosis d = diagnose(ctx(c), DiagnoseOptions{{}, 0, 10, false});
   const LoadSeries* u1 = nullptr;
-  for (const auto& ls : d.load_series) {
+  for (const auto& ls : d.where.load_series) {
     if (ls.axis == 0) u1 = &ls;
     else EXPECT_EQ(std::find(ls.terms.begin(), ls.terms.end(), "hysteresis_m"), ls.terms.end());
   }
@@ -293,14 +293,14 @@ TEST(HysteresisDiagnosis, FrictionOnTheHysteresisPlanIsAttributedToFriction) {
   e.friction_n = Vec3(0.02, 0.015, 0.03);
   const Campaign c = simulate(ModelKind::Vjm, dev(), dev().joint_set("thesis"), e, h, 21);
   const Diagnosis d = diagnose(ctx(c));
-  ASSERT_EQ(d.final_fit.candidates.size(), 1u) << d.verdict;
-  EXPECT_EQ(candidate_library()[d.final_fit.candidates[0]].name, "friction") << d.verdict;
-  EXPECT_TRUE(d.explained) << d.verdict;
+  ASSERT_EQ(d.final_fit().candidates.size(), 1u) << d.verdict.text;
+  EXPECT_EQ(candidate_library()[d.final_fit().candidates[0]].name, "friction") << d.verdict.text;
+  EXPECT_TRUE(d.explained()) << d.verdict.text;
   for (int a = 0; a < 3; ++a)
-    EXPECT_NEAR(d.final_fit.params[a], e.friction_n[a] * 100, 4 * d.final_fit.sigma[a]) << a;
+    EXPECT_NEAR(d.final_fit().params[a], e.friction_n[a] * 100, 4 * d.final_fit().sigma[a]) << a;
   // the loops themselves: the mean hysteresis term over the series is positive and several sigma
   double s = 0, w = 0;
-  for (const auto& ls : d.load_series)
+  for (const auto& ls : d.where.load_series)
     for (size_t t = 0; t < ls.terms.size(); ++t)
       if (ls.terms[t] == "hysteresis_m") s += ls.value[t] / (ls.sigma[t] * ls.sigma[t]), w += 1 / (ls.sigma[t] * ls.sigma[t]);
   ASSERT_GT(w, 0);
@@ -312,8 +312,8 @@ TEST(HysteresisDiagnosis, NoFrictionOnTheHysteresisPlanAttributesNothing) {
   e.noise_sigma_m = 10e-6;
   const Campaign c = simulate(ModelKind::Vjm, dev(), dev().joint_set("thesis"), e, plan("hysteresis"), 22);
   const Diagnosis d = diagnose(ctx(c));
-  EXPECT_TRUE(d.final_fit.candidates.empty()) << d.verdict;
-  EXPECT_TRUE(d.explained) << d.verdict;
+  EXPECT_TRUE(d.final_fit().candidates.empty()) << d.verdict.text;
+  EXPECT_TRUE(d.explained()) << d.verdict.text;
 }
 
 // One direction, one level, from rest at every node: friction along the load axis only shortens the loading branch,

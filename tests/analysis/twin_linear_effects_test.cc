@@ -215,7 +215,7 @@ TEST(TwinLinear, EffectsFileReadsTheLinearKeysAndNamesBadOnes) {
 }
 
 TEST(TwinLinear, DiagnosisCandidatesRecoverWhatTheTwinWasGiven) {
-  // truths set on Effects directly (not through apply_candidate), simulated with noise; the fit of the candidate
+  // truths set on Effects directly (not through the table entries), simulated with noise; the fit of the candidate
   // alone must find them within 3 sigma and with a sigma small enough for that to mean something
   const Plan plan = load_plan(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/extended.yaml", dev());
   struct Case {
@@ -259,16 +259,16 @@ TEST(TwinLinear, DiagnosisSeparatesTheThreeInTheShippedFixtureFile) {
   DiagnoseOptions opt;
   opt.cross_validate = false;
   const Diagnosis d = diagnose(ctx, opt);
-  EXPECT_TRUE(d.explained) << d.verdict;
+  EXPECT_TRUE(d.explained()) << d.verdict.text;
   const std::map<std::string, std::vector<double>> truth{
       {"j1_rz_slope_all", {0.26}}, {"load_offset", {3, 0, -2}}, {"base_rotation", {100, 100, 50}}};
-  ASSERT_EQ(d.final_fit.candidates.size(), truth.size()) << d.verdict;
+  ASSERT_EQ(d.final_fit().candidates.size(), truth.size()) << d.verdict.text;
   size_t o = 0;
-  for (int ci : d.final_fit.candidates) {
+  for (int ci : d.final_fit().candidates) {
     const Candidate& cand = candidate_library()[ci];
-    ASSERT_TRUE(truth.count(cand.name)) << d.verdict;
+    ASSERT_TRUE(truth.count(cand.name)) << d.verdict.text;
     const std::vector<double>& t = truth.at(cand.name);
     for (size_t q = 0; q < t.size(); ++q, ++o)
-      EXPECT_LT(std::abs(d.final_fit.params[o] - t[q]), 3 * d.final_fit.sigma[o]) << cand.name << " " << q;
+      EXPECT_LT(std::abs(d.final_fit().params[o] - t[q]), 3 * d.final_fit().sigma[o]) << cand.name << " " << q;
   }
 }

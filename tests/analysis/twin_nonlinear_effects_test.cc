@@ -345,16 +345,16 @@ TEST(GravityPreload, PreloadedBacklashCandidateRecoversThePreloadedTruth) {
   EXPECT_LT(f.chi2 / f.n_residuals, 1.2);
   const FitResult centred = fit_candidates(ctx, {find_candidate("backlash_j1_leg3")});
   EXPECT_GT(centred.chi2, f.chi2 + 100);
-  // the candidate's prediction is the twin's: the same effect through apply_candidate
+  // the candidate's prediction is the twin's: the same effect through the table entry's apply
   Effects e;
   const double p = 0.4;
-  apply_candidate(candidate_library()[find_candidate("gravity_backlash_j1_leg3")], &p, e);
+  candidate_library()[find_candidate("gravity_backlash_j1_leg3")].apply(&p, e);
   ASSERT_EQ(e.joint_gaps.size(), 1u);
   EXPECT_TRUE(e.joint_gaps[0].preloaded);
   const std::vector<Vec3> pred = predict_with(ctx, {find_candidate("gravity_backlash_j1_leg3")}, {0.4});
   for (size_t i = 0; i < c.measurements.size(); i += 37) {
     const Measurement& x = c.measurements[i];
-    const Vec3 d = twin_displacement(ModelKind::Vjm, dev(), thesis(), truth, x.node_m, x.load_n, x.capture_index);
+    const Vec3 d = twin_displacement(ModelKind::Vjm, dev(), thesis(), truth, x.node_m, x.load_n, x.seconds_since_reference());
     EXPECT_LT((pred[i] - d).norm(), 1e-12 + 1e-9 * d.norm()) << i;
   }
 }

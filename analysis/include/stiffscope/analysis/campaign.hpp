@@ -44,6 +44,7 @@
 // node unloaded (the reference); consecutive captures at the same node and direction change the load directly (weights
 // added or removed); a change of direction removes the load first. "unloading" marks a capture reached by removing load.
 #pragma once
+#include <array>
 #include <limits>
 #include <string>
 #include <vector>
@@ -71,6 +72,10 @@ struct Measurement {
   double time_s = kNoTime;               // seconds since the session start (NaN: not recorded)
   double reference_time_s = kNoTime;     // of the reference capture
   std::vector<std::string> flags;        // quality flags of the processing
+  // Components that were not measured at all (the thesis's tabulated values give only the one along the load): their
+  // displacement and covariance entries are placeholders that carry no information, and the diagnosis leaves them
+  // out. This is its own state, not a large sigma. Not written to campaign files (campaign_to_json refuses it).
+  std::array<bool, 3> unknown_axis{false, false, false};
   Mat3 translation_covariance() const { return covariance.topLeftCorner<3, 3>(); }
   void set_translation_covariance(const Mat3& c) { covariance.topLeftCorner<3, 3>() = c; }
   // Seconds between the reference and this capture (0 when the campaign has no time stamps).

@@ -8,11 +8,10 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
-#include "stiffscope/recordings/atomic_file.hpp"
-#include "stiffscope/recordings/report.hpp"
+#include "stiffscope/report/html.hpp"
 
 namespace fs = std::filesystem;
-using namespace stiffscope::recordings;
+using namespace stiffscope::report;
 
 namespace {
 
@@ -76,11 +75,15 @@ TEST(Report, EveryFigureAndTableIsAlsoCsv) {
   const fs::path dir = fs::temp_directory_path() / "stiffscope_report_test";
   fs::remove_all(dir);
   fs::create_directories(dir);
-  write_report(sample_report(), dir / "report.html");
-  ASSERT_TRUE(fs::exists(dir / "report.html"));
+  const auto files = report_files(sample_report(), dir / "report.html");
+  ASSERT_EQ(files.size(), 5u);  // four figures and the page
+  EXPECT_EQ(files.back().first, dir / "report.html");
   const auto csvs = figure_csvs(sample_report());
   ASSERT_EQ(csvs.size(), 4u);
-  for (const auto& [name, text] : csvs) EXPECT_EQ(read_text_file(dir / "report_figures" / name), text);
+  for (size_t k = 0; k < csvs.size(); ++k) {
+    EXPECT_EQ(files[k].first, dir / "report_figures" / csvs[k].first);
+    EXPECT_EQ(files[k].second, csvs[k].second);
+  }
   EXPECT_EQ(csvs[0].first, "fig_01_measured_u1_plane_1.csv");
   EXPECT_NE(csvs[0].second.find("160,0.84,1.1,1.2"), std::string::npos) << csvs[0].second;
   EXPECT_NE(csvs[2].second.find("-u3 at centre,4.905,0.05,0.01"), std::string::npos) << csvs[2].second;
@@ -93,7 +96,7 @@ TEST(Report, HeadlessChromiumDrawsThePlots) {
   const fs::path dir = fs::temp_directory_path() / "stiffscope_report_browser";
   fs::remove_all(dir);
   fs::create_directories(dir / "profile");
-  write_report(sample_report(), dir / "report.html");
+  std::ofstream(dir / "report.html") << render_html(sample_report());
   const fs::path png = dir / "shot.png";
   const std::string cmd = "timeout 120 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
                           "--disable-background-networking --disable-component-update --disable-sync "

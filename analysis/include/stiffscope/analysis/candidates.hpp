@@ -1,0 +1,104 @@
+// analysis/candidates.hpp - the candidate effects the diagnosis may attribute, as data: one table entry per candidate
+// with what it means, its parameters (units, fit bounds, plausible range, sign), the twin effect it drives and how,
+// and how its value reads in the device's own terms. No code parses a candidate's name: adding an effect is the
+// twin's implementation (twin.hpp, EFFECTS.md) plus one entry (candidates.cc, or CandidateTable::add for a test).
+#pragma once
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "stiffscope/analysis/stiffness.hpp"
+#include "stiffscope/analysis/twin.hpp"
+
+namespace stiffscope::analysis {
+
+inline constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+
+// One fitted parameter. Values are in `unit` (the fitted number); si = the SI size of one unit.
+struct CandidateParam {
+  std::string name;  // "c1", "p", "half-gap"
+  std::string unit;  // "0.01 mm", "mrad", "1" (dimensionless), ...
+  double si = 1;
+  double lower = -kUnbounded, upper = kUnbounded;  // fit bounds: outside them the effect is not what it claims
+  // The range a physical device plausibly has (element accounts outside it are not offered; ranking prefers inside).
+  double plausible_lower = -kUnbounded, plausible_upper = kUnbounded;
+};
+
+// A value stated in the device's own terms: "j6 rx stiffness (all legs) 590 +- 7 N m/rad, 5.9 x the thesis's 99.25".
+struct DeviceStatement {
+  std::string quantity;     // "j6 rx stiffness (all legs)"
+  double value = 0, sigma = 0;
+  std::string unit;         // "N m/rad", "um", "%", "mm", ...
+  double nominal = std::numeric_limits<double>::quiet_NaN();  // the nominal model's value (NaN: none)
+  std::string nominal_source;  // "thesis" (the thesis's joint set), "nominal" (another set), "device file"
+  bool at_bound = false;       // the fitted parameter rests on a fit bound: sigma is not that of an interior estimate
+  double ratio() const { return value / nominal; }
+  std::string text() const;  // one phrase
+};
+
+// What a statement needs to know of the nominal model.
+struct StatementContext {
+  const DeviceModel* device = nullptr;
+  JointSet joints{};
+  bool thesis_joints = false;  // joints is the device file's "thesis" set (eq 5.1)
+};
+
+enum class CandidateRole {
+  Effect,   // in the selection pool and drawn as a blind-test truth
+  Element,  // a structural element property: element projections (the grouped ones also join the selection pool)
+};
+
+struct Candidate {
+  std::string name;      // "j6_rx_all": a label only (never parsed)
+  std::string meaning;   // what it means physically, one sentence
+  std::string location;  // where on the device: "all legs j6 rx", "camera rig", ...
+  std::string effect;    // the twin effect it drives (an Effects field / YAML key of EFFECTS.md)
+  std::string drives;    // how: "joint_stiffness j6 rx of every leg x 1/(1+p)"
+  CandidateRole role = CandidateRole::Effect;
+  bool in_selection = true;  // offered to the forward selection
+  std::vector<CandidateParam> params;
+  bool structural = false;   // changes the model's compliance or pose: the model is re-evaluated
+  bool needs_time = false;   // offered only where the campaign carries real time stamps
+  bool needs_per_leg_model = false;  // not expressible in the thesis's reduced VJM
+  // Blind-test truths draw each parameter positive (|N(0,1)| + 0.2, in units) or of either sign, capped at `draw_cap`.
+  bool draw_positive = false;
+  double draw_cap = kUnbounded;
+  std::string separation;  // what measurement separates it from look-alikes (the audit's advice)
+  // Adds the candidate with parameters p (fitted units) to e.
+  std::function<void(const double* p, Effects& e)> apply;
+  // Its value in device terms (p, sigma in fitted units; at_bound per parameter).
+  std::function<std::vector<DeviceStatement>(const double* p, const double* sigma, const std::vector<bool>& at_bound,
+                                             const StatementContext& s)>
+      state;
+  // For element candidates: which structural element (used to group the evidence by leg and element).
+  int leg = -1;           // 0..2, -1 all legs
+  std::string element;    // "j6 rx", "l3 GJ"
+  int nparams() const { return static_cast<int>(params.size()); }
+};
+
+// A table of candidates. candidate_library() is the shipped one; a test may copy it and add an entry.
+class CandidateTable {
+ public:
+  std::vector<Candidate> entries;
+  int find(const std::string& name) const;  // -1 if unknown
+  const Candidate& operator[](int i) const { return entries[static_cast<size_t>(i)]; }
+  size_t size() const { return entries.size(); }
+  int add(Candidate c);  // returns its index; throws if the name exists or the entry is incomplete
+  // Indices of the candidates in the selection pool (role, in_selection), in table order.
+  std::vector<int> selection_pool() const;
+  std::vector<int> elements() const;  // role Element, in table order
+};
+
+const CandidateTable& candidate_library();
+int find_candidate(const std::string& name);  // in candidate_library(); -1 if unknown
+// Parses a comma list of names ("a,b,c") into indices of `table`; throws std::invalid_argument naming the first
+// unknown name and listing the known ones.
+std::vector<int> parse_candidate_list(const CandidateTable& table, const std::string& list);
+
+// Builders for entries of the shipped table's families (a test uses them to add one entry of its own).
+// Relative compliance increase p of joint DoFs (stiffness x 1/(1+p)), one leg (0..2) or all (-1).
+Candidate joint_stiffness_candidate(const std::string& name, int joint, std::vector<int> dofs, int leg,
+                                    CandidateRole role = CandidateRole::Effect);
+
+}  // namespace stiffscope::analysis

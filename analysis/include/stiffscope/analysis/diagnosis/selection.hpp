@@ -1,0 +1,46 @@
+// analysis/diagnosis/selection.hpp - stage 4 (EFFECTS.md): which effects. Forward selection by BIC with a linear
+// screen (every candidate's best bounded Gauss-Newton step on top of the current fit ranks them; the best few are
+// fitted in full), accepted only if the leave-one-node-out and leave-one-plane-out whitened rms both fall; a one-step
+// look-ahead while much is left unexplained; backward elimination at the end.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "stiffscope/analysis/diagnosis/fit.hpp"
+#include "stiffscope/analysis/diagnosis/identifiability.hpp"
+
+namespace stiffscope::analysis {
+
+struct SelectionOptions {
+  int max_effects = 3;
+  double bic_threshold = 10;    // minimum BIC drop to accept an effect
+  bool cross_validate = true;   // leave-one-node-out (and leave-one-plane-out) must fall to accept an effect
+  bool hold_out_planes = true;  // with cross_validate: also the leave-one-plane-out whitened rms (when >= 2 planes)
+  int lookahead = 3;            // distinct first choices whose best continuation is compared (1 = greedy)
+  double lookahead_chi2 = 2;    // ... when the best single choice leaves a reduced chi2 above this
+  int full_fits = 6;            // candidates fitted in full per step, the best of the linear screen
+  bool exact_held_out = false;  // refit per held-out group (the literal reference) instead of one Gauss-Newton step
+};
+
+struct SelectionStep {
+  std::string added;        // candidate name, "(nominal model)" or "(removed X)"
+  double bic = 0;
+  double cv_rms = 0;        // whitened leave-one-node-out rms
+  double cv_plane_rms = 0;  // whitened leave-one-plane-out rms (= cv_rms when the campaign has one plane)
+};
+
+struct Selection {
+  std::vector<int> pool;   // the candidates offered (applicable, seen by the plan)
+  FitResult fit;           // of the chosen set (parameters only; sigmas come in the uncertainty stage)
+  std::vector<SelectionStep> steps;
+  // Per accepted effect: the other candidates whose full fit in that step came within 2 of its BIC.
+  std::vector<std::vector<std::pair<int, double>>> runners_up;
+};
+Selection select_effects(const CampaignModel& model, const Identifiability& audit, const std::vector<int>& pool,
+                         const SelectionOptions& opt);
+
+// The whitened held-out rms of a fit (leave one group out, linearised or refitted as opt says).
+double held_out_rms(const CampaignModel& model, const FitResult& fit, const std::vector<int>& group, int n_groups,
+                    bool exact);
+
+}  // namespace stiffscope::analysis

@@ -1,0 +1,54 @@
+// analysis/diagnosis/diagnose.cc - the diagnosis as its stages (diagnosis.hpp, analysis/EFFECTS.md).
+#include <stdexcept>
+
+#include "stiffscope/analysis/diagnosis.hpp"
+
+namespace stiffscope::analysis {
+
+void DiagnoseOptions::check() const {
+  if (max_effects < 0 || max_effects > 10) throw std::invalid_argument("max_effects must be 0-10");
+  if (!(bic_threshold >= 0)) throw std::invalid_argument("bic_threshold must be a BIC drop >= 0");
+  if (lookahead < 1) throw std::invalid_argument("lookahead must be >= 1 (1 = greedy)");
+  if (full_fits < 1) throw std::invalid_argument("full_fits must be >= 1");
+  if (!(whiteness_alpha > 0 && whiteness_alpha < 1)) throw std::invalid_argument("whiteness_alpha must lie strictly between 0 and 1");
+}
+
+SelectionOptions DiagnoseOptions::selection() const {
+  SelectionOptions s;
+  s.max_effects = max_effects;
+  s.bic_threshold = bic_threshold;
+  s.cross_validate = cross_validate;
+  s.hold_out_planes = hold_out_planes;
+  s.lookahead = lookahead;
+  s.lookahead_chi2 = lookahead_chi2;
+  s.full_fits = full_fits;
+  s.exact_held_out = exact_held_out;
+  return s;
+}
+
+Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt) {
+  opt.check();
+  const std::vector<int> pool = model.applicable_of(opt.library);
+  Diagnosis d;
+  d.noise = noise_floor(model);                                   // 1 the noise floor
+  d.where = where_is_the_gap(model);                              // 2 where: maps, planes, load dimension
+  d.audit = audit_identifiability(model, pool);                   // 3 what this plan can tell apart
+  d.selection = select_effects(model, d.audit, pool, opt.selection());  // 4 which effects
+  d.result = quantify(model, d.selection, d.noise, d.where, opt.cross_validate, opt.exact_held_out);  // 5 how sure, how far
+  d.whiteness = residual_whiteness(model, model.predict(d.result.fit.candidates, d.result.fit.params.data()),
+                                   static_cast<int>(d.result.fit.params.size()), opt.whiteness_alpha);  // 6 what is left
+  d.elements = element_projections(model, d.where.residual_nominal);  // 7 which elements could carry it
+  if (opt.design) {                                                   // 8 what the plan needs
+    d.design = design_for_campaign(model, d.audit, d.noise.sigma_m);
+    d.has_design = true;
+  }
+  d.verdict = make_verdict(model, d);  // 9 the verdict
+  return d;
+}
+
+Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
+  const CampaignModel model(ctx);
+  return diagnose(model, opt);
+}
+
+}  // namespace stiffscope::analysis

@@ -1,0 +1,158 @@
+// analysis/diagnosis/json.cc - the diagnosis as JSON, in the order of its stages (diagnosis.hpp).
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "stiffscope/analysis/diagnosis.hpp"
+
+namespace stiffscope::analysis {
+namespace {
+
+using nlohmann::json;
+
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json mm3(const Vec3& v) { return {num(v.x() * 1e3), num(v.y() * 1e3), num(v.z() * 1e3)}; }
+
+json statement_json(const DeviceStatement& s) {
+  json x{{"quantity", s.quantity}, {"value", num(s.value)}, {"unit", s.unit}, {"at_bound", s.at_bound}, {"text", s.text()}};
+  x["sigma"] = s.at_bound ? json(nullptr) : num(s.sigma);
+  if (std::isfinite(s.nominal)) {
+    x["nominal"] = s.nominal;
+    x["nominal_source"] = s.nominal_source;
+    x["ratio_to_nominal"] = num(s.ratio());
+  }
+  return x;
+}
+
+json table_json(const std::vector<PlaneAxisRmse>& t) {
+  json a = json::array();
+  for (const auto& r : t) a.push_back({{"direction", r.direction}, {"plane", r.plane}, {"rmse_mm", r.rmse_m * 1e3}, {"n", r.n}});
+  return a;
+}
+
+}  // namespace
+
+std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
+  const CandidateTable& table = model.table();
+  const auto& ms = model.measurements();
+  const Campaign& c = model.campaign();
+  json j;
+  j["model"] = model_name(model.context().kind);
+  j["measurements"] = ms.size();
+  j["campaign"] = {{"source", portable_path(c.source)}, {"has_time_order", c.has_time()},
+                   {"provenance", {{"device", c.provenance.device}, {"produced_by", c.provenance.produced_by}}}};
+
+  // 9 the verdict first: what a reader needs.
+  const Verdict& v = d.verdict;
+  json vj{{"state", verdict_state_name(v.state)}, {"text", v.text}, {"element_account", v.element_account},
+          {"warnings", v.warnings}, {"next_measurements", v.next_measurements}};
+  vj["effects"] = json::array();
+  for (const NamedEffect& e : v.effects) {
+    json x{{"name", e.name}, {"meaning", e.meaning}, {"location", e.location}, {"device_terms", json::array()}};
+    for (const auto& s : e.statements) x["device_terms"].push_back(statement_json(s));
+    vj["effects"].push_back(x);
+  }
+  vj["confounded"] = json::array();
+  for (const auto& x : v.confounded) vj["confounded"].push_back({{"a", x.a}, {"b", x.b}, {"principal_cos", x.cos}, {"what_separates", x.what_separates}});
+  vj["equally_good"] = json::array();
+  for (const auto& [n, db] : v.equally_good) vj["equally_good"].push_back({{"name", n}, {"bic_difference", db}});
+  j["verdict"] = vj;
+  j["explained"] = d.result.explained;
+  j["reduced_chi2"] = d.result.reduced_chi2;
+
+  // 1 noise floor
+  j["noise_floor_mm"] = {{"from_covariances", d.noise.sigma_m * 1e3},
+                         {"from_repetitions", d.noise.sigma_repeat_m < 0 ? json(nullptr) : json(d.noise.sigma_repeat_m * 1e3)}};
+  // 2 where
+  json w;
+  w["rmse_nominal_per_plane_direction"] = table_json(d.where.rmse_nominal);
+  w["rmse_nominal_per_axis_mm"] = mm3(d.where.rmse_axis_nominal);
+  w["residuals"] = json::array();
+  for (size_t i = 0; i < ms.size(); ++i) {
+    const auto& x = ms[i];
+    w["residuals"].push_back({{"node_mm", mm3(x.node_m)}, {"direction", x.direction}, {"load_level_n", x.load_level_n},
+                              {"residual_mm", mm3(d.where.residual_nominal[i])}});
+  }
+  w["load_dimension"] = json::array();
+  for (const auto& ls : d.where.load_series) {
+    json e{{"node_mm", mm3(ls.node_m)}, {"axis", "u" + std::to_string(ls.axis + 1)}, {"n", ls.n},
+           {"model", "residual along the axis = intercept + slope F + step sign(F) + curvature F^2 + hysteresis sign(F) [unloading branch] (SI)"}};
+    for (size_t t = 0; t < ls.terms.size(); ++t) e["terms"][ls.terms[t]] = {{"value", ls.value[t]}, {"sigma", ls.sigma[t]}};
+    w["load_dimension"].push_back(e);
+  }
+  {
+    const char* cols[7] = {"u1", "u2", "u3", "seconds_since_reference", "theta1_leg1", "theta1_leg2", "theta1_leg3"};
+    const char* rows[3] = {"x", "y", "z"};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 7; ++b) w["residual_correlation"][rows[a]][cols[b]] = d.where.residual_correlation(a, b);
+  }
+  j["where"] = w;
+  // 3 identifiability
+  json au;
+  au["candidates"] = d.audit.names;
+  au["condition_number"] = std::isfinite(d.audit.condition_number) ? json(d.audit.condition_number) : json("infinite");
+  au["condition_number_explained"] = d.audit.condition_explained;
+  au["not_separable_with_this_plan"] = json::array();
+  for (const auto& p : d.audit.not_separable)
+    au["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"principal_cos", p.cos}, {"add", p.advice}});
+  au["closest_separable_pairs"] = json::array();
+  for (const auto& p : d.audit.closest) au["closest_separable_pairs"].push_back({{"a", p.a}, {"b", p.b}, {"principal_cos", p.cos}});
+  au["insensitive"] = d.audit.insensitive;
+  j["identifiability"] = au;
+  // 4 selection
+  j["selection"] = json::array();
+  for (const auto& s : d.selection.steps)
+    j["selection"].push_back({{"added", s.added}, {"bic", s.bic}, {"lono_whitened_rms", s.cv_rms}, {"lopo_whitened_rms", s.cv_plane_rms}});
+  j["selection_rule"] = "screen every candidate by its bounded Gauss-Newton step on the current fit, fit the best few in full, "
+                        "accept the best by BIC if BIC drops by more than the threshold and both the leave-one-node-out and the "
+                        "leave-one-plane-out (u2 planes, when there are two or more) whitened rms fall";
+  // 5 uncertainty and how far
+  j["fit"] = json::parse(fit_to_json(table, model.statement_context(), d.result.fit));
+  const Uncertainty& u = d.result;
+  j["how_far"] = {{"nominal_rmse_mm", u.nominal_rmse_m * 1e3},
+                  {"nominal_rmse_per_axis_mm", mm3(u.nominal_rmse_axis_m)},
+                  {"nominal_note", "the nominal model fits nothing, so its in-sample and held-out RMSE are the same"},
+                  {"insample_rmse_after_mm", u.insample_rmse_after_m * 1e3},
+                  {"heldout_rmse_after_mm", u.heldout_rmse_after_m * 1e3},
+                  {"heldout_rmse_after_per_axis_mm", mm3(u.heldout_rmse_axis_after_m)},
+                  {"heldout_method", "leave one node out: each node predicted by the fit without it (one Gauss-Newton step from the full fit)"},
+                  {"heldout_plane_rmse_after_mm", u.heldout_plane_rmse_after_m * 1e3},
+                  {"gap_closed", u.gap_closed},
+                  {"gap_closed_per_axis", {num(u.gap_closed_axis[0]), num(u.gap_closed_axis[1]), num(u.gap_closed_axis[2])}},
+                  {"heldout_rmse_after_per_plane_direction", table_json(u.rmse_heldout_after)}};
+  // 6 whiteness
+  {
+    json wj{{"state", whiteness_state_name(d.whiteness.state)}, {"explanation", d.whiteness.explanation},
+            {"alpha_family", d.whiteness.alpha_family}, {"alpha_each", d.whiteness.alpha_each}, {"tests", json::array()}};
+    for (const auto& t : d.whiteness.tests) {
+      json e{{"test", t.test}, {"where", t.where}, {"n", t.n}, {"statistic", t.statistic}, {"expected", t.expected},
+             {"z", t.z}, {"p_value", t.p_value}, {"passed", t.passed}};
+      if (t.durbin_watson >= 0) e["durbin_watson"] = t.durbin_watson;
+      wj["tests"].push_back(e);
+    }
+    j["residual_whiteness"] = wj;
+  }
+  // 7 element projections
+  {
+    json ej{{"model_too_soft", d.elements.model_too_soft}, {"ranked_by", "share of the whitened nominal residual explained with a plausible value"},
+            {"elements", json::array()}};
+    ej["best_offered"] = d.elements.best_offered >= 0 ? json(d.elements.ranked[d.elements.best_offered].name) : json(nullptr);
+    for (const auto& e : d.elements.ranked)
+      ej["elements"].push_back({{"name", e.name}, {"kind", e.kind}, {"element", e.element}, {"location", e.location},
+                                {"leg", e.leg < 0 ? json("all") : json(e.leg + 1)}, {"cos2", e.cos2},
+                                {"relative_compliance_increase", e.magnitude}, {"sigma", num(e.sigma)},
+                                {"plausible_range", {num(e.plausible_lower), num(e.plausible_upper)}},
+                                {"plausible_share", e.plausible_share}, {"offered", e.offered},
+                                {"physically_possible", e.physically_possible}, {"device_terms", statement_json(e.statement)}});
+    j["element_projections"] = ej;
+  }
+  // 8 design
+  if (d.has_design) j["design"] = json::parse(design_to_json(d.design));
+  return j.dump(1) + "\n";
+}
+
+std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
+  const CampaignModel model(ctx);
+  return diagnosis_to_json(model, d);
+}
+
+}  // namespace stiffscope::analysis

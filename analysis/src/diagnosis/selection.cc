@@ -1,0 +1,196 @@
+// analysis/diagnosis/selection.cc - stage 4: forward selection with a linear screen, look-ahead, held-out checks and
+// backward elimination (diagnosis/selection.hpp).
+#include "stiffscope/analysis/diagnosis/selection.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+
+namespace stiffscope::analysis {
+namespace {
+
+struct Scored {
+  int candidate;
+  double bic;  // linear estimate
+  std::vector<double> warm;
+};
+
+// Every candidate's bounded linear step on top of `cur`, ranked by the BIC it would reach.
+std::vector<Scored> screen(const CampaignModel& model, const Identifiability& audit, const FitResult& cur,
+                           const std::vector<int>& candidates) {
+  const CandidateTable& table = model.table();
+  const Eigen::MatrixXd jc = cur.candidates.empty() ? Eigen::MatrixXd(3 * model.size(), 0)
+                                                    : model.jacobian(cur.candidates, cur.params);
+  const Eigen::VectorXd r = model.whitened_residual(model.predict(cur.candidates, cur.params.data()));
+  const double chi2 = r.squaredNorm(), ln = std::log(static_cast<double>(std::max(1, model.known_components())));
+  std::vector<Scored> out;
+  for (int c : candidates) {
+    const int k = table[c].nparams();
+    Eigen::MatrixXd ext;
+    const int ia = audit.index_of(c);
+    if (cur.candidates.empty() && ia >= 0) ext = audit.jacobian.middleCols(audit.first_column[ia], k);
+    else ext = model.extension_jacobian(cur.candidates, cur.params, c);
+    Eigen::MatrixXd j(jc.rows(), jc.cols() + k);
+    j << jc, ext;
+    std::vector<double> base = cur.params, lo = cur.lower, hi = cur.upper;
+    for (const CandidateParam& q : table[c].params) base.push_back(0), lo.push_back(q.lower), hi.push_back(q.upper);
+    for (size_t q = cur.params.size(); q < base.size(); ++q) base[q] = std::clamp(0.0, lo[q], hi[q]);
+    const LinearStep s = bounded_linear_step(j, r, base, lo, hi);
+    Scored x{c, chi2 - s.chi2_drop + (cur.params.size() + k) * ln, base};
+    for (size_t q = 0; q < base.size(); ++q) x.warm[q] = std::clamp(base[q] + s.delta[q], lo[q], hi[q]);
+    out.push_back(x);
+  }
+  std::sort(out.begin(), out.end(), [](const Scored& a, const Scored& b) { return a.bic < b.bic; });
+  return out;
+}
+
+// Full fits of the best `n` of a screen (each with the set `cur` + the candidate), best BIC first.
+std::vector<FitResult> fit_best(const CampaignModel& model, const FitResult& cur, const std::vector<Scored>& screened, int n) {
+  std::vector<FitResult> fits;
+  for (size_t t = 0; t < screened.size() && static_cast<int>(t) < n; ++t) {
+    std::vector<int> s = cur.candidates;
+    s.push_back(screened[t].candidate);
+    fits.push_back(fit_candidates(model, s, {}, screened[t].warm, false));
+  }
+  std::sort(fits.begin(), fits.end(), [](const FitResult& a, const FitResult& b) { return a.bic < b.bic; });
+  return fits;
+}
+
+// How much an account is to be preferred among exact equivalents (lower first): its new candidate's values within
+// their plausible ranges, then an effect before a structural element, then the table's order.
+int preference(const CandidateTable& table, const FitResult& f) {
+  const int c = f.candidates.back();
+  const Candidate& k = table[c];
+  bool plausible = true;
+  for (int q = 0; q < k.nparams(); ++q) {
+    const double v = f.params[f.params.size() - k.nparams() + q];
+    plausible = plausible && v >= k.params[q].plausible_lower && v <= k.params[q].plausible_upper;
+  }
+  return (plausible ? 0 : 2) + (k.role == CandidateRole::Element ? 1 : 0);
+}
+
+// Among the full fits within 2 of the best BIC that the plan cannot tell from it, the most plausible first.
+void prefer_plausible_twin(const CandidateTable& table, const Identifiability& audit, std::vector<FitResult>& fits) {
+  size_t pick = 0;
+  for (size_t t = 1; t < fits.size(); ++t) {
+    if (fits[t].bic > fits[0].bic + 2) break;
+    if (audit.cos(fits[t].candidates.back(), fits[0].candidates.back()) <= kNotSeparableCos) continue;
+    if (preference(table, fits[t]) < preference(table, fits[pick])) pick = t;
+  }
+  if (pick) std::swap(fits[0], fits[pick]);
+}
+
+}  // namespace
+
+double held_out_rms(const CampaignModel& model, const FitResult& fit, const std::vector<int>& group, int n_groups, bool exact) {
+  return (exact ? held_out_refit(model, fit, group, n_groups) : held_out_linear(model, fit, group, n_groups)).whitened_rms;
+}
+
+Selection select_effects(const CampaignModel& model, const Identifiability& audit, const std::vector<int>& pool_in,
+                         const SelectionOptions& opt) {
+  const CandidateTable& table = model.table();
+  Selection sel;
+  for (int c : pool_in)
+    if (model.applicable(c) && !audit.is_insensitive(table[c].name)) sel.pool.push_back(c);
+  int n_nodes = 0, n_planes = 0;
+  const std::vector<int> by_node = node_groups(model, &n_nodes), by_plane = plane_groups(model, &n_planes);
+  std::set<int> planes_present(by_plane.begin(), by_plane.end());
+  const bool planes = opt.cross_validate && opt.hold_out_planes && planes_present.size() >= 2;
+
+  FitResult cur = fit_candidates(model, {}, {}, {}, false);
+  double cur_cv = std::sqrt(cur.chi2 / std::max(1, model.known_components())), cur_cv_plane = cur_cv;
+  sel.steps.push_back({"(nominal model)", cur.bic, cur_cv, cur_cv_plane});
+  auto twins = [&](int a, int b) { return audit.cos(a, b) > kNotSeparableCos; };
+  for (int step = 0; step < opt.max_effects; ++step) {
+    std::vector<int> remaining;
+    for (int c : sel.pool)
+      if (std::find(cur.candidates.begin(), cur.candidates.end(), c) == cur.candidates.end()) remaining.push_back(c);
+    if (remaining.empty()) break;
+    const std::vector<Scored> screened = screen(model, audit, cur, remaining);
+    std::vector<FitResult> trials = fit_best(model, cur, screened, std::max(1, opt.full_fits));
+    prefer_plausible_twin(table, audit, trials);
+    // One step of look-ahead: greedy selection can lock in an effect that mimics a combination (a global scale
+    // picked first where two joint stiffnesses are the truth). Among the best few distinct first choices, take the
+    // one whose best continuation by one more effect has the lowest BIC - only while the best single choice leaves
+    // much unexplained (reduced chi2 above lookahead_chi2), where greedy goes wrong.
+    if (opt.lookahead > 1 && step + 1 < opt.max_effects && trials[0].reduced_chi2() > opt.lookahead_chi2) {
+      std::vector<size_t> heads;
+      for (size_t t = 0; t < trials.size() && static_cast<int>(heads.size()) < opt.lookahead; ++t) {
+        if (trials[t].bic > cur.bic - opt.bic_threshold) break;
+        bool twin = false;
+        for (size_t h : heads) twin = twin || twins(trials[t].candidates.back(), trials[h].candidates.back());
+        if (!twin) heads.push_back(t);
+      }
+      double best_score = std::numeric_limits<double>::infinity();
+      size_t pick = 0;
+      for (size_t h : heads) {
+        const FitResult& head = trials[h];
+        std::vector<int> next;
+        for (int c : sel.pool)
+          if (std::find(head.candidates.begin(), head.candidates.end(), c) == head.candidates.end()) next.push_back(c);
+        double score = head.bic;
+        if (!next.empty()) {
+          const std::vector<FitResult> cont = fit_best(model, head, screen(model, audit, head, next), 2);
+          if (!cont.empty()) score = std::min(score, cont[0].bic);
+        }
+        if (score < best_score) best_score = score, pick = h;
+      }
+      if (pick != 0) std::swap(trials[0], trials[pick]);
+    }
+    const FitResult& best = trials[0];
+    if (best.bic > cur.bic - opt.bic_threshold) break;
+    double cv = cur_cv, cv_plane = cur_cv_plane;
+    if (opt.cross_validate) {
+      cv = held_out_rms(model, best, by_node, n_nodes, opt.exact_held_out);
+      if (cv >= cur_cv) break;
+      cv_plane = cv;
+      if (planes) {
+        cv_plane = held_out_rms(model, best, by_plane, n_planes, opt.exact_held_out);
+        if (cv_plane >= cur_cv_plane) break;
+      }
+    }
+    std::vector<std::pair<int, double>> close;
+    for (size_t t = 1; t < trials.size(); ++t)
+      if (trials[t].bic <= best.bic + 2) close.push_back({trials[t].candidates.back(), trials[t].bic - best.bic});
+    sel.runners_up.push_back(close);
+    cur = best;
+    cur_cv = cv;
+    cur_cv_plane = cv_plane;
+    sel.steps.push_back({table[cur.candidates.back()].name, cur.bic, cur_cv, cur_cv_plane});
+  }
+  // Backward elimination: an effect whose removal costs less than the threshold in BIC was only riding along
+  // (it absorbed what a later effect explains, or a slightly better converged refit).
+  for (bool changed = true; changed && cur.candidates.size() > 1;) {
+    changed = false;
+    double best_loss = opt.bic_threshold;
+    FitResult best_without;
+    int drop = -1;
+    for (size_t k = 0; k < cur.candidates.size(); ++k) {
+      std::vector<int> s;
+      std::vector<double> warm;
+      int o = 0;
+      for (size_t q = 0; q < cur.candidates.size(); ++q) {
+        const int np = table[cur.candidates[q]].nparams();
+        if (q != k) {
+          s.push_back(cur.candidates[q]);
+          warm.insert(warm.end(), cur.params.begin() + o, cur.params.begin() + o + np);
+        }
+        o += np;
+      }
+      FitResult f = fit_candidates(model, s, {}, warm, false);
+      const double loss = f.bic - cur.bic;
+      if (loss < best_loss) best_loss = loss, best_without = f, drop = static_cast<int>(k);
+    }
+    if (drop >= 0) {
+      sel.steps.push_back({"(removed " + table[cur.candidates[drop]].name + ")", best_without.bic, cur_cv, cur_cv_plane});
+      sel.runners_up.erase(sel.runners_up.begin() + std::min<size_t>(drop, sel.runners_up.size() - 1));
+      cur = best_without;
+      changed = true;
+    }
+  }
+  sel.fit = cur;
+  return sel;
+}
+
+}  // namespace stiffscope::analysis

@@ -1,0 +1,206 @@
+// analysis/diagnosis/verdict.cc - stage 9: the verdict in the device's terms (diagnosis/verdict.hpp).
+#include "stiffscope/analysis/diagnosis/verdict.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+
+#include "stiffscope/analysis/diagnosis.hpp"
+
+namespace stiffscope::analysis {
+namespace {
+
+std::string fmt(double v, int prec = 3) {
+  std::ostringstream s;
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+std::string mm3(const Vec3& v, int prec = 3) {
+  std::string s;
+  for (int a = 0; a < 3; ++a) s += (a ? "/" : "") + (std::isfinite(v[a]) ? fmt(v[a] * 1e3, prec) : std::string("-"));
+  return s;
+}
+
+std::string pct3(const Vec3& v) {
+  std::string s;
+  for (int a = 0; a < 3; ++a) s += (a ? "/" : "") + (std::isfinite(v[a]) ? fmt(100 * v[a], 3) : std::string("-"));
+  return s + " %";
+}
+
+std::string statements_text(const NamedEffect& e) {
+  std::string s;
+  for (const DeviceStatement& x : e.statements) s += (s.empty() ? "" : "; ") + x.text();
+  return s;
+}
+
+// What separates a pair: the design help's cheapest addition when it ran and found one, else the audit's advice.
+std::string separates(const DiagnosisStages& d, const std::string& a, const std::string& b, const std::string& advice) {
+  if (d.has_design)
+    for (const auto& h : d.design.confounded)
+      if ((h.a == a && h.b == b) || (h.a == b && h.b == a)) {
+        if (h.cheapest >= 0)
+          return "add " + d.design.additions[h.cheapest].description + " (+" +
+                 std::to_string(d.design.additions[h.cheapest].extra_measurements) + " measurements)";
+        return "no load addition tried separates them (on this plan they move the wrist alike): only an independent "
+               "measurement of one of them can - " + h.advice;
+      }
+  return advice;
+}
+
+}  // namespace
+
+const char* verdict_state_name(VerdictState s) {
+  return s == VerdictState::NoEffect ? "no effect" : s == VerdictState::Explained ? "explained" : "not explained";
+}
+
+Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
+  const CandidateTable& table = model.table();
+  const Uncertainty& u = d.result;
+  Verdict v;
+  v.effects = u.effects;
+  const bool named = !v.effects.empty();
+  v.state = !named ? (u.explained ? VerdictState::NoEffect : VerdictState::NotExplained)
+                   : (u.explained ? VerdictState::Explained : VerdictState::NotExplained);
+
+  // Every candidate the plan cannot tell from a named effect, whatever the BIC said; with nothing named and the gap
+  // unexplained, every confounded pair of the plan (they bound what any account can say).
+  for (const NamedEffect& e : v.effects)
+    for (size_t k = 0; k < d.audit.candidates.size(); ++k) {
+      const int c = d.audit.candidates[k];
+      if (c == e.candidate) continue;
+      const double cs = d.audit.cos(e.candidate, c);
+      if (cs <= kNotSeparableCos) continue;
+      std::string advice;
+      for (const auto& p : d.audit.not_separable)
+        if ((p.a == e.name && p.b == table[c].name) || (p.b == e.name && p.a == table[c].name)) advice = p.advice;
+      v.confounded.push_back({e.name, table[c].name, cs, separates(d, e.name, table[c].name, advice)});
+    }
+  if (!named && v.state == VerdictState::NotExplained)
+    for (const auto& p : d.audit.not_separable) v.confounded.push_back({p.a, p.b, p.cos, separates(d, p.a, p.b, p.advice)});
+  for (const auto& step : d.selection.runners_up)
+    for (const auto& [c, dbic] : step) v.equally_good.push_back({table[c].name, dbic});
+
+  // Warnings, each with its reason.
+  for (const NamedEffect& e : v.effects) {
+    for (size_t q = 0; q < e.at_bound.size(); ++q)
+      if (e.at_bound[q]) {
+        const CandidateParam& p = table[e.candidate].params[q];
+        v.warnings.push_back(e.name + " rests on its fit bound (" + p.name + " = " + fmt(e.params[q], 4) + " " + p.unit +
+                             "): the bound, not the data, holds it there, so it has no interior uncertainty; an effect "
+                             "outside the library may be pushing it");
+      }
+    for (size_t q = 0; q < e.params.size(); ++q) {
+      const CandidateParam& p = table[e.candidate].params[q];
+      if (e.params[q] < p.plausible_lower || e.params[q] > p.plausible_upper)
+        v.warnings.push_back(e.name + " needs " + p.name + " = " + fmt(e.params[q], 3) + " " + p.unit +
+                             ", outside the range a device plausibly has (" + fmt(p.plausible_lower, 3) + " to " +
+                             fmt(p.plausible_upper, 3) + "): read it as where the gap is, not as a measured value");
+    }
+  }
+  if (d.whiteness.state == WhitenessState::NotTested)
+    v.warnings.push_back("Residual whiteness not tested: " + d.whiteness.explanation.substr(d.whiteness.explanation.find(':') + 2) +
+                         ", so structure left in the residual could go unnoticed");
+  if (d.whiteness.state == WhitenessState::NotWhite) {
+    std::string where;
+    for (const auto& t : d.whiteness.tests)
+      if (!t.passed) where += (where.empty() ? "" : "; ") + t.where + " (" + t.test + ", p = " + fmt(t.p_value, 2) + ")";
+    v.warnings.push_back("Residual not white: structure left at " + where + " - something the named effects do not absorb (each test at " +
+                         fmt(d.whiteness.alpha_each, 2) + ", family-wise false-alarm level " + fmt(d.whiteness.alpha_family, 2) + ")");
+  }
+  bool time_candidate = false;
+  for (const Candidate& c : table.entries) time_candidate = time_candidate || (c.needs_time && c.in_selection);
+  if (time_candidate && !model.campaign().has_time())
+    v.warnings.push_back("Drift is not offered: the campaign carries no time stamps, so it has no real time order (the row "
+                         "order is not one) and a drift cannot be told from anything else");
+  int implausible = 0;
+  for (const auto& e : d.elements.ranked) implausible += !e.offered;
+  if (implausible > 0)
+    v.warnings.push_back(std::to_string(implausible) + " of " + std::to_string(d.elements.ranked.size()) +
+                         " element projections would need an implausible value (a negative compliance, or a stiffness outside "
+                         "its plausible range in the candidate table) and are not offered as accounts");
+
+  // The element account.
+  const ElementEvidence& ev = d.elements;
+  if (ev.best_offered >= 0) {
+    const ElementProjection& e = ev.ranked[ev.best_offered];
+    v.element_account = "The element whose stiffness change alone best explains the nominal residual with a plausible value: " +
+                        e.location + " - " + e.statement.text() + " (explains " + fmt(100 * e.plausible_share, 3) +
+                        " % of the whitened nominal residual)";
+    if (!e.equivalents.empty()) {
+      std::string eq;
+      for (size_t k = 0; k < e.equivalents.size() && k < 3; ++k) eq += (k ? ", " : "") + e.equivalents[k];
+      v.element_account += "; this plan cannot tell it from " + eq + (e.equivalents.size() > 3 ? " and others" : "");
+    }
+  } else if (ev.model_too_soft) {
+    std::string list;
+    for (int i : ev.stiffen) {
+      const ElementProjection& e = ev.ranked[i];
+      list += (list.empty() ? "" : "; ") + e.location + " stiffer x" + fmt(1 / (1 + e.plausible_magnitude), 3) + " (closes " +
+              fmt(100 * e.plausible_share, 3) + " %)";
+    }
+    v.element_account = "The nominal model is too soft where it matters and no single element explains the gap with a "
+                        "plausible value; stiffening these within their plausible ranges closes the most: " + list;
+  } else if (!ev.ranked.empty()) {
+    v.element_account = "No single element explains the nominal residual with a plausible value";
+  }
+
+  // What to measure next.
+  std::set<std::string> seen;
+  for (const auto& c : v.confounded) {
+    const std::string m = "to tell " + c.a + " from " + c.b + ": " + c.what_separates;
+    if (seen.insert(c.what_separates).second) v.next_measurements.push_back(m);
+  }
+  if (d.has_design && !d.design.curvature_observable) {
+    const std::string how = d.design.curvature_cheapest >= 0
+                                ? "add " + d.design.additions[d.design.curvature_cheapest].description
+                                : "measure three or more load levels on one side at several nodes";
+    v.next_measurements.push_back("to see a response not linear in the load (this plan absorbs it as compliance and clearance): " + how);
+  }
+  if (v.state == VerdictState::NotExplained && v.next_measurements.empty())
+    v.next_measurements.push_back("repeat the campaign with both load signs and three load levels at every node: the library's "
+                                  "effects and this plan cannot account for the gap");
+
+  // The paragraph.
+  std::ostringstream t;
+  const std::string how_far = "Held-out RMSE per axis u1/u2/u3 (leave one node out) " + mm3(u.nominal_rmse_axis_m) + " -> " +
+                              mm3(u.heldout_rmse_axis_after_m) + " mm (sigma " + fmt(d.noise.sigma_m * 1e3) +
+                              " mm), share of the gap closed " + pct3(u.gap_closed_axis) + "; leave one plane out " +
+                              fmt(u.heldout_plane_rmse_after_m * 1e3) + " mm; chi2/dof " + fmt(u.reduced_chi2) + ".";
+  if (v.state == VerdictState::NoEffect) {
+    t << "No effect detected: the residual against the nominal model (rms " << fmt(u.nominal_rmse_m * 1e3)
+      << " mm) is consistent with the noise floor (sigma " << fmt(d.noise.sigma_m * 1e3) << " mm, chi2/dof " << fmt(u.reduced_chi2)
+      << ").";
+  } else if (v.state == VerdictState::Explained) {
+    t << "Explained by ";
+    for (size_t s = 0; s < v.effects.size(); ++s)
+      t << (s ? "; and " : "") << v.effects[s].name << " (" << v.effects[s].meaning << ": " << statements_text(v.effects[s]) << ")";
+    t << ". " << how_far;
+  } else {
+    t << "Not explained by any candidate: the residual (rms " << fmt(u.nominal_rmse_m * 1e3) << " mm against sigma "
+      << fmt(d.noise.sigma_m * 1e3) << " mm) is not accounted for by the library";
+    if (!v.next_measurements.empty()) t << ". The data cannot decide; measure next: " << v.next_measurements[0];
+    t << ".";
+    if (named) {
+      t << " The best partial account is ";
+      for (size_t s = 0; s < v.effects.size(); ++s) t << (s ? "; and " : "") << v.effects[s].name << " (" << statements_text(v.effects[s]) << ")";
+      t << ". " << how_far;
+    } else {
+      t << " No library effect lowers BIC and both held-out errors (leave one node out, leave one plane out).";
+    }
+  }
+  for (const auto& c : v.confounded)
+    t << " With this plan " << c.a << " cannot be told from " << c.b << " (principal cosine " << fmt(c.cos, 6) << "; " << c.what_separates << ").";
+  for (const auto& [n, db] : v.equally_good) t << " Nearly as good: " << n << " (BIC +" << fmt(db, 2) << ").";
+  for (const auto& w : v.warnings) t << " " << w << ".";
+  if (!v.element_account.empty()) t << " " << v.element_account << ".";
+  if (v.state != VerdictState::NotExplained)
+    for (const auto& m : v.next_measurements) t << " Next: " << m << ".";
+  v.text = t.str();
+  return v;
+}
+
+}  // namespace stiffscope::analysis
