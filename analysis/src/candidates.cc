@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -490,6 +491,17 @@ const CandidateTable& candidate_library() {
 }
 
 int find_candidate(const std::string& name) { return candidate_library().find(name); }
+
+void check_candidate_set(const CandidateTable& table, const std::vector<int>& set, const char* where, bool allow_empty) {
+  if (set.empty() && !allow_empty) throw std::invalid_argument(std::string(where) + ": the candidate list is empty");
+  std::set<int> seen;
+  for (int c : set) {
+    if (c < 0 || c >= static_cast<int>(table.size()))
+      throw std::invalid_argument(std::string(where) + ": candidate index " + std::to_string(c) + " is not in the library");
+    if (!seen.insert(c).second)
+      throw std::invalid_argument(std::string(where) + ": candidate " + table[c].name + " appears twice in the list");
+  }
+}
 
 std::vector<int> parse_candidate_list(const CandidateTable& table, const std::string& list) {
   std::vector<int> out;

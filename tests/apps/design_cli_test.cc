@@ -61,15 +61,15 @@ TEST(DesignCli, DiagnoseJsonAndReportCarryWhitenessElementsAndDesign) {
   const auto r = run("diagnose --measured " + p("m.json") + " --json " + p("d.json") + " --report " + p("r.html"));
   ASSERT_EQ(r.code, 0) << r.err;
   const json d = json::parse(stiffscope_test::slurp(p("d.json")));
-  ASSERT_GT(d["element_projections"].size(), 0u);
-  EXPECT_EQ(d["element_projections"][0]["name"], "leg2_j1_rz");
-  EXPECT_TRUE(d["residual_whiteness"]["white"].get<bool>()) << d["residual_whiteness"].dump(1);
+  ASSERT_GT(d["element_projections"]["elements"].size(), 0u);
+  EXPECT_EQ(d["element_projections"]["elements"][0]["name"], "j1_rz_leg2");
+  EXPECT_EQ(d["residual_whiteness"]["state"], "white") << d["residual_whiteness"].dump(1);
   EXPECT_GT(d["residual_whiteness"]["tests"].size(), 6u);
   EXPECT_NE(pair_of(d["design"]["confounded"], "clearance", "base_compliance"), nullptr);
   for (const auto& s : d["selection"]) EXPECT_TRUE(s.contains("lopo_whitened_rms"));
   const std::string html = stiffscope_test::slurp(p("r.html"));
-  EXPECT_NE(html.find("Is the final residual white?"), std::string::npos);
-  EXPECT_NE(html.find("leg2_j1_rz"), std::string::npos);
+  EXPECT_NE(html.find("is the corrected model's residual white?"), std::string::npos);
+  EXPECT_NE(html.find("j1_rz_leg2"), std::string::npos);
   EXPECT_NE(html.find("Design help"), std::string::npos);
   // every figure also as CSV: the element heatmap is among them
   bool element_csv = false;

@@ -61,13 +61,13 @@ TEST_F(DiagnoseCli, DiagnoseFindsTheSimulatedJointAndWritesJson) {
   const double s = d["fit"]["effects"][0]["params"][0]["sigma"].get<double>();
   EXPECT_NEAR(v, 1.0, 4 * s);  // scale 0.5 = compliance +100 %
   EXPECT_TRUE(d["explained"].get<bool>());
-  EXPECT_LT(d["heldout"]["rmse_after_mm"].get<double>(), 0.011);
-  EXPECT_GT(d["heldout"]["rmse_before_mm"].get<double>(), 0.1);
-  EXPECT_NE(r.out.find("verdict: Explained by j1_rz_all"), std::string::npos) << r.out;
+  EXPECT_LT(d["how_far"]["heldout_rmse_after_mm"].get<double>(), 0.011);
+  EXPECT_GT(d["how_far"]["nominal_rmse_mm"].get<double>(), 0.1);
+  EXPECT_NE(r.out.find("verdict: explained by j1_rz_all"), std::string::npos) << r.out;
 }
 
 TEST_F(DiagnoseCli, IdentifyReportsJointStiffnessWithSigma) {
-  const CliRun r = run("identify --measured " + p("m.json") + " --effects j1_rz_all,j5_tilt_all --json " + p("i.json"));
+  const CliRun r = run("identify --measured " + p("m.json") + " --candidates j1_rz_all,j5_tilt_all --json " + p("i.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   const json f = json::parse(slurp(p("i.json")));
   ASSERT_EQ(f["effects"].size(), 2u);
@@ -113,8 +113,8 @@ TEST_F(DiagnoseCli, BlindtestWritesSummaryAndASeparateKeyFile) {
     EXPECT_EQ(campaign.find("magnitude_sigma"), std::string::npos);
     EXPECT_EQ(campaign.find("library1"), std::string::npos);
     const json d = json::parse(slurp(dir + "/diagnosis.json"));
-    EXPECT_EQ(d["verdict"], b["records"][t]["verdict"]);
-    EXPECT_EQ(b["records"][t]["scores"]["residual_not_white"].get<bool>(), !d["residual_whiteness"]["white"].get<bool>());
+    EXPECT_EQ(d["verdict"]["text"], b["records"][t]["verdict"]);
+    EXPECT_EQ(b["records"][t]["scores"]["residual_not_white"].get<bool>(), d["residual_whiteness"]["state"] == "not white");
     for (const auto& e : keys[t].value("effects", json::array()))
       EXPECT_EQ(campaign.find(e["name"].get<std::string>()), std::string::npos);
   }
@@ -138,14 +138,14 @@ TEST_F(DiagnoseCli, ThesisExtremesGiveAVerdict) {
   ASSERT_EQ(r.code, 0) << r.err;
   const json d = json::parse(slurp(p("thesis.json")));
   EXPECT_EQ(d["measurements"].get<int>(), on_grid);
-  EXPECT_FALSE(d["verdict"].get<std::string>().empty());
+  EXPECT_FALSE(d["verdict"]["text"].get<std::string>().empty());
   EXPECT_GT(d["identifiability"]["not_separable_with_this_plan"].size(), 0u);
 }
 
 TEST_F(DiagnoseCli, CorrectedDeviceFilePredictsTheTwinsTruth) {
   // m.json was simulated with j1 rz at half stiffness on all legs; `predict` with the written device file's joint set
   // "identified" must match those measurements to the noise level, where the nominal model is off by far more.
-  ASSERT_EQ(run("diagnose --measured " + p("m.json") + " --write-device " + p("corrected.yaml")).code, 0);
+  ASSERT_EQ(run("diagnose --measured " + p("m.json") + " --device-out " + p("corrected.yaml")).code, 0);
   const CliRun a = run("predict --device " + p("corrected.yaml") + " --joints identified --json " + p("pa.json"));
   ASSERT_EQ(a.code, 0) << a.err;
   const CliRun n = run("predict --json " + p("pn.json"));

@@ -274,6 +274,7 @@ Plan plan_of_campaign(const Campaign& c) {
 
 DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Plan& plan,
                          const std::vector<int>& library, double noise_sigma_m, const CandidateTable* table) {
+  check_candidate_set(table ? *table : candidate_library(), library, "design_plan", true);
   if (plan.items.empty()) throw std::runtime_error(plan.source + ": the plan has no measurements");
   Effects none;
   none.noise_sigma_m = noise_sigma_m;

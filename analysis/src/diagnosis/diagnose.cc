@@ -28,6 +28,7 @@ SelectionOptions DiagnoseOptions::selection() const {
 
 Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt) {
   opt.check();
+  check_candidate_set(model.table(), opt.library, "diagnose", true);
   const std::vector<int> pool = model.applicable_of(opt.library);
   Diagnosis d;
   d.noise = noise_floor(model);                                   // 1 the noise floor

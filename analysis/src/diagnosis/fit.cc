@@ -100,12 +100,17 @@ FitResult fit_candidates(const CampaignModel& model, const std::vector<int>& set
 }
 
 FitResult fit_candidates(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<bool>& mask) {
+  check_candidate_set(ctx.table(), set, "fit_candidates", false);
   const CampaignModel model(ctx);
   return fit_candidates(model, set, mask, {}, true);
 }
 
 std::vector<Vec3> predict_with(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& params) {
+  check_candidate_set(ctx.table(), set, "predict_with", true);
   const CampaignModel model(ctx);
+  if (params.size() != static_cast<size_t>(model.nparams(set)))
+    throw std::invalid_argument("predict_with: " + std::to_string(params.size()) + " parameters for a set that has " +
+                                std::to_string(model.nparams(set)));
   return model.predict(set, params.data());
 }
 

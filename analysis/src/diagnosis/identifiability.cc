@@ -109,6 +109,7 @@ Identifiability audit_identifiability(const CampaignModel& model, const std::vec
 }
 
 Identifiability audit_identifiability(const DiagnosisContext& ctx, const std::vector<int>& set) {
+  check_candidate_set(ctx.table(), set, "audit_identifiability", false);
   const CampaignModel model(ctx);
   return audit_identifiability(model, set);
 }

@@ -5,7 +5,8 @@
 
 namespace stiffscope::analysis {
 
-bool component_known(const Measurement& x, int axis) { return !x.unknown_axis[axis] && x.covariance(axis, axis) < 1e-6; }
+// Not measured is its own state (Measurement::unknown_axis), not a large sigma: a 1 mm sigma is a sigma.
+bool component_known(const Measurement& x, int axis) { return !x.unknown_axis[axis]; }
 
 CampaignModel::CampaignModel(const DiagnosisContext& ctx) : ctx_(ctx) {
   const Campaign& c = *ctx_.campaign;

@@ -81,6 +81,15 @@ void prefer_plausible_twin(const CandidateTable& table, const Identifiability& a
   if (pick) std::swap(fits[0], fits[pick]);
 }
 
+// The fitted parameters are determined by the data: the whitened Jacobian at the fit has full column rank.
+bool parameters_identifiable(const CampaignModel& model, const FitResult& f) {
+  if (f.params.empty()) return true;
+  const Eigen::MatrixXd j = model.jacobian(f.candidates, f.params);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(j.transpose() * j);
+  const auto& sv = svd.singularValues();
+  return sv(0) > 0 && sv(sv.size() - 1) > 1e-12 * sv(0);
+}
+
 }  // namespace
 
 double held_out_rms(const CampaignModel& model, const FitResult& fit, const std::vector<int>& group, int n_groups, bool exact) {
@@ -109,6 +118,12 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
     if (remaining.empty()) break;
     const std::vector<Scored> screened = screen(model, audit, cur, remaining);
     std::vector<FitResult> trials = fit_best(model, cur, screened, std::max(1, opt.full_fits));
+    // A set whose parameters the data cannot determine (singular normal matrix: every sigma infinite) explains
+    // nothing, however low its chi2: such trials are not candidates for selection.
+    trials.erase(std::remove_if(trials.begin(), trials.end(),
+                                [&](const FitResult& f) { return !parameters_identifiable(model, f); }),
+                 trials.end());
+    if (trials.empty()) break;
     prefer_plausible_twin(table, audit, trials);
     // One step of look-ahead: greedy selection can lock in an effect that mimics a combination (a global scale
     // picked first where two joint stiffnesses are the truth). Among the best few distinct first choices, take the

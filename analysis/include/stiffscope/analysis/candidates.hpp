@@ -95,6 +95,13 @@ int find_candidate(const std::string& name);  // in candidate_library(); -1 if u
 // Parses a comma list of names ("a,b,c") into indices of `table`; throws std::invalid_argument naming the first
 // unknown name and listing the known ones.
 std::vector<int> parse_candidate_list(const CandidateTable& table, const std::string& list);
+// Refuses (std::invalid_argument naming `where`) a candidate list with an index outside `table`, a repeated
+// candidate, or no candidate at all unless allow_empty. fit_candidates and audit_identifiability need at least one;
+// predict_with, design_plan and diagnose (DiagnoseOptions::library) take an empty list as "none" / "all".
+void check_candidate_set(const CandidateTable& table, const std::vector<int>& set, const char* where, bool allow_empty);
+inline void check_candidate_set(const std::vector<int>& set, const char* where, bool allow_empty) {
+  check_candidate_set(candidate_library(), set, where, allow_empty);
+}
 
 // Builders for entries of the shipped table's families (a test uses them to add one entry of its own).
 // Relative compliance increase p of joint DoFs (stiffness x 1/(1+p)), one leg (0..2) or all (-1).

@@ -22,8 +22,8 @@ struct DiagnosisContext {
   const CandidateTable& table() const { return candidates ? *candidates : candidate_library(); }
 };
 
-// A component flagged unknown (Measurement::unknown_axis, e.g. the off-load axes of the thesis values) or whose sigma
-// exceeds 1 mm is treated as not measured: RMSE figures, residual counts and the whiteness tests leave it out.
+// A component flagged unknown (Measurement::unknown_axis, e.g. the off-load axes of the thesis values) is not measured:
+// RMSE figures, residual counts and the whiteness tests leave it out. A large sigma is a sigma, not "unknown".
 bool component_known(const Measurement& x, int axis);
 
 class CampaignModel {

@@ -1,5 +1,5 @@
 // analysis/diagnosis/whiteness.hpp - stage 6 (EFFECTS.md): is what the final fit leaves white? Tests on its whitened
-// residual e = L^-1 (measured - predicted) (components whose sigma exceeds 1 mm left out): per axis, lag-1
+// residual e = L^-1 (measured - predicted) (components not measured, Measurement::unknown_axis, left out): per axis, lag-1
 // autocorrelation and a runs test in capture order, lag-1 correlation between neighbouring nodes, and chi2 per u2
 // plane and axis. Each test at alpha / m (Bonferroni), so a white residual is flagged at most at alpha_family.
 // Tests with too few terms are skipped; with none left the state is "not tested" (neither white nor not).
