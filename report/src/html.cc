@@ -341,7 +341,7 @@ std::string render_html(const Report& r) {
     << "svg{font-size:11px;margin:6px 12px 12px 0;background:#fff;max-width:100%;height:auto}"
     << "svg .title{font-size:13px;font-weight:bold}"
     << "table{border-collapse:collapse;margin:8px 12px 16px 0;max-width:100%}td,th{border:1px solid #bbb;padding:3px 8px;"
-       "text-align:left;vertical-align:top;overflow-wrap:break-word}"
+       "text-align:left;vertical-align:top;overflow-wrap:anywhere}"
     << "caption{font-weight:bold;text-align:left;padding:4px 0}.figs{display:flex;flex-wrap:wrap;align-items:flex-start}"
     << ".figs>div{max-width:100%}.row{flex-basis:100%;display:flex;flex-wrap:wrap}p,ul{max-width:1100px}"
     << ".verdict{font-size:15px;background:#eef4fb;border-left:5px solid #3b528b;padding:8px 12px;flex-basis:100%}"
