@@ -21,12 +21,17 @@ stiffscope::app::Register reg(
       app.footer(a::examples({"stiffscope candidates", "stiffscope diagnose --measured campaign.json --candidates j1_rz_all,clearance"}));
       return [json_out, &io] {
         nlohmann::json j = nlohmann::json::array();
-        for (const Candidate& c : candidate_library()) {
-          j.push_back({{"name", c.name}, {"effect", c.effect}, {"location", c.location}, {"parameters", c.params}});
+        for (const Candidate& c : candidate_library().entries) {
+          nlohmann::json params = nlohmann::json::array();
+          std::string text;
+          for (const CandidateParam& q : c.params) {
+            params.push_back({{"name", q.name}, {"unit", q.unit}});
+            text += (text.empty() ? "" : "; ") + q.name + " (" + q.unit + ")";
+          }
+          j.push_back({{"name", c.name}, {"meaning", c.meaning}, {"effect", c.effect}, {"location", c.location},
+                       {"in_selection", c.in_selection}, {"parameters", params}});
           if (io.stdout_taken()) continue;
-          std::string params;
-          for (const auto& p : c.params) params += (params.empty() ? "" : "; ") + p;
-          std::printf("%-26s %-26s %s\n%26s %s\n", c.name.c_str(), c.effect.c_str(), c.location.c_str(), "", params.c_str());
+          std::printf("%-26s %s\n%26s %s; parameters: %s\n", c.name.c_str(), c.meaning.c_str(), "", c.location.c_str(), text.c_str());
         }
         if (!json_out->empty()) stiffscope::recordings::write_file_atomically(*json_out, j.dump(1) + "\n");
         return 0;

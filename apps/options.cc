@@ -264,8 +264,9 @@ CLI::Option* add_candidates(CLI::App& app, std::vector<int>& set, const std::str
 
 std::string candidate_names() {
   std::string s;
-  for (const auto& c : analysis::candidate_library()) s += (s.empty() ? "" : ", ") + c.name;
-  return s;
+  for (const auto& c : analysis::candidate_library().entries)
+    if (c.in_selection) s += (s.empty() ? "" : ", ") + c.name;
+  return s + "; element candidates per leg such as l3_GJ_leg2 (stiffscope candidates lists every one)";
 }
 
 // ---- files ---------------------------------------------------------------------------------------------------

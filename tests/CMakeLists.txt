@@ -14,7 +14,7 @@ function(stiffscope_module_test module)
     STIFFSCOPE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endfunction()
-stiffscope_module_test(recordings stiffscope_recordings ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
+stiffscope_module_test(recordings stiffscope_recordings)
 # The session writer that session_crash_test.cc kills at random moments.
 add_executable(session_crash_writer recordings/helpers/session_crash_writer.cc)
 target_link_libraries(session_crash_writer PRIVATE stiffscope_recordings)
@@ -23,6 +23,7 @@ stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration stiffscope_acquisition)  # acquisition: renders the plate
 stiffscope_module_test(acquisition stiffscope_acquisition)
+stiffscope_module_test(report stiffscope_report ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
 # CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.
 stiffscope_module_test(apps stiffscope_cli nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)

@@ -225,8 +225,9 @@ TEST(CampaignV2, DiagnosisWhitensWithTheWholeCovarianceOfEachGroup) {
   Eigen::VectorXd r(3 * all.size());
   for (size_t i = 0; i < all.size(); ++i) r.segment<3>(3 * i) = c.measurements[i].displacement_m - nominal[i];
   const double chi2_dense = r.dot(s.ldlt().solve(r));
-  const FitResult fit = fit_candidates(stiffscope_test::ctx(c), {});
-  EXPECT_NEAR(fit.chi2, chi2_dense, 1e-9 * chi2_dense);
+  const CampaignModel model(stiffscope_test::ctx(c));  // the nominal model: no candidate
+  const double chi2 = model.chi2(model.nominal());
+  EXPECT_NEAR(chi2, chi2_dense, 1e-9 * chi2_dense);
   // ignoring the cross covariances gives another number (the check above is not vacuous)
   const Eigen::MatrixXd diag = s.diagonal().asDiagonal();
   EXPECT_GT(std::abs(r.dot(diag.ldlt().solve(r)) - chi2_dense), 0.01 * chi2_dense);

@@ -61,9 +61,9 @@ TEST_F(DiagnoseCli, DiagnoseFindsTheSimulatedJointAndWritesJson) {
   const double s = d["fit"]["effects"][0]["params"][0]["sigma"].get<double>();
   EXPECT_NEAR(v, 1.0, 4 * s);  // scale 0.5 = compliance +100 %
   EXPECT_TRUE(d["explained"].get<bool>());
-  EXPECT_LT(d["heldout"]["rmse_after_mm"].get<double>(), 0.011);
-  EXPECT_GT(d["heldout"]["rmse_before_mm"].get<double>(), 0.1);
-  EXPECT_NE(r.out.find("verdict: Explained by j1_rz_all"), std::string::npos) << r.out;
+  EXPECT_LT(d["how_far"]["heldout_rmse_after_mm"].get<double>(), 0.011);
+  EXPECT_GT(d["how_far"]["nominal_rmse_mm"].get<double>(), 0.1);
+  EXPECT_NE(r.out.find("verdict: explained by j1_rz_all"), std::string::npos) << r.out;
 }
 
 TEST_F(DiagnoseCli, IdentifyReportsJointStiffnessWithSigma) {
@@ -113,8 +113,8 @@ TEST_F(DiagnoseCli, BlindtestWritesSummaryAndASeparateKeyFile) {
     EXPECT_EQ(campaign.find("magnitude_sigma"), std::string::npos);
     EXPECT_EQ(campaign.find("library1"), std::string::npos);
     const json d = json::parse(slurp(dir + "/diagnosis.json"));
-    EXPECT_EQ(d["verdict"], b["records"][t]["verdict"]);
-    EXPECT_EQ(b["records"][t]["scores"]["residual_not_white"].get<bool>(), !d["residual_whiteness"]["white"].get<bool>());
+    EXPECT_EQ(d["verdict"]["text"], b["records"][t]["verdict"]);
+    EXPECT_EQ(b["records"][t]["scores"]["residual_not_white"].get<bool>(), d["residual_whiteness"]["state"] == "not white");
     for (const auto& e : keys[t].value("effects", json::array()))
       EXPECT_EQ(campaign.find(e["name"].get<std::string>()), std::string::npos);
   }
@@ -138,7 +138,7 @@ TEST_F(DiagnoseCli, ThesisExtremesGiveAVerdict) {
   ASSERT_EQ(r.code, 0) << r.err;
   const json d = json::parse(slurp(p("thesis.json")));
   EXPECT_EQ(d["measurements"].get<int>(), on_grid);
-  EXPECT_FALSE(d["verdict"].get<std::string>().empty());
+  EXPECT_FALSE(d["verdict"]["text"].get<std::string>().empty());
   EXPECT_GT(d["identifiability"]["not_separable_with_this_plan"].size(), 0u);
 }
 

@@ -89,10 +89,10 @@ TEST_F(Issue8, ThesisSigmaOfOneMillimetreIsASigmaNotUnknown) {
   EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;
   const json d = json::parse(slurp(p("t1.json")));
   EXPECT_NEAR(d["noise_floor_mm"]["from_covariances"].get<double>(), 1.0, 1e-9) << d["noise_floor_mm"];
-  for (const auto& x : d["rmse_nominal_per_axis_mm"]) EXPECT_GT(x.get<double>(), 0.5);
+  for (const auto& x : d["where"]["rmse_nominal_per_axis_mm"]) EXPECT_GT(x.get<double>(), 0.5);
   // 11 along-load values, 2.1 mm from the model: at sigma 1 mm that is a gap, and the held-out RMSE is finite
-  EXPECT_TRUE(std::isfinite(d["heldout"]["rmse_before_mm"].get<double>()));
-  EXPECT_GT(d["heldout"]["rmse_before_mm"].get<double>(), 1.5);
+  EXPECT_TRUE(std::isfinite(d["how_far"]["nominal_rmse_mm"].get<double>()));
+  EXPECT_GT(d["how_far"]["nominal_rmse_mm"].get<double>(), 1.5);
 }
 
 TEST_F(Issue8, NoVerdictRestsOnParametersTheDataCannotDetermine) {
@@ -105,7 +105,9 @@ TEST_F(Issue8, NoVerdictRestsOnParametersTheDataCannotDetermine) {
   const json d = json::parse(slurp(p("t2.json")));
   ASSERT_GT(d["fit"]["effects"].size(), 0u);
   for (const auto& e : d["fit"]["effects"])
-    for (const auto& q : e["params"]) EXPECT_TRUE(q["sigma"].is_number()) << e["name"] << ": " << q.dump();
+    for (const auto& q : e["params"])  // a sigma, or a parameter flagged as resting on its fit bound (issue 11)
+      EXPECT_TRUE(q["sigma"].is_number() || (q["at_bound"].get<bool>() && q["sigma"] == "at its fit bound"))
+          << e["name"] << ": " << q.dump();
 }
 
 TEST_F(Issue8, RenderRefusesNonFiniteAndNegativeImagingValues) {
