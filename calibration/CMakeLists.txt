@@ -1,5 +1,7 @@
-# calibration: encoder calibration (thesis 3.5) and, later, camera/rig calibration. May use vision.
+# calibration: camera and stereo calibration (targets, Ceres bundle adjustment with covariance) and encoder calibration
+# (thesis 3.5). May use vision and analysis.
 file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(stiffscope_calibration STATIC ${SRC})
 target_include_directories(stiffscope_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(stiffscope_calibration PUBLIC stiffscope_vision Eigen3::Eigen)
+target_link_libraries(stiffscope_calibration PUBLIC stiffscope_vision Eigen3::Eigen Ceres::ceres ${OpenCV_LIBS}
+  yaml-cpp nlohmann_json::nlohmann_json)

@@ -16,7 +16,7 @@ endfunction()
 stiffscope_module_test(recordings stiffscope_recordings ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
-stiffscope_module_test(calibration stiffscope_calibration)
+stiffscope_module_test(calibration stiffscope_calibration stiffscope_acquisition)  # acquisition: renders calibration views with ground truth
 stiffscope_module_test(acquisition stiffscope_acquisition)
 # CLI tests run the built binary.
 stiffscope_module_test(apps nlohmann_json::nlohmann_json Eigen3::Eigen)

@@ -181,30 +181,33 @@ std::vector<CircleTruth> project_truth(const vision::Target& target, const Pose&
   return out;
 }
 
-Rendered render(const vision::Target& target, const Pose& pose, const CameraModel& cam, const RenderOptions& opt) {
+namespace {
+
+void check_render_options(const CameraModel& cam, const RenderOptions& opt) {
   if (opt.bits != 8 && opt.bits != 12 && opt.bits != 16) throw std::invalid_argument("render: bits must be 8, 12 or 16.");
   if (cam.width_px < 1 || cam.height_px < 1) throw std::invalid_argument("render: the image size must be positive.");
   if (opt.supersampling < 1 || opt.supersampling > 64) throw std::invalid_argument("render: supersampling must be 1..64.");
   if (!(opt.blur_sigma_px >= 0)) throw std::invalid_argument("render: blur must be >= 0.");
-  for (const auto& c : target.circles) {
-    const Eigen::Vector3d pc = pose.R * Eigen::Vector3d(c.center_m.x(), c.center_m.y(), 0) + pose.t_m;
-    if (!(pc.z() > 0.01)) throw std::invalid_argument("render: the target must be at least 10 mm in front of the camera.");
-  }
-  Rendered out;
-  out.truth = project_truth(target, pose, cam);
-  cv::Mat dark(cam.height_px, cam.width_px, CV_32F, cv::Scalar(0));
+}
+
+// Adds the darkness of printed discs (with their truth, from project_truth) to the darkness map; a disc with a hole
+// (a donut marker) is the ring between the two radii.
+void add_discs(cv::Mat& dark, const vision::Target& target, const std::vector<double>& hole_diameters_m,
+               const std::vector<CircleTruth>& truth, const Pose& pose, const CameraModel& cam, const RenderOptions& opt) {
   const double margin = 4 * opt.blur_sigma_px + 2.5;
   const Eigen::Matrix3d Hinv = plate_to_normalised(pose).inverse();
   const int ss = opt.supersampling;
   for (size_t i = 0; i < target.circles.size(); ++i) {
     const auto& c = target.circles[i];
-    const auto& t = out.truth[i];
+    const auto& t = truth[i];
     const double r = c.diameter_m / 2;
+    const double r_hole = i < hole_diameters_m.size() ? hole_diameters_m[i] / 2 : 0.0;
     const double m_per_px = c.diameter_m / t.diameter_px;
     auto sd = [&](double u, double v) {
       const Eigen::Vector2d xn = cam.normalized_from_pixel({u, v});
       const Eigen::Vector3d ph = Hinv * Eigen::Vector3d(xn.x(), xn.y(), 1);
-      return ((ph.head<2>() / ph.z() - c.center_m).norm() - r) / m_per_px;
+      const double d = (ph.head<2>() / ph.z() - c.center_m).norm();
+      return (r_hole > 0 ? std::max(d - r, r_hole - d) : d - r) / m_per_px;
     };
     const double reach = t.a_px * 1.02 + margin;
     add_shape(dark, static_cast<int>(std::floor(t.ellipse_center_px.x() - reach)),
@@ -212,6 +215,12 @@ Rendered render(const vision::Target& target, const Pose& pose, const CameraMode
               static_cast<int>(std::floor(t.ellipse_center_px.y() - reach)),
               static_cast<int>(std::ceil(t.ellipse_center_px.y() + reach)), 1.0, ss, opt.blur_sigma_px, sd);
   }
+}
+
+// Specks, motion blur, illumination, noise and quantisation: the darkness map becomes the camera's image.
+cv::Mat finish_image(cv::Mat& dark, const CameraModel& cam, const RenderOptions& opt, double* full_scale) {
+  const double margin = 4 * opt.blur_sigma_px + 2.5;
+  const int ss = opt.supersampling;
   for (const auto& sp : opt.specks) {
     const double rr = sp.diameter_px / 2, reach = rr + margin;
     auto sd = [&](double u, double v) { return (Eigen::Vector2d(u, v) - sp.center_px).norm() - rr; };
@@ -242,13 +251,13 @@ Rendered render(const vision::Target& target, const Pose& pose, const CameraMode
   const double white = opt.white_dn8 * s8, contrast = opt.contrast_dn8 * s8, read = opt.read_noise_dn8 * s8;
   const double gain = opt.full_well_e > 0 ? opt.full_well_e / fs : 0;  // e- per DN
   const double f2 = cam.fx() * cam.fy();
-  out.full_scale = fs;
-  out.image.create(cam.height_px, cam.width_px, opt.bits == 8 ? CV_8U : CV_16U);
+  *full_scale = fs;
+  cv::Mat image(cam.height_px, cam.width_px, opt.bits == 8 ? CV_8U : CV_16U);
   cv::RNG rng(opt.seed);
   for (int y = 0; y < cam.height_px; ++y) {
     const float* d = dark.ptr<float>(y);
-    uint8_t* o8 = opt.bits == 8 ? out.image.ptr<uint8_t>(y) : nullptr;
-    uint16_t* o16 = opt.bits == 8 ? nullptr : out.image.ptr<uint16_t>(y);
+    uint8_t* o8 = opt.bits == 8 ? image.ptr<uint8_t>(y) : nullptr;
+    uint16_t* o16 = opt.bits == 8 ? nullptr : image.ptr<uint16_t>(y);
     const double dy = y - cam.cy();
     for (int x = 0; x < cam.width_px; ++x) {
       const double dx = x - cam.cx();
@@ -264,6 +273,52 @@ Rendered render(const vision::Target& target, const Pose& pose, const CameraMode
       else o16[x] = static_cast<uint16_t>(q);
     }
   }
+  return image;
+}
+
+}  // namespace
+
+Rendered render(const vision::Target& target, const Pose& pose, const CameraModel& cam, const RenderOptions& opt) {
+  check_render_options(cam, opt);
+  for (const auto& c : target.circles) {
+    const Eigen::Vector3d pc = pose.R * Eigen::Vector3d(c.center_m.x(), c.center_m.y(), 0) + pose.t_m;
+    if (!(pc.z() > 0.01)) throw std::invalid_argument("render: the target must be at least 10 mm in front of the camera.");
+  }
+  Rendered out;
+  out.truth = project_truth(target, pose, cam);
+  cv::Mat dark(cam.height_px, cam.width_px, CV_32F, cv::Scalar(0));
+  add_discs(dark, target, {}, out.truth, pose, cam, opt);
+  out.image = finish_image(dark, cam, opt, &out.full_scale);
+  return out;
+}
+
+CalibrationRendered render_calibration_target(const calibration::TargetSpec& spec, const Pose& pose, const CameraModel& cam,
+                                              const RenderOptions& opt) {
+  check_render_options(cam, opt);
+  const calibration::PrintedLayout layout = calibration::printed_layout(spec);
+  if (!layout.squares.empty()) throw std::invalid_argument("render_calibration_target: chessboards are not rendered (dot grids only).");
+  CalibrationRendered out;
+  vision::Target discs;
+  std::vector<double> holes;
+  const double margin_px = 4 * opt.blur_sigma_px + 4;
+  for (size_t k = 0; k < layout.discs.size(); ++k) {
+    const auto& d = layout.discs[k];
+    const Eigen::Vector3d pc = pose.R * Eigen::Vector3d(d.center_m.x(), d.center_m.y(), 0) + pose.t_m;
+    if (!(pc.z() > 0.01)) throw std::invalid_argument("render_calibration_target: the target must be at least 10 mm in front of the camera.");
+    // only discs whose centre projects near the image (the rest cannot touch it)
+    const Eigen::Vector2d uv = cam.project(pc);
+    const double r_px = 0.6 * cam.fx() * d.diameter_m / pc.z();  // a little more than its radius (distortion)
+    if (uv.x() < -r_px - margin_px || uv.y() < -r_px - margin_px || uv.x() > cam.width_px + r_px + margin_px ||
+        uv.y() > cam.height_px + r_px + margin_px)
+      continue;
+    discs.circles.push_back({static_cast<int>(discs.circles.size()), d.center_m, d.diameter_m});
+    holes.push_back(d.hole_diameter_m);
+    out.ids.push_back(layout.disc_ids[k]);
+  }
+  out.truth = project_truth(discs, pose, cam);
+  cv::Mat dark(cam.height_px, cam.width_px, CV_32F, cv::Scalar(0));
+  add_discs(dark, discs, holes, out.truth, pose, cam, opt);
+  out.image = finish_image(dark, cam, opt, &out.full_scale);
   return out;
 }
 

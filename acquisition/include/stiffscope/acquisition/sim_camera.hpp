@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "stiffscope/calibration/targets.hpp"
 #include "stiffscope/vision/camera.hpp"
 #include "stiffscope/vision/target.hpp"
 
@@ -63,6 +64,17 @@ struct Rendered {
 
 // Renders `target` (black circles on a white plate that fills the view) seen at `pose`.
 Rendered render(const vision::Target& target, const Pose& pose, const CameraModel& cam, const RenderOptions& opt);
+
+// A calibration target (calibration::printed_layout: dot grids, donut markers as rings) seen at `pose`, with the
+// same optics, illumination, noise and specks as render(). Only the dots that can reach the image are drawn.
+struct CalibrationRendered {
+  cv::Mat image;
+  std::vector<CircleTruth> truth;  // per drawn dot (CircleTruth::id is the index here)
+  std::vector<int> ids;            // the target point id of each drawn dot (calibration::point_id; -1 for markers)
+  double full_scale = 255;
+};
+CalibrationRendered render_calibration_target(const calibration::TargetSpec& spec, const Pose& pose, const CameraModel& cam,
+                                              const RenderOptions& opt);
 
 // Ground truth only (no image): the projected centres and ellipses.
 std::vector<CircleTruth> project_truth(const vision::Target& target, const Pose& pose, const CameraModel& cam);
