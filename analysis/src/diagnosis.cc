@@ -51,8 +51,8 @@ std::vector<Candidate> make_library() {
     l.push_back({"gravity_backlash_j1_leg" + std::to_string(leg + 1), "joint_backlash_preloaded",
                  std::string(kLegName[leg]) + " j1 rz (braked actuator dead zone, gravity-preloaded)", {"half-gap (mrad)"},
                  {1e-3}, true, false});
-  l.push_back({"drift", "drift", "camera (capture order)", {"x (0.1 um/capture)", "y (0.1 um/capture)", "z (0.1 um/capture)"},
-               {1e-7, 1e-7, 1e-7}, false, false});
+  l.push_back({"drift", "drift", "cameras (between each reference and loaded capture)",
+               {"x (um/min)", "y (um/min)", "z (um/min)"}, {1e-6 / 60, 1e-6 / 60, 1e-6 / 60}, false, false});
   // Linear effects of issue 3 section 1 (EFFECTS.md).
   l.push_back({"j1_rz_slope_all", "joint_stiffness_slope", "all legs j1 rz (varies with the crank angle)",
                {"log of the j1 rz compliance factor at the workspace edge (exp(q s), s linear in the crank angle, 0 at home)"},
@@ -80,7 +80,13 @@ struct Engine {
   std::vector<int> node_of;       // per measurement
   std::vector<Mat6> c_nominal;    // device compliance per node (nominal, 6x6 at W_r)
   Vec3 base_point;                // where the base spring acts
-  std::vector<Mat3> whiten;       // L^-1 per measurement (cov = L L^T)
+  // Whitening: per group of correlated measurements (campaign.hpp correlated_groups) L^-1 of the joint translation
+  // covariance (cov = L L^T, block Cholesky per group) over the measured components (Measurement::unknown_axis: an
+  // unmeasured component has no row, its whitened value is 0).
+  std::vector<std::vector<int>> groups;
+  std::vector<int> group_of;
+  std::vector<Eigen::MatrixXd> linv;
+  std::vector<int> n_known;  // measured components per measurement
   explicit Engine(const DiagnosisContext& c) : ctx(c) {
     for (const Measurement& x : ctx.campaign->measurements) {
       int id = -1;
@@ -91,8 +97,15 @@ struct Engine {
         nodes.push_back(x.node_m);
       }
       node_of.push_back(id);
-      const Eigen::LLT<Mat3> llt(x.covariance_m2);
-      whiten.push_back(llt.matrixL().solve(Mat3::Identity()));
+      int measured = 0;
+      for (int a = 0; a < 3; ++a) measured += x.unknown_axis[a] ? 0 : 1;
+      n_known.push_back(measured);
+    }
+    groups = correlated_groups(*ctx.campaign);
+    group_of.assign(ctx.campaign->measurements.size(), -1);
+    for (size_t g = 0; g < groups.size(); ++g) {
+      for (int i : groups[g]) group_of[i] = static_cast<int>(g);
+      linv.push_back(inverse_cholesky(measured_block(joint_covariance(*ctx.campaign, groups[g], false), measured_rows(groups[g]))));
     }
     const Effects none;
     for (const Vec3& n : nodes) c_nominal.push_back(device_compliance6(ctx.kind, *ctx.device, ctx.joints, none, n));
@@ -124,7 +137,8 @@ struct Engine {
       std::vector<LoadStep> path;
       path.reserve(ms.size());
       for (size_t i = 0; i < ms.size(); ++i)
-        path.push_back({ms[i].node_m, ms[i].direction, ms[i].load_n, ms[i].capture_index, cn[node_of[i]].topLeftCorner<3, 3>()});
+        path.push_back({ms[i].node_m, ms[i].direction, ms[i].load_n, ms[i].capture_index, cn[node_of[i]].topLeftCorner<3, 3>(),
+                        ms[i].reference_capture});
       phi = friction_forces(path, e);
     }
     // Joint gaps use the nominal model's response even beside stiffness candidates: exact for the braked-actuator
@@ -138,8 +152,8 @@ struct Engine {
     std::vector<Vec3> out;
     out.reserve(ms.size());
     for (size_t i = 0; i < ms.size(); ++i)
-      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, ms[i].load_n, ms[i].capture_index, phi[i],
-                                                      nonlinear ? &nr[node_of[i]] : nullptr));
+      out.push_back(twin_displacement_from_compliance(cn[node_of[i]], e, ms[i].load_n, ms[i].seconds_since_reference(), phi[i],
+                                                      nonlinear ? &nr[node_of[i]] : nullptr, ms[i].node_m));
     return out;
   }
   // The nominal model's response of one joint gap at every node (it does not depend on the gap's size), computed
@@ -156,13 +170,57 @@ struct Engine {
     }
     return v;
   }
-  Vec3 wres(size_t i, const Vec3& pred) const { return whiten[i] * (ctx.campaign->measurements[i].displacement_m - pred); }
+  // The rows (3 k + axis) of the stacked translations of measurements `in` that were measured.
+  std::vector<int> measured_rows(const std::vector<int>& in) const {
+    std::vector<int> rows;
+    for (size_t k = 0; k < in.size(); ++k)
+      for (int a = 0; a < 3; ++a)
+        if (!ctx.campaign->measurements[in[k]].unknown_axis[a]) rows.push_back(static_cast<int>(3 * k) + a);
+    return rows;
+  }
+  static Eigen::MatrixXd measured_block(const Eigen::MatrixXd& cov, const std::vector<int>& rows) {
+    Eigen::MatrixXd b(rows.size(), rows.size());
+    for (size_t r = 0; r < rows.size(); ++r)
+      for (size_t c = 0; c < rows.size(); ++c) b(r, c) = cov(rows[r], rows[c]);
+    return b;
+  }
+  static Eigen::MatrixXd inverse_cholesky(const Eigen::MatrixXd& cov) {
+    const Eigen::LLT<Eigen::MatrixXd> llt(cov);
+    return llt.matrixL().solve(Eigen::MatrixXd::Identity(cov.rows(), cov.cols()));
+  }
+  // The whitened stack (3 per measurement, measurement order) of per-measurement vectors v (a residual or a change
+  // of the prediction); measurements outside `mask` get zeros and are left out of their group's covariance.
+  Eigen::VectorXd whiten(const std::vector<Vec3>& v, const std::vector<bool>& mask = {}) const {
+    Eigen::VectorXd out = Eigen::VectorXd::Zero(3 * v.size());
+    for (size_t g = 0; g < groups.size(); ++g) {
+      std::vector<int> in;
+      for (int i : groups[g])
+        if (mask.empty() || mask[i]) in.push_back(i);
+      if (in.empty()) continue;
+      const std::vector<int> rows = measured_rows(in);
+      Eigen::VectorXd r(rows.size());
+      for (size_t k = 0; k < rows.size(); ++k) r[k] = v[in[rows[k] / 3]][rows[k] % 3];
+      const Eigen::VectorXd w =
+          in.size() == groups[g].size()
+              ? Eigen::VectorXd(linv[g].triangularView<Eigen::Lower>() * r)
+              : Eigen::VectorXd(inverse_cholesky(measured_block(joint_covariance(*ctx.campaign, in, false), rows)) * r);
+      for (size_t k = 0; k < rows.size(); ++k) out[3 * in[rows[k] / 3] + rows[k] % 3] = w[k];
+    }
+    return out;
+  }
+  std::vector<Vec3> residual(const std::vector<Vec3>& pred) const {
+    std::vector<Vec3> r(pred.size());
+    for (size_t i = 0; i < pred.size(); ++i) r[i] = ctx.campaign->measurements[i].displacement_m - pred[i];
+    return r;
+  }
+  Eigen::VectorXd wres(const std::vector<Vec3>& pred, const std::vector<bool>& mask = {}) const { return whiten(residual(pred), mask); }
 };
 
 struct Residual {
   const Engine* eng;
   std::vector<int> set;
   std::vector<size_t> rows;
+  std::vector<bool> mask;
   bool operator()(double const* const* p, double* r) const {
     std::vector<Vec3> pr;
     try {
@@ -170,21 +228,18 @@ struct Residual {
     } catch (const std::exception&) {
       return false;
     }
+    const Eigen::VectorXd w = eng->wres(pr, mask);
     for (size_t k = 0; k < rows.size(); ++k) {
-      const Vec3 w = eng->wres(rows[k], pr[rows[k]]);
-      r[3 * k] = w[0];
-      r[3 * k + 1] = w[1];
-      r[3 * k + 2] = w[2];
+      r[3 * k] = w[3 * rows[k]];
+      r[3 * k + 1] = w[3 * rows[k] + 1];
+      r[3 * k + 2] = w[3 * rows[k] + 2];
     }
     return true;
   }
 };
 
 double chi2_of(const Engine& eng, const std::vector<Vec3>& pred, const std::vector<bool>& mask) {
-  double s = 0;
-  for (size_t i = 0; i < pred.size(); ++i)
-    if (mask.empty() || mask[i]) s += eng.wres(i, pred[i]).squaredNorm();
-  return s;
+  return eng.wres(pred, mask).squaredNorm();
 }
 
 // Whitened residual Jacobian (all measurements in rows) with respect to the set's parameters at p.
@@ -201,11 +256,10 @@ Eigen::MatrixXd jacobian(const Engine& eng, const std::vector<int>& set, const s
     a[q] += h;
     b[q] -= h;
     const auto pa = eng.predict(set, a.data()), pb = eng.predict(set, b.data());
-    for (size_t k = 0; k < rows.size(); ++k) {
-      // d(residual)/dp = -W d(pred)/dp
-      const Vec3 d = -eng.whiten[rows[k]] * (pa[rows[k]] - pb[rows[k]]) / (2 * h);
-      j.block<3, 1>(3 * k, q) = d;
-    }
+    std::vector<Vec3> dp(n);
+    for (size_t i = 0; i < n; ++i) dp[i] = (pa[i] - pb[i]) / (2 * h);
+    const Eigen::VectorXd w = eng.whiten(dp, mask);
+    for (size_t k = 0; k < rows.size(); ++k) j.block<3, 1>(3 * k, q) = -w.segment<3>(3 * rows[k]);  // d(residual)/dp
   }
   return j;
 }
@@ -220,12 +274,13 @@ FitResult fit_engine(const Engine& eng, const std::vector<int>& set, const std::
   std::vector<size_t> rows;
   for (size_t i = 0; i < n; ++i)
     if (mask.empty() || mask[i]) rows.push_back(i);
-  f.n_residuals = static_cast<int>(3 * rows.size());
+  f.n_residuals = 0;  // measured components (the others are zero rows)
+  for (size_t i : rows) f.n_residuals += eng.n_known[i];
   if (k > 0) {
     ceres::Problem problem;
-    auto* fn = new ceres::DynamicNumericDiffCostFunction<Residual, ceres::CENTRAL>(new Residual{&eng, set, rows});
+    auto* fn = new ceres::DynamicNumericDiffCostFunction<Residual, ceres::CENTRAL>(new Residual{&eng, set, rows, mask});
     fn->AddParameterBlock(k);
-    fn->SetNumResiduals(f.n_residuals);
+    fn->SetNumResiduals(static_cast<int>(3 * rows.size()));
     problem.AddResidualBlock(fn, nullptr, f.params.data());
     int o = 0;
     for (int ci : set) {
@@ -314,8 +369,8 @@ std::vector<PlaneAxisRmse> rmse_table(const Campaign& c, const std::vector<Vec3>
   return out;
 }
 
-// Components entered as unknown (sigma above 1 mm, e.g. the off-load axes of the thesis values) are left out.
-bool known(const Measurement& x, int a) { return x.covariance_m2(a, a) < 1e-6; }
+// Components that were not measured (Measurement::unknown_axis, e.g. the off-load axes of the thesis values) are left out.
+bool known(const Measurement& x, int a) { return !x.unknown_axis[a]; }
 
 double rms_m(const Campaign& c, const std::vector<Vec3>& r) {
   double s = 0;
@@ -334,6 +389,18 @@ std::string fmt(double v, int prec = 3) {
 }
 
 }  // namespace
+
+void check_candidate_set(const std::vector<int>& set, const char* where, bool allow_empty) {
+  const auto& lib = candidate_library();
+  if (set.empty() && !allow_empty) throw std::invalid_argument(std::string(where) + ": the candidate list is empty");
+  std::set<int> seen;
+  for (int c : set) {
+    if (c < 0 || c >= static_cast<int>(lib.size()))
+      throw std::invalid_argument(std::string(where) + ": candidate index " + std::to_string(c) + " is not in the library");
+    if (!seen.insert(c).second)
+      throw std::invalid_argument(std::string(where) + ": candidate " + lib[c].name + " appears twice in the list");
+  }
+}
 
 const std::vector<Candidate>& candidate_library() {
   static const std::vector<Candidate> l = make_library();
@@ -377,7 +444,7 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
   } else if (c.effect == "joint_backlash" || c.effect == "joint_backlash_preloaded") {
     e.joint_gaps.push_back({0, 5, c.name.back() - '1', p[0] * 1e-3, c.effect == "joint_backlash_preloaded"});
   } else if (c.effect == "drift") {
-    e.drift_m_per_capture += Vec3(p[0], p[1], p[2]) * 1e-7;
+    e.drift_m_per_s += Vec3(p[0], p[1], p[2]) * (1e-6 / 60);
   } else if (c.effect == "joint_stiffness_slope") {
     e.joint_slopes.push_back({0, 5, -1, p[0]});
   } else if (c.effect == "load_offset") {
@@ -390,11 +457,16 @@ void apply_candidate(const Candidate& c, const double* p, Effects& e) {
 }
 
 FitResult fit_candidates(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<bool>& mask) {
+  check_candidate_set(set, "fit_candidates", false);
   const Engine eng(ctx);
   return fit_engine(eng, set, mask, {}, true);
 }
 
 std::vector<Vec3> predict_with(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& params) {
+  check_candidate_set(set, "predict_with", true);
+  if (params.size() != static_cast<size_t>(nparams(set)))
+    throw std::invalid_argument("predict_with: " + std::to_string(params.size()) + " parameters for a set that has " +
+                                std::to_string(nparams(set)));
   const Engine eng(ctx);
   return eng.predict(set, params.data());
 }
@@ -427,8 +499,20 @@ std::vector<Vec3> lono(const Engine& eng, const std::vector<int>& set, const std
   return held_out(eng, set, warm, eng.node_of, static_cast<int>(eng.nodes.size()));
 }
 
+// The fitted parameters are determined by the data: the whitened Jacobian at the fit has full column rank.
+bool parameters_identifiable(const Engine& eng, const FitResult& f) {
+  if (f.params.empty()) return true;
+  const Eigen::MatrixXd j = jacobian(eng, f.candidates, f.params, {});
+  const Eigen::MatrixXd jtj = j.transpose() * j;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(jtj);
+  const auto& sv = svd.singularValues();
+  return sv(0) > 0 && sv(sv.size() - 1) > 1e-12 * sv(0);
+}
+
 double cv_whitened_rms(const Engine& eng, const std::vector<Vec3>& pred) {
-  return std::sqrt(chi2_of(eng, pred, {}) / (3.0 * pred.size()));
+  int n = 0;
+  for (int k : eng.n_known) n += k;
+  return std::sqrt(chi2_of(eng, pred, {}) / std::max(1, n));
 }
 
 Identifiability audit_engine(const Engine& eng, const std::vector<int>& set) {
@@ -484,8 +568,9 @@ Whiteness whiteness_engine(const Engine& eng, const std::vector<Vec3>& pred, int
   const auto& ms = eng.ctx.campaign->measurements;
   const size_t n = ms.size();
   static const char* kAx[3] = {"u1", "u2", "u3"};
+  const Eigen::VectorXd we = eng.wres(pred);
   std::vector<Vec3> e(n);
-  for (size_t i = 0; i < n; ++i) e[i] = eng.wres(i, pred[i]);
+  for (size_t i = 0; i < n; ++i) e[i] = we.segment<3>(3 * i);
   Whiteness w;
   w.alpha_family = alpha;
   // Capture order: lag-1 autocorrelation (with Durbin-Watson) and a runs test of the signs, per axis.
@@ -691,11 +776,9 @@ std::vector<ElementProjection> projections_engine(const Engine& eng, const std::
   std::vector<ElementProjection> el = element_list(eng.ctx);
   const auto sens = sensitivities_engine(eng, el);
   const size_t n = residual.size();
-  Eigen::VectorXd r(3 * n);
-  for (size_t i = 0; i < n; ++i) r.segment<3>(3 * i) = eng.whiten[i] * residual[i];
+  const Eigen::VectorXd r = eng.whiten(residual);
   for (size_t x = 0; x < el.size(); ++x) {
-    Eigen::VectorXd s(3 * n);
-    for (size_t i = 0; i < n; ++i) s.segment<3>(3 * i) = eng.whiten[i] * sens[x][i];
+    const Eigen::VectorXd s = eng.whiten(sens[x]);
     const double ss = s.squaredNorm(), sr = s.dot(r), rr = r.squaredNorm();
     el[x].cos2 = ss > 0 && rr > 0 ? sr * sr / (ss * rr) : 0;
     el[x].magnitude = ss > 0 ? sr / ss : 0;
@@ -713,6 +796,7 @@ std::vector<Vec3> leave_one_node_out(const DiagnosisContext& ctx, const std::vec
 }
 
 Identifiability audit_identifiability(const DiagnosisContext& ctx, const std::vector<int>& set) {
+  check_candidate_set(set, "audit_identifiability", false);
   const Engine eng(ctx);
   return audit_engine(eng, set);
 }
@@ -739,10 +823,13 @@ Plan plan_of_campaign(const Campaign& c) {
   Plan p;
   p.name = p.source = c.source;
   p.directions = c.directions;
-  for (const Measurement& x : c.measurements) {
-    p.items.push_back({x.node_m, x.direction, x.load_level_n, x.repetition, x.capture_index});
+  p.timed = c.has_time();
+  for (size_t i : capture_order(c)) {
+    const Measurement& x = c.measurements[i];
+    p.items.push_back({x.node_m, x.direction, x.load_level_n, x.repetition, x.capture_index, x.branch});
     if (std::find(p.directions.begin(), p.directions.end(), x.direction) == p.directions.end()) p.directions.push_back(x.direction);
   }
+  number_captures(p);
   return p;
 }
 
@@ -768,6 +855,7 @@ Plan augmented(const Plan& base, const std::vector<PlannedMeasurement>& extra, i
     if (std::find(p.directions.begin(), p.directions.end(), x.direction) == p.directions.end()) p.directions.push_back(x.direction);
     ++*added;
   }
+  number_captures(p);
   return p;
 }
 
@@ -776,6 +864,7 @@ Plan augmented(const Plan& base, const std::vector<PlannedMeasurement>& extra, i
 DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Plan& plan,
                          const std::vector<int>& library_in, double noise_sigma_m) {
   const auto& lib = candidate_library();
+  check_candidate_set(library_in, "design_plan", true);
   std::vector<int> library = library_in;
   if (library.empty())
     for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));
@@ -945,6 +1034,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   const auto& lib = candidate_library();
   const auto& ms = ctx.campaign->measurements;
   Diagnosis d;
+  check_candidate_set(opt.library, "diagnose", true);
   std::vector<int> library = opt.library;
   if (library.empty())
     for (size_t i = 0; i < lib.size(); ++i) library.push_back(static_cast<int>(i));
@@ -952,7 +1042,12 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
   // Where: noise floor and residuals against the nominal model.
   // rms of each measurement's best-measured axis (= sigma for isotropic noise; ignores axes entered as unknown)
   double tr = 0;
-  for (const auto& x : ms) tr += x.covariance_m2.diagonal().minCoeff();
+  for (const auto& x : ms) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a)
+      if (known(x, a)) best = std::min(best, x.covariance(a, a));
+    tr += best;
+  }
   d.noise_sigma_m = std::sqrt(tr / ms.size());
   {
     std::map<std::tuple<long, long, long, std::string, long>, std::vector<Vec3>> groups;
@@ -1021,7 +1116,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       Eigen::VectorXd b(rows.size());
       for (size_t r = 0; r < rows.size(); ++r) {
         const Measurement& x = ms[rows[r]];
-        const double f = x.load_n[key.second], w = 1.0 / std::sqrt(x.covariance_m2(key.second, key.second));
+        const double f = x.load_n[key.second], w = 1.0 / std::sqrt(x.covariance(key.second, key.second));
         for (int c = 0; c < kk; ++c) {
           const std::string& t = ls.terms[c];
           const double sg = f > 0 ? 1.0 : -1.0;
@@ -1052,7 +1147,7 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       for (int l = 0; l < 3; ++l) theta[k][l] = pose.legs[l].theta1;
     }
     for (size_t i = 0; i < ms.size(); ++i) {
-      v.row(i) << ms[i].node_m.x(), ms[i].node_m.y(), ms[i].node_m.z(), static_cast<double>(ms[i].capture_index),
+      v.row(i) << ms[i].node_m.x(), ms[i].node_m.y(), ms[i].node_m.z(), ms[i].seconds_since_reference(),
           theta[eng.node_of[i]][0], theta[eng.node_of[i]][1], theta[eng.node_of[i]][2];
       r.row(i) = d.residual_nominal[i].transpose();
     }
@@ -1089,6 +1184,11 @@ Diagnosis diagnose(const DiagnosisContext& ctx, const DiagnoseOptions& opt) {
       FitResult f = fit_engine(eng, s, {}, warm, false);
       trials.emplace_back(f.bic, f);
     }
+    // A set whose parameters the data cannot determine (singular normal matrix: every sigma infinite) explains
+    // nothing, however low its chi2: such trials are not candidates for selection.
+    trials.erase(std::remove_if(trials.begin(), trials.end(),
+                                [&](const auto& t) { return !parameters_identifiable(eng, t.second); }),
+                 trials.end());
     if (trials.empty()) break;
     std::sort(trials.begin(), trials.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     // One step of look-ahead: greedy selection can lock in an effect that mimics a combination (a global scale
@@ -1322,7 +1422,7 @@ std::string diagnosis_to_json(const DiagnosisContext& ctx, const Diagnosis& d) {
   au["insensitive"] = d.audit.insensitive;
   j["identifiability"] = au;
   {
-    const char* cols[7] = {"u1", "u2", "u3", "capture_index", "theta1_leg1", "theta1_leg2", "theta1_leg3"};
+    const char* cols[7] = {"u1", "u2", "u3", "seconds_since_reference", "theta1_leg1", "theta1_leg2", "theta1_leg3"};
     const char* rows[3] = {"x", "y", "z"};
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 7; ++b) j["residual_correlation"][rows[a]][cols[b]] = d.residual_correlation(a, b);

@@ -23,6 +23,10 @@ struct Candidate {
 // The library (every candidate the diagnosis may attribute).
 const std::vector<Candidate>& candidate_library();
 int find_candidate(const std::string& name);  // -1 if unknown
+// Refuses (std::invalid_argument naming `where`) a candidate list with an index outside the library, a repeated
+// candidate, or no candidate at all unless allow_empty. fit_candidates and audit_identifiability need at least one;
+// predict_with, design_plan and diagnose (DiagnoseOptions::library) take an empty list as "none" / "all".
+void check_candidate_set(const std::vector<int>& set, const char* where, bool allow_empty);
 // Applies candidate `c` with parameters p (in its units) to e.
 void apply_candidate(const Candidate& c, const double* p, Effects& e);
 
@@ -84,7 +88,7 @@ struct LoadSeries {
   std::vector<double> value, sigma;
 };
 
-// Whiteness of a fit's whitened residual e_i = L_i^-1 (measured - predicted) (components whose sigma exceeds 1 mm are
+// Whiteness of a fit's whitened residual e_i = L_i^-1 (measured - predicted) (components not measured, Measurement::unknown_axis, are
 // left out). Every test gives a z (or chi2) and a p-value; each is passed at alpha / (number of tests) (Bonferroni), so
 // the whole family falsely flags a white residual at most at `alpha_family`.
 struct WhitenessTest {
@@ -156,7 +160,8 @@ std::string design_to_json(const DesignReport& r);
 struct Diagnosis {
   std::vector<LoadSeries> load_series;  // every node/axis with at least two load levels
   // Pearson correlation of the nominal residual (rows: displacement axes x, y, z) with, in columns, the node
-  // coordinates u1, u2, u3, the capture index and the crank angles theta1 of legs 1-3.
+  // coordinates u1, u2, u3, the time since the reference capture (0 without time stamps) and the crank angles theta1
+  // of legs 1-3.
   Eigen::Matrix<double, 3, 7> residual_correlation = Eigen::Matrix<double, 3, 7>::Zero();
   double noise_sigma_m = 0;            // from the covariances (rms of each one's smallest diagonal element)
   double noise_sigma_repeat_m = -1;    // from repetitions (-1: none)
