@@ -50,25 +50,17 @@ std::string ImageCalibrationOptions::Check() const {
   return "";
 }
 
-ImageCalibration calibrate_images(const TargetSpec& spec, const std::vector<vision::RigCamera>& cameras_in,
-                                  const std::vector<std::vector<std::filesystem::path>>& files,
-                                  const ImageCalibrationOptions& opt, const Progress& progress) {
-  const std::string why = opt.Check();
-  if (!why.empty()) throw std::invalid_argument("calibration options: " + why + ".");
+namespace {
+
+// The work of calibrate_images and calibrate_image_set: `load(v, c)` gives image c of view v, `label[v][c]` names it
+// in messages and view names (a file name, or "view 01 left").
+ImageCalibration calibrate_loaded(const TargetSpec& spec, const std::vector<vision::RigCamera>& cameras_in, size_t views,
+                                  const std::function<cv::Mat(size_t, int)>& load,
+                                  const std::vector<std::vector<std::string>>& label, const ImageCalibrationOptions& opt,
+                                  const Progress& progress, ImageCalibration out) {
   const int n = static_cast<int>(cameras_in.size());
-  if (n < 1 || static_cast<int>(files.size()) != n) throw std::invalid_argument("calibrate_images: one file list per camera.");
-  for (int c = 1; c < n; ++c)
-    if (files[c].size() != files[0].size())
-      throw CalibrationError("there are " + std::to_string(files[0].size()) + " " + cameras_in[0].name + " images but " +
-                             std::to_string(files[c].size()) + " " + cameras_in[c].name +
-                             " images; views are made of the images in sorted file-name order, so the counts must be equal.");
-  const size_t views = files[0].size();
-  ImageCalibration out;
   out.target = spec;
-  out.files.assign(views, std::vector<std::filesystem::path>(n));
   out.detections.assign(views, std::vector<TargetDetection>(n));
-  for (size_t v = 0; v < views; ++v)
-    for (int c = 0; c < n; ++c) out.files[v][c] = files[c][v];
   // Read and search every image (in parallel); the first unreadable file stops the run.
   auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<CalibrationTarget> target = make_target(spec);
@@ -80,7 +72,7 @@ ImageCalibration calibrate_images(const TargetSpec& spec, const std::vector<visi
     for (size_t k = next++; k < views * n; k = next++) {
       const size_t v = k / n, c = k % n;
       try {
-        const cv::Mat img = vision::load_grey_image(out.files[v][c]);
+        const cv::Mat img = load(v, static_cast<int>(c));
         sizes[k] = img.size();
         out.detections[v][c] = target->detect(img, opt.detect);
       } catch (const std::exception& e) {
@@ -105,8 +97,8 @@ ImageCalibration calibrate_images(const TargetSpec& spec, const std::vector<visi
     const cv::Size first = sizes[c];
     for (size_t v = 1; v < views; ++v)
       if (sizes[v * n + c] != first)
-        throw CalibrationError(cameras[c].name + " image " + out.files[v][c].string() + " is " + size_text(sizes[v * n + c]) + " px but " +
-                               out.files[0][c].string() + " is " + size_text(first) + " px; one camera's images must all have one size.");
+        throw CalibrationError(cameras[c].name + " image " + label[v][c] + " is " + size_text(sizes[v * n + c]) + " px but " +
+                               label[0][c] + " is " + size_text(first) + " px; one camera's images must all have one size.");
     if (c > 0 && first != sizes[0])
       throw CalibrationError(cameras[c].name + " images are " + size_text(first) + " px but " + cameras[0].name + " images are " +
                              size_text(sizes[0]) + " px; both cameras must give images of one size.");
@@ -122,7 +114,7 @@ ImageCalibration calibrate_images(const TargetSpec& spec, const std::vector<visi
     }
     if (found == 0)
       throw CalibrationError("the target " + spec.to_string() + " (" + target->describe() + ") was found in none of the " +
-                             std::to_string(views) + " " + cameras[c].name + " images (" + out.files[first_missing][c].filename().string() +
+                             std::to_string(views) + " " + cameras[c].name + " images (" + label[first_missing][c] +
                              ": " + out.detections[first_missing][c].reason + "); check that the target spec matches the images.");
   }
   // Dots: the printed diameter, when not given, from the dots' size relative to their spacing.
@@ -141,7 +133,7 @@ ImageCalibration calibrate_images(const TargetSpec& spec, const std::vector<visi
   out.views.resize(views);
   for (size_t v = 0; v < views; ++v) {
     CalibrationView& cv = out.views[v];
-    for (int c = 0; c < n; ++c) cv.name += (c ? " + " : "") + out.files[v][c].filename().string();
+    for (int c = 0; c < n; ++c) cv.name += (c ? " + " : "") + label[v][c];
     cv.cameras.resize(n);
     for (int c = 0; c < n; ++c)
       if (out.detections[v][c].found) cv.cameras[c] = std::move(out.detections[v][c].points);
@@ -157,10 +149,56 @@ ImageCalibration calibrate_images(const TargetSpec& spec, const std::vector<visi
     if (vr.used) continue;
     std::string r;
     for (int c = 0; c < n; ++c)
-      if (!out.detections[v][c].found) r += (r.empty() ? "" : "; ") + out.files[v][c].filename().string() + ": " + out.detections[v][c].reason;
+      if (!out.detections[v][c].found) r += (r.empty() ? "" : "; ") + label[v][c] + ": " + out.detections[v][c].reason;
     if (!r.empty() && vr.reason.find("outliers") == std::string::npos) vr.reason = r;
   }
   return out;
+}
+
+void check_counts(const std::vector<vision::RigCamera>& cameras, const std::vector<size_t>& counts, const ImageCalibrationOptions& opt) {
+  const std::string why = opt.Check();
+  if (!why.empty()) throw std::invalid_argument("calibration options: " + why + ".");
+  if (cameras.empty() || counts.size() != cameras.size()) throw std::invalid_argument("calibrate_images: one image list per camera.");
+  for (size_t c = 1; c < cameras.size(); ++c)
+    if (counts[c] != counts[0])
+      throw CalibrationError("there are " + std::to_string(counts[0]) + " " + cameras[0].name + " images but " +
+                             std::to_string(counts[c]) + " " + cameras[c].name +
+                             " images; views are made of the images in sorted file-name order, so the counts must be equal.");
+  if (counts[0] == 0) throw CalibrationError("no images were given.");
+}
+
+}  // namespace
+
+ImageCalibration calibrate_images(const TargetSpec& spec, const std::vector<vision::RigCamera>& cameras,
+                                  const std::vector<std::vector<std::filesystem::path>>& files,
+                                  const ImageCalibrationOptions& opt, const Progress& progress) {
+  std::vector<size_t> counts;
+  for (const auto& f : files) counts.push_back(f.size());
+  check_counts(cameras, counts, opt);
+  const size_t views = files[0].size(), n = files.size();
+  ImageCalibration out;
+  out.files.assign(views, std::vector<std::filesystem::path>(n));
+  std::vector<std::vector<std::string>> label(views, std::vector<std::string>(n));
+  for (size_t v = 0; v < views; ++v)
+    for (size_t c = 0; c < n; ++c) out.files[v][c] = files[c][v], label[v][c] = files[c][v].filename().string();
+  const std::vector<std::vector<std::filesystem::path>> paths = out.files;  // `out` is moved into the call
+  return calibrate_loaded(spec, cameras, views, [&paths](size_t v, int c) { return vision::load_grey_image(paths[v][c]); }, label, opt,
+                          progress, std::move(out));
+}
+
+ImageCalibration calibrate_image_set(const TargetSpec& spec, const std::vector<vision::RigCamera>& cameras,
+                                     const std::vector<std::vector<cv::Mat>>& images, const std::vector<std::string>& view_names,
+                                     const ImageCalibrationOptions& opt, const Progress& progress) {
+  std::vector<size_t> counts(cameras.size(), images.size());
+  check_counts(cameras, counts, opt);
+  if (view_names.size() != images.size()) throw std::invalid_argument("calibrate_image_set: one name per view.");
+  std::vector<std::vector<std::string>> label(images.size());
+  for (size_t v = 0; v < images.size(); ++v) {
+    if (images[v].size() != cameras.size())
+      throw CalibrationError(view_names[v] + " has " + std::to_string(images[v].size()) + " images for " + std::to_string(cameras.size()) + " cameras.");
+    for (const auto& c : cameras) label[v].push_back(view_names[v] + " " + c.name);
+  }
+  return calibrate_loaded(spec, cameras, images.size(), [&images](size_t v, int c) { return images[v][c]; }, label, opt, progress, {});
 }
 
 namespace {
@@ -277,8 +315,9 @@ std::string calibration_json(const ImageCalibration& c) {
   for (size_t v = 0; v < r.views.size(); ++v) {
     const ViewResult& vr = r.views[v];
     json files = json::array();
-    for (const auto& f : c.files[v]) files.push_back(f.string());
-    json e = {{"index", v}, {"files", files}, {"used", vr.used}};
+    if (v < c.files.size())
+      for (const auto& f : c.files[v]) files.push_back(f.string());
+    json e = {{"index", v}, {"name", vr.name}, {"files", files}, {"used", vr.used}};
     if (!vr.used) e["reason"] = vr.reason;
     e["points"] = vr.points;
     json rms = json::array();
@@ -286,7 +325,8 @@ std::string calibration_json(const ImageCalibration& c) {
     e["rms_px"] = rms;
     json notes = json::array();
     for (int k = 0; k < n; ++k)
-      if (vr.used && !c.detections[v][k].found) notes.push_back(c.files[v][k].filename().string() + ": " + c.detections[v][k].reason);
+      if (vr.used && !c.detections[v][k].found)
+        notes.push_back((v < c.files.size() ? c.files[v][k].filename().string() : rig.cameras[k].name) + ": " + c.detections[v][k].reason);
     if (!notes.empty()) e["not_seen"] = notes;
     json out = json::array();
     for (const auto& o : vr.outliers)

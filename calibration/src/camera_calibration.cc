@@ -523,19 +523,36 @@ Covariances covariance_of(ceres::Problem& problem, State& s, const std::vector<v
                 " (add views with more tilt, nearer the image corners, or fix k3)";
     return out;
   }
+  // Blocks are read in their tangent space and placed into the ambient parameters (Ceres 2.1's ambient lifting
+  // corrupts the heap with SubsetManifold blocks); a parameter held fixed (k3 with fix_k3) gets zero variance.
+  auto tangent_index = [&](const double* b) {
+    std::vector<int> idx;
+    const int n = problem.ParameterBlockSize(b);
+    const bool k3_fixed = n == kNI && problem.GetManifold(b) != nullptr;
+    for (int k = 0; k < n; ++k)
+      if (!(k3_fixed && k == vision::BrownConrady::kK3)) idx.push_back(k);
+    return idx;
+  };
   out.rig = Eigen::MatrixXd::Zero(rig.parameter_count(), rig.parameter_count());
   for (size_t a = 0; a < blocks.size(); ++a)
     for (size_t b = a; b < blocks.size(); ++b) {
-      const int na = problem.ParameterBlockSize(blocks[a]), nb = problem.ParameterBlockSize(blocks[b]);
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> m(na, nb);
-      cov.GetCovarianceBlock(blocks[a], blocks[b], m.data());
-      out.rig.block(offset[a], offset[b], na, nb) = m * variance_factor;
-      out.rig.block(offset[b], offset[a], nb, na) = m.transpose() * variance_factor;
+      const std::vector<int> ia = tangent_index(blocks[a]), ib = tangent_index(blocks[b]);
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> m(ia.size(), ib.size());
+      cov.GetCovarianceBlockInTangentSpace(blocks[a], blocks[b], m.data());
+      for (size_t i = 0; i < ia.size(); ++i)
+        for (size_t j = 0; j < ib.size(); ++j) {
+          out.rig(offset[a] + ia[i], offset[b] + ib[j]) = m(i, j) * variance_factor;
+          out.rig(offset[b] + ib[j], offset[a] + ia[i]) = m(i, j) * variance_factor;
+        }
     }
   for (const int id : s.refined) {
-    Eigen::Matrix<double, 3, 3, Eigen::RowMajor> m;
-    cov.GetCovarianceBlock(s.points.at(id).data(), s.points.at(id).data(), m.data());
-    out.points[id] = m * variance_factor;
+    const double* p = s.points.at(id).data();
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    const int t = problem.ParameterBlockTangentSize(p);
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> m(t, t);
+    cov.GetCovarianceBlockInTangentSpace(p, p, m.data());  // in-plane points: (x, y); with z: (x, y, z)
+    C.topLeftCorner(t, t) = m;
+    out.points[id] = C * variance_factor;
   }
   return out;
 }
@@ -897,12 +914,14 @@ CalibrationResult calibrate_cameras(const std::vector<CalibrationView>& views, c
         if (R.views[v].used && R.views[v].points[c] > 0)
           for (const auto& p : views[v].cameras[c]) seen_px.push_back(p.uv_px);
       cv.camera.push_back(compare_projections(ra.rig.cameras[c].model, rb.rig.cameras[c].model, 32, seen_px));
+      cv.observed_px.push_back(std::move(seen_px));
       if (c == 0) continue;
       const vision::Rigid3& ta = ra.rig.cameras[c].cam_from_rig;
       const vision::Rigid3& tb = rb.rig.cameras[c].cam_from_rig;
       cv.extrinsic_rotation_rad.push_back(Eigen::AngleAxisd(ta.R.transpose() * tb.R).angle());
       cv.extrinsic_translation_m.push_back((ta.t_m - tb.t_m).norm());
     }
+    cv.rig_a = ra.rig, cv.rig_b = rb.rig;
     cv.done = true;
   } catch (const CalibrationError& e) {
     cv.reason = std::string("a half of the views could not be calibrated on its own: ") + e.what();

@@ -330,7 +330,13 @@ class DotGridTarget final : public CalibrationTarget {
       *why = "only " + std::to_string(m.size()) + " of the 3 donut markers found on the dot grid";
       return false;
     }
-    int found = 0;
+    struct Candidate {
+      Eigen::Matrix2i T;
+      Eigen::Vector2i o;
+      int la, lb;
+      bool axis_aligned;  // u and v are axes of the basis the lattice was grown in
+    };
+    std::vector<Candidate> cands;
     for (size_t c = 0; c < m.size(); ++c)
       for (size_t p = 0; p < m.size(); ++p)
         for (size_t q = 0; q < m.size(); ++q) {
@@ -343,33 +349,42 @@ class DotGridTarget final : public CalibrationTarget {
           const Eigen::Vector2i u = a / la, v = b / lb;
           const int det = u.x() * v.y() - u.y() * v.x();
           if (det != 1 && det != -1) continue;
-          ++found;
-          // [u v]^-1 = adj / det
-          Eigen::Matrix2i inv;
+          Eigen::Matrix2i inv;  // [u v]^-1 = adj / det
           inv << v.y(), -v.x(), -u.y(), u.x();
-          *T = inv * det;
-          *o = C;
-          if (spec_.markers) {
-            const MarkerLayout& L = *spec_.markers;
-            const int sa = (L.x_end - L.corner).cwiseAbs().sum(), sb = (L.y_end - L.corner).cwiseAbs().sum();
-            if (sa != la || sb != lb) {
-              *why = "the donut markers' arms are " + std::to_string(la) + " and " + std::to_string(lb) +
-                     " pitches long, the target's " + std::to_string(sa) + " and " + std::to_string(sb);
-              return false;
-            }
-          } else if (la >= spec_.cols || lb >= spec_.rows) {
-            *why = "the donut markers' arms (" + std::to_string(la) + " and " + std::to_string(lb) +
-                   " pitches) do not fit a grid of " + std::to_string(spec_.cols) + "x" + std::to_string(spec_.rows) + " dots";
-            return false;
-          }
+          cands.push_back({inv * det, C, la, lb, u.cwiseAbs().sum() == 1 && v.cwiseAbs().sum() == 1});
         }
-    if (found == 0) {
+    // When the short arm divides the long one, the triangle of markers also reads as an L in a sheared basis; the
+    // one along the lattice's own axes is then taken (the nearest neighbours are the grid's rows and columns unless
+    // the view is very steep).
+    if (cands.size() > 1) {
+      std::vector<Candidate> aligned;
+      for (const auto& k : cands)
+        if (k.axis_aligned) aligned.push_back(k);
+      if (aligned.size() == 1) cands = aligned;
+    }
+    if (cands.empty()) {
       *why = m.size() == 3 ? "the 3 donut markers do not form an L with arms of different lengths"
                            : "no 3 of the " + std::to_string(m.size()) + " donut-like blobs form an L";
       return false;
     }
-    if (found > 1) {
+    if (cands.size() > 1) {
       *why = std::to_string(m.size()) + " donut-like blobs form more than one L";
+      return false;
+    }
+    const Candidate& k = cands[0];
+    *T = k.T;
+    *o = k.o;
+    if (spec_.markers) {
+      const MarkerLayout& L = *spec_.markers;
+      const int sa = (L.x_end - L.corner).cwiseAbs().sum(), sb = (L.y_end - L.corner).cwiseAbs().sum();
+      if (sa != k.la || sb != k.lb) {
+        *why = "the donut markers' arms are " + std::to_string(k.la) + " and " + std::to_string(k.lb) + " pitches long, the target's " +
+               std::to_string(sa) + " and " + std::to_string(sb);
+        return false;
+      }
+    } else if (k.la >= spec_.cols || k.lb >= spec_.rows) {
+      *why = "the donut markers' arms (" + std::to_string(k.la) + " and " + std::to_string(k.lb) + " pitches) do not fit a grid of " +
+             std::to_string(spec_.cols) + "x" + std::to_string(spec_.rows) + " dots";
       return false;
     }
     return true;

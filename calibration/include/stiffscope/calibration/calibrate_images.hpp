@@ -4,6 +4,7 @@
 #pragma once
 #include <filesystem>
 #include <functional>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,13 @@ using Progress = std::function<void(size_t done, size_t total)>;
 ImageCalibration calibrate_images(const TargetSpec& target, const std::vector<vision::RigCamera>& cameras,
                                   const std::vector<std::vector<std::filesystem::path>>& files,
                                   const ImageCalibrationOptions& options, const Progress& progress = {});
+
+// The same from grey images in memory, images[view][camera] (8 or 16 bit; the simulated rig's rendered views, for
+// example acquisition::simulate_calibration_views); `view_names[view]` names each view in messages and the record
+// (its images are "NAME CAMERA"). ImageCalibration::files stays empty.
+ImageCalibration calibrate_image_set(const TargetSpec& target, const std::vector<vision::RigCamera>& cameras,
+                                     const std::vector<std::vector<cv::Mat>>& images, const std::vector<std::string>& view_names,
+                                     const ImageCalibrationOptions& options, const Progress& progress = {});
 
 // The calibration record (JSON text, format stiffscope-calibration-1): target, per camera the image size,
 // intrinsics, distortion and their standard deviations, the pose of each camera c > 0 in camera 0 (R, t), rms_px,

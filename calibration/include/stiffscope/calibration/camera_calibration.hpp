@@ -93,6 +93,8 @@ struct CrossValidation {
   std::vector<ProjectionDifference> camera;  // per camera, over the cells where the full calibration had observations
   // stereo: camera c's pose in camera 0 from the two halves: rotation angle between them (rad), translation (m)
   std::vector<double> extrinsic_rotation_rad, extrinsic_translation_m;
+  vision::StereoRig rig_a, rig_b;            // the two halves' calibrations
+  std::vector<std::vector<Eigen::Vector2d>> observed_px;  // per camera: the pixels the figure covers
 };
 
 struct TargetPointEstimate {
