@@ -37,6 +37,8 @@
 #include <sstream>
 #include <thread>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "cli_util.hpp"
 #include "command.hpp"
 
@@ -144,6 +146,12 @@ std::vector<Row> rows() {
         {"--k1", -1, 1, kClosed, kClosed, kReal, ""}},
        {{"--bits", {"10", "", "8.0"}}, {"--min-distance-mm", {"450"}} /* above the default --max-distance-mm 400 */}},
       {"track", {"track", "@image0.png", "@image1.png", "--target", "@target.yaml", "--json", "%trk.json"}, {}, {}},
+      {"calibrate",
+       {"calibrate", "--target", "chessboard:9x6:25mm", "--left", "@left1.png", "--left", "@left2.png", "--left", "@left3.png", "--left",
+        "@left4.png", "--right", "@right1.png", "--right", "@right2.png", "--right", "@right3.png", "--right", "@right4.png", "--quick",
+        "--threads", "1", "--rig-out", "%rig.yaml", "--json", "%cal.json"},
+       {{"--threads", 1, threads, kClosed, kClosed, kInteger, ""}},
+       {{"--target", {"", "chessboard:9x6", "chessboard:0x6:25mm", "dots:10x8:-3mm", "chessboard:9x6:25mm:extra", "dots:10x8:nanmm"}}}},
       {"version", {"version"}, {}, {}},
   };
 }
@@ -172,6 +180,14 @@ void make_inputs(const fs::path& in, const fs::path& capture) {
   ASSERT_EQ(r.code, 0) << r.err;
   fs::copy_file(frames / "image_000.png", in / "image0.png");
   fs::copy_file(frames / "image_001.png", in / "image1.png");
+  // calibrate: four stereo pairs of OpenCV's chessboard sample (as PNG: a truncated PNG is refused without a warning)
+  for (int k = 1; k <= 4; ++k)
+    for (const std::string side : {"left", "right"}) {
+      const std::string src = std::string(STIFFSCOPE_SHARED_DIR) + "/data/real/opencv-stereo-chessboard/" + side + "0" + std::to_string(k) + ".jpg";
+      const cv::Mat img = cv::imread(src, cv::IMREAD_GRAYSCALE);
+      ASSERT_FALSE(img.empty()) << src;
+      ASSERT_TRUE(cv::imwrite((in / (side + std::to_string(k) + ".png")).string(), img));
+    }
 }
 
 // Every file and folder below `root`: path -> "dir", the link target of a symlink, or for a file its inode, size and
