@@ -21,7 +21,7 @@ target_link_libraries(session_crash_writer PRIVATE stiffscope_recordings)
 add_dependencies(test_recordings session_crash_writer)
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
-stiffscope_module_test(calibration stiffscope_calibration stiffscope_acquisition)  # acquisition: renders the plate
+stiffscope_module_test(calibration stiffscope_calibration stiffscope_acquisition)  # acquisition: renders the plate and calibration views with ground truth
 stiffscope_module_test(acquisition stiffscope_acquisition)
 stiffscope_module_test(report stiffscope_report ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
 # CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.

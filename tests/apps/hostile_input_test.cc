@@ -38,6 +38,8 @@
 #include <sstream>
 #include <thread>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "cli_util.hpp"
 #include "command.hpp"
 
@@ -175,6 +177,12 @@ std::vector<Row> rows() {
        {"encoders-read", "--stream", "@counts.txt", "--calibration", "@enc.json", "--json", "%readings.json"},
        {{"--timeout-s", 0.001, 3600, kClosed, kClosed, kReal, "s"}, {"--count", 0, 1e9, kClosed, kClosed, kInteger, ""}},
        {}},
+      {"calibrate",
+       {"calibrate", "--target", "chessboard:9x6:25mm", "--left", "@left1.png", "--left", "@left2.png", "--left", "@left3.png", "--left",
+        "@left4.png", "--right", "@right1.png", "--right", "@right2.png", "--right", "@right3.png", "--right", "@right4.png", "--quick",
+        "--threads", "1", "--rig-out", "%rig.yaml", "--json", "%cal.json"},
+       {{"--threads", 1, threads, kClosed, kClosed, kInteger, ""}},
+       {{"--target", {"", "chessboard:9x6", "chessboard:0x6:25mm", "dots:10x8:-3mm", "chessboard:9x6:25mm:extra", "dots:10x8:nanmm"}}}},
       {"version", {"version"}, {}, {}},
   };
 }
@@ -221,6 +229,14 @@ void make_inputs(const fs::path& in, const fs::path& capture) {
       {"encoders", "--run", (in / "run.csv").string(), "--rig", rig, "--json", (in / "enc.json").string()}, capture);
   ASSERT_EQ(c.code, 0) << c.err;
   std::ofstream(in / "counts.txt") << "795 768 798\n";
+  // calibrate: four stereo pairs of OpenCV's chessboard sample (as PNG: a truncated PNG is refused without a warning)
+  for (int k = 1; k <= 4; ++k)
+    for (const std::string side : {"left", "right"}) {
+      const std::string src = std::string(STIFFSCOPE_SHARED_DIR) + "/data/real/opencv-stereo-chessboard/" + side + "0" + std::to_string(k) + ".jpg";
+      const cv::Mat img = cv::imread(src, cv::IMREAD_GRAYSCALE);
+      ASSERT_FALSE(img.empty()) << src;
+      ASSERT_TRUE(cv::imwrite((in / (side + std::to_string(k) + ".png")).string(), img));
+    }
 }
 
 // Every file and folder below `root`: path -> "dir", the link target of a symlink, or for a file its inode, size and
