@@ -111,6 +111,21 @@ Vec3 PlannedMeasurement::load_n() const {
   return f;
 }
 
+Measurement planned_measurement(const PlannedMeasurement& p) {
+  Measurement x;
+  x.node_m = p.node_m;
+  x.load_level_n = p.load_level_n;
+  x.load_n = p.load_n();
+  x.direction = p.direction;
+  x.repetition = p.repetition;
+  x.capture_index = p.capture_index;
+  x.branch = p.branch;
+  x.reference_capture = p.reference_capture;
+  x.time_s = p.time_s;
+  x.reference_time_s = p.reference_time_s;
+  return x;
+}
+
 std::vector<size_t> capture_order(const Campaign& c) {
   std::vector<size_t> o(c.measurements.size());
   for (size_t i = 0; i < o.size(); ++i) o[i] = i;
@@ -284,6 +299,7 @@ Campaign parse_campaign(const std::string& text, const std::string& src, const D
     pv.session = str(p, "session", "provenance ");
     pv.software_version = str(p, "software_version", "provenance ");
     pv.produced_by = str(p, "produced_by", "provenance ");
+    pv.session_rig_sha256 = str(p, "session_rig_sha256", "provenance ");
   } else if (!v2) {
     c.provenance.device = str(j, "device", "");
   }
@@ -408,6 +424,7 @@ std::string campaign_to_json(const Campaign& c) {
   put("session", portable_path(c.provenance.session));
   put("software_version", c.provenance.software_version);
   put("produced_by", c.provenance.produced_by);
+  put("session_rig_sha256", c.provenance.session_rig_sha256);
   j["provenance"] = pv;
   j["directions"] = c.directions;
   j["units"] = {{"node_mm", "mm"}, {"load_n", "N"}, {"displacement_mm", "mm"}, {"rotation_mrad", "mrad"},
@@ -603,12 +620,14 @@ Plan load_plan(const std::string& path, const DeviceModel& m) {
   return p;
 }
 
-void number_captures(Plan& p) {
+void number_captures(Plan& p, ReferencePolicy policy) {
   int k = 0;
   const PlannedMeasurement* prev = nullptr;
   int reference = -1;
   for (PlannedMeasurement& x : p.items) {
-    if (!prev || (prev->node_m - x.node_m).norm() > 1e-9 || prev->repetition != x.repetition) reference = k++;
+    if (!prev || (prev->node_m - x.node_m).norm() > 1e-9 || prev->repetition != x.repetition ||
+        (policy == ReferencePolicy::per_node_and_direction && prev->direction != x.direction))
+      reference = k++;
     x.reference_capture = reference;
     x.capture_index = k++;
     x.time_s = p.timed ? x.capture_index * p.capture_interval_s : kNoTime;

@@ -584,19 +584,9 @@ std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effe
   return phi;
 }
 
-Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e, const Plan& plan,
-                  std::uint64_t seed) {
+std::vector<WristMotion> twin_plan_motions(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e,
+                                           const Plan& plan) {
   const DeviceModel m = apply_modulus(m0, e.modulus_scale);
-  // Three streams: the translation noise (drawn exactly as before rotations and references existed), the rotation
-  // noise and the reference captures' noise.
-  std::mt19937_64 rng(seed), rng_rot(seed ^ 0x9e3779b97f4a7c15ULL), rng_ref(seed ^ 0xc2b2ae3d27d4eb4fULL);
-  std::normal_distribution<double> n01(0, 1);
-  Campaign c;
-  c.source = "simulated";
-  c.provenance.device = portable_path(m0.source);
-  c.provenance.produced_by = "simulate";
-  c.provenance.software_version = STIFFSCOPE_VERSION;
-  c.directions = plan.directions;
   const Vec3 base_point = base_reference_point(m);
   struct Cached {
     Vec3 node;
@@ -617,26 +607,38 @@ Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints,
     path.push_back({p.node_m, p.direction, p.load_n(), p.capture_index, cache[k].c.topLeftCorner<3, 3>(), p.reference_capture});
   }
   const std::vector<Vec3> phi = friction_forces(path, e);
+  std::vector<WristMotion> out;
+  out.reserve(plan.items.size());
+  for (size_t i = 0; i < plan.items.size(); ++i) {
+    const PlannedMeasurement& p = plan.items[i];
+    const Cached& cd = cache[node_of[i]];
+    const double dt = std::isfinite(p.time_s) ? p.time_s - p.reference_time_s : 0.0;
+    out.push_back(twin_wrist_motion_from_compliance(cd.c, e, p.load_n(), dt, phi[i], &cd.nl, p.node_m));
+  }
+  return out;
+}
+
+Campaign simulate(ModelKind kind, const DeviceModel& m0, const JointSet& joints, const Effects& e, const Plan& plan,
+                  std::uint64_t seed) {
+  // Three streams: the translation noise (drawn exactly as before rotations and references existed), the rotation
+  // noise and the reference captures' noise.
+  std::mt19937_64 rng(seed), rng_rot(seed ^ 0x9e3779b97f4a7c15ULL), rng_ref(seed ^ 0xc2b2ae3d27d4eb4fULL);
+  std::normal_distribution<double> n01(0, 1);
+  Campaign c;
+  c.source = "simulated";
+  c.provenance.device = portable_path(m0.source);
+  c.provenance.produced_by = "simulate";
+  c.provenance.software_version = STIFFSCOPE_VERSION;
+  c.directions = plan.directions;
+  const std::vector<WristMotion> motions = twin_plan_motions(kind, m0, joints, e, plan);
   const double f = e.reference_noise_share, st = e.noise_sigma_m, sr = e.noise_sigma_rad;
   Vec6 var;
   var << Vec3::Constant(st * st), Vec3::Constant(sr * sr);
   std::map<int, Vec6> reference_noise;  // per reference capture (drawn on first use, in capture order of the plan)
   for (size_t i = 0; i < plan.items.size(); ++i) {
     const PlannedMeasurement& p = plan.items[i];
-    Measurement x;
-    x.node_m = p.node_m;
-    x.load_level_n = p.load_level_n;
-    x.load_n = p.load_n();
-    x.direction = p.direction;
-    x.repetition = p.repetition;
-    x.capture_index = p.capture_index;
-    x.branch = p.branch;
-    x.reference_capture = p.reference_capture;
-    x.time_s = p.time_s;
-    x.reference_time_s = p.reference_time_s;
-    const Cached& cd = cache[node_of[i]];
-    const double dt = std::isfinite(p.time_s) ? p.time_s - p.reference_time_s : 0.0;
-    const Vec6 motion = twin_wrist_motion_from_compliance(cd.c, e, x.load_n, dt, phi[i], &cd.nl, p.node_m).measured;
+    Measurement x = planned_measurement(p);
+    const Vec6& motion = motions[i].measured;
     Vec6 noise;
     for (int a = 0; a < 3; ++a) noise[a] = st * n01(rng);
     for (int a = 3; a < 6; ++a) noise[a] = sr * n01(rng_rot);

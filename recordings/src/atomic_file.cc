@@ -96,4 +96,16 @@ std::string read_text_file(const fs::path& path) {
   return ss.str();
 }
 
+bool path_is_within(const fs::path& path, const fs::path& folder) {
+  std::error_code ec;
+  const fs::path a = fs::weakly_canonical(fs::absolute(path), ec);
+  const fs::path b = fs::weakly_canonical(fs::absolute(folder), ec);
+  auto ia = a.begin();
+  for (auto ib = b.begin(); ib != b.end(); ++ib, ++ia) {
+    if (ib->empty()) continue;  // a trailing separator
+    if (ia == a.end() || *ia != *ib) return false;
+  }
+  return true;
+}
+
 }  // namespace stiffscope::recordings

@@ -6,7 +6,9 @@
 //   "format": "stiffscope-campaign-2",
 //   "provenance": { "device": "config/hiphad.yaml",   // as given, never an absolute path of the machine
 //                   "device_sha256": "...", "rig": "...", "rig_sha256": "...", "session": "...",
-//                   "software_version": "0.1.0", "produced_by": "simulate" | "process" },   // every field optional
+//                   "software_version": "0.1.0", "produced_by": "simulate" | "process",
+//                   "session_rig_sha256": "..." },  // every field optional; the last only when processed with another
+//                                                   // rig than the session recorded
 //   "directions": ["+u1", "+u2", "-u3"],     // optional: the directions the plan promised; each must be measured
 //   "measurements": [
 //     { "node_mm": [220, 220, 220],          // where the node is believed to be (base frame)
@@ -78,8 +80,11 @@ struct Measurement {
 };
 
 // Where a campaign came from. Paths are as given by the user (never an absolute path of the machine).
+// session_rig_sha256: set when a session was processed with another rig than the one it recorded (reprocessing with a
+// better calibration): the SHA-256 of the recorded rig (rig_sha256 is the one used).
 struct Provenance {
   std::string device, device_sha256, rig, rig_sha256, session, software_version, produced_by;
+  std::string session_rig_sha256;
 };
 
 // Covariance between the displacements of measurements a < b (indices) that share a reference capture:
@@ -149,6 +154,9 @@ struct PlannedMeasurement {
   double time_s = kNoTime, reference_time_s = kNoTime;
   Vec3 load_n() const;
 };
+// The measurement a planned one becomes: node, load, direction, repetition, capture numbering, branch and time stamps
+// (no displacement yet).
+Measurement planned_measurement(const PlannedMeasurement& p);
 struct Plan {
   std::string name, source;
   std::vector<PlannedMeasurement> items;
@@ -157,8 +165,12 @@ struct Plan {
   bool timed = true;               // false: a plan reconstructed from a campaign without time stamps
 };
 Plan load_plan(const std::string& path, const DeviceModel& m);
-// Numbers the captures of p.items in their order (reference captures at each node arrival, see above) and sets
-// capture_index, reference_capture and (when p.timed) the time stamps.
-void number_captures(Plan& p);
+// Where the unloaded reference captures go: one on each arrival at a node (the plan's numbering, above), or one before
+// every run of consecutive items at the same node and direction (the thesis's before/after per measurement, what a
+// session of images records: a change of direction takes the weight off and images the unloaded plate again).
+enum class ReferencePolicy { per_node, per_node_and_direction };
+// Numbers the captures of p.items in their order (reference captures as `policy` says) and sets capture_index,
+// reference_capture and (when p.timed) the time stamps.
+void number_captures(Plan& p, ReferencePolicy policy = ReferencePolicy::per_node);
 
 }  // namespace stiffscope::analysis

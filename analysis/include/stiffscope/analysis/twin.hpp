@@ -207,6 +207,12 @@ struct LoadStep {
 // changes the load directly. The true load R(load_tilt) F is used. All zero (and nothing solved) if friction_n is zero.
 std::vector<Vec3> friction_forces(const std::vector<LoadStep>& steps, const Effects& e);
 
+// The twin's noise-free 6-DoF motion (physical and measured, twin_wrist_motion_from_compliance) of every item of a
+// numbered plan (number_captures), from its reference capture, with the friction along the plan's load path. An image
+// simulator renders the plate by these; simulate() adds the noise.
+std::vector<WristMotion> twin_plan_motions(ModelKind kind, const DeviceModel& m, const JointSet& joints, const Effects& e,
+                                           const Plan& plan);
+
 // Simulates a campaign (version 2): the plan's measurements on the twin with their references and time stamps, the
 // measured translation and rotation (twin_wrist_motion_from_compliance, friction along the load path), noise drawn
 // with `seed` (translation, rotation and the reference share of Effects), the 6x6 covariances and the cross

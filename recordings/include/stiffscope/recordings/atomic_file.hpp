@@ -25,4 +25,8 @@ void sync_folder(const std::filesystem::path& dir);
 // Reads a whole text file; throws std::runtime_error naming the path if it cannot be read.
 std::string read_text_file(const std::filesystem::path& path);
 
+// Whether `path` (which need not exist) is `folder` or lies inside it, symbolic links of the existing part resolved
+// (so that an output can be refused inside a recorded session, however it is spelled).
+bool path_is_within(const std::filesystem::path& path, const std::filesystem::path& folder);
+
 }  // namespace stiffscope::recordings

@@ -1,0 +1,123 @@
+// acquisition/twin_session.hpp - sessions of images from the twin (issue 10 section 2): for each capture of a plan the
+// plate's 6-DoF pose follows from the node, the twin's compliance under the load (analysis::twin_plan_motions: the
+// translation and rotation at W_r with every effect of the effects file) and the rig's truth (vision::device_from_plate,
+// vision::cam_from_plate); the simulated cameras render it through the rig's camera models, with distortion and noise;
+// the images go to a session folder through the one session writer (recordings::SessionWriter), the truth to a
+// separate folder.
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "stiffscope/acquisition/capture_plan.hpp"
+#include "stiffscope/acquisition/sim_camera.hpp"
+#include "stiffscope/analysis/twin.hpp"
+#include "stiffscope/recordings/session.hpp"
+#include "stiffscope/vision/rig.hpp"
+
+namespace stiffscope::acquisition {
+
+// Where the plate really is at one capture (the twin's truth).
+struct CaptureTruth {
+  int index = 0;
+  Eigen::Vector3d wrist_m = Eigen::Vector3d::Zero();         // W_r, device frame
+  Eigen::Vector3d rotation_rad = Eigen::Vector3d::Zero();    // the platform's rotation about W_r (from unloaded)
+  vision::Rigid3 device_from_plate;                          // the plate's pose the cameras image
+  analysis::WristMotion motion;                              // loaded: the twin's motion from its reference; 0 else
+  std::vector<int64_t> encoder_counts;                       // what the joint encoders read
+};
+
+// The twin as the cameras see it, capture by capture.
+//   reference capture at time t:  W = true node + drift t, no rotation;
+//   loaded capture:                W = W(reference) + measured translation, rotation = measured rotation,
+// where "measured" is twin_wrist_motion's (the physical motion as the cameras report it: camera scale and rotation,
+// drift between the two captures). The camera effects are thereby rendered as the rig recorded in the session sees them
+// (an ideal measurement with that rig reports `measured`); the image noise replaces the effects' noise_sigma.
+// The encoders read the commanded (believed) node: counts = round(theta1 / 2 pi x kEncoderCountsPerTurn), per leg.
+class TwinScene {
+ public:
+  static constexpr double kEncoderCountsPerTurn = 4096;  // thesis 3.1.1: Quanser Q8, 4096 counts per turn
+
+  // `plan` as loaded; it is renumbered with session_plan(). The rig must know its device axes and the plate's mount
+  // with the plate's axes (the twin's truth). Throws std::invalid_argument (one sentence) otherwise, or for a node the
+  // device cannot reach.
+  TwinScene(analysis::ModelKind kind, const analysis::DeviceModel& device, const analysis::JointSet& joints,
+            const analysis::Effects& effects, const analysis::Plan& plan, const vision::StereoRig& rig);
+
+  const analysis::Plan& plan() const { return plan_; }  // numbered as the session is
+  const std::vector<PlannedCapture>& captures() const { return captures_; }
+  const std::vector<CaptureTruth>& truth() const { return truth_; }
+  const vision::StereoRig& rig() const { return rig_; }
+  // The twin's true displacement-level campaign (version 2) of the session's captures: displacement_mm and
+  // rotation_mrad are the noise-free measured motions; the covariances state the effects' noise (as simulate does).
+  analysis::Campaign true_campaign() const;
+
+ private:
+  analysis::Plan plan_;
+  analysis::Effects effects_;
+  vision::StereoRig rig_;
+  std::vector<PlannedCapture> captures_;
+  std::vector<CaptureTruth> truth_;
+  std::vector<analysis::WristMotion> motions_;  // per plan item
+  std::string device_source_;
+};
+
+// The noise seed of camera `camera`'s image of capture `capture` in a session simulated with `seed` (independent of
+// the order images are rendered in, so any number of threads gives the same images).
+std::uint64_t image_seed(std::uint64_t seed, int capture, int camera);
+
+// Renders what every camera of `rig` sees when the plate is at `device_from_plate`, camera k with the noise seed
+// image_seed(seed, capture, k).
+std::vector<Rendered> render_rig(const vision::StereoRig& rig, const vision::Target& target,
+                                 const vision::Rigid3& device_from_plate, const RenderOptions& imaging,
+                                 std::uint64_t seed, int capture);
+
+// How the simulated cameras take their images (recorded with each image).
+struct SimCameraSettings {
+  double exposure_s = 0.010;  // chosen: a 10 ms exposure (the sim has no exposure model; the value is recorded)
+  double gain_db = 0;
+};
+
+// Capture k of the scene as the session writer takes it: the planned state, the encoder counts, and the rendered images
+// with what the simulated cameras record (pixel format Mono8 or Mono16 from the image depth, exposure, gain, one frame
+// per capture: frame id k, camera timestamp = the capture's time).
+recordings::Capture twin_capture(const TwinScene& scene, int k, std::vector<Rendered> images,
+                                 const SimCameraSettings& camera = {});
+
+struct TwinSessionOptions {
+  std::filesystem::path device_file;   // the device the twin is built on (copied into the session)
+  std::filesystem::path rig_file;      // the rig's truth: rendered with, and recorded in the session
+  std::filesystem::path plan_file;
+  std::filesystem::path effects_file;  // empty: the nominal model (copied into the truth folder, never the session)
+  analysis::ModelKind model = analysis::ModelKind::Vjm;
+  std::string joints = "thesis";
+  std::uint64_t seed = 1;
+  int threads = 1;                     // rendering threads (>= 1); the images do not depend on it
+  vision::Target target = vision::hiphad_four_circle_target();
+  RenderOptions imaging;               // seed ignored (image_seed); bits 8 (Mono8) or 16 (Mono16)
+  SimCameraSettings camera;
+  std::filesystem::path session_dir;   // must not exist (its parent must) or be empty
+  std::filesystem::path truth_dir;     // empty: no truth written; else created if missing; never inside the session
+  std::string operator_name = "stiffscope simulate (the twin)";
+  std::function<void(size_t done, size_t total)> progress;
+  // Empty when usable, else one sentence naming the option at fault.
+  std::string check() const;
+};
+
+struct TwinSessionResult {
+  int captures = 0;
+  int loaded = 0;
+  std::vector<CaptureTruth> truth;
+  analysis::Campaign true_campaign;
+};
+
+// Writes the session (recordings::SessionWriter) and, with truth_dir, the truth: truth.json (format
+// stiffscope-twin-truth-1: per capture where W_r and the plate were, the twin's physical and measured motions, the
+// encoder counts, the imaging, the seed), campaign.json (true_campaign) and effects.yaml (a copy of the effects file).
+// Throws std::runtime_error (one sentence) for bad inputs, recordings::SessionError for the session folder.
+TwinSessionResult simulate_session(const TwinSessionOptions& o);
+
+}  // namespace stiffscope::acquisition

@@ -1,0 +1,234 @@
+// Sessions of images from the twin (acquisition/twin_session.hpp): the plate is where the twin says, seen through the
+// rig's truth; the session validates and records what the plan asked; the truth stays out of it; the images do not
+// depend on the thread count.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <Eigen/Dense>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "stiffscope/acquisition/twin_session.hpp"
+#include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/recordings/atomic_file.hpp"
+#include "stiffscope/vision/rig.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace acq = stiffscope::acquisition;
+namespace an = stiffscope::analysis;
+namespace sv = stiffscope::vision;
+namespace rec = stiffscope::recordings;
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("stiffscope_twin_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string source(const std::string& rel) { return std::string(STIFFSCOPE_SOURCE_DIR) + "/" + rel; }
+
+const an::DeviceModel& device() {
+  static const an::DeviceModel m = an::load_device(an::default_device_path());
+  return m;
+}
+
+// Two nodes x two directions, then two more levels at the last node and direction: they continue its run (the same
+// reference, as the campaign's load path has it). Captures: 0 ref, 1 | 2 ref, 3 | 4 ref, 5 | 6 ref, 7, 8, 9.
+const char* kSmallPlan = R"(name: small
+series:
+  - nodes: [[220, 220, 220], [160, 280, 200]]
+    directions: [+u1, -u3]
+    loads_n: [6.867]
+  - nodes: [[160, 280, 200]]
+    directions: [-u3]
+    loads_n: [1.962, 4.905]
+)";
+
+fs::path small_plan(const fs::path& dir) {
+  const fs::path p = dir / "small.yaml";
+  std::ofstream(p) << kSmallPlan;
+  return p;
+}
+
+TEST(CapturePlan, AReferenceBeforeEveryRunAtOneNodeAndDirection) {
+  const fs::path dir = fresh_dir("plan");
+  const an::Plan plan = acq::session_plan(an::load_plan(small_plan(dir).string(), device()));
+  const auto caps = acq::planned_captures(plan);
+  ASSERT_EQ(plan.items.size(), 6u);
+  ASSERT_EQ(caps.size(), 10u);
+  int refs = 0;
+  for (size_t k = 0; k < caps.size(); ++k) {
+    const rec::CaptureState& s = caps[k].state;
+    if (s.role == rec::Role::reference) {
+      ++refs;
+      EXPECT_EQ(s.load_level_n, 0);
+      continue;
+    }
+    const rec::CaptureState& r = caps[static_cast<size_t>(s.reference_capture)].state;
+    EXPECT_EQ(r.role, rec::Role::reference);
+    EXPECT_EQ(r.node_mm, s.node_mm);
+    EXPECT_EQ(r.direction(), s.direction());
+    EXPECT_EQ(plan.items[static_cast<size_t>(caps[k].plan_item)].capture_index, static_cast<int>(k));
+    EXPECT_GT(s.time_s, r.time_s);
+  }
+  EXPECT_EQ(refs, 4);
+  for (int k : {7, 8, 9}) EXPECT_EQ(caps[k].state.reference_capture, 6);  // the load series shares one reference
+}
+
+// The scene against an independent path: the circles' true image positions (the renderer's ground truth) of both
+// cameras, triangulated through the rig, move by what analysis::twin_wrist_motion gives for that node and load.
+TEST(TwinScene, TriangulatedCirclesMoveByTheTwinsMotionAtTheWrist) {
+  const fs::path dir = fresh_dir("scene");
+  const an::Effects e = an::load_effects(source("config/effects/realistic.yaml"));
+  const an::Plan plan = an::load_plan(small_plan(dir).string(), device());
+  const sv::StereoRig rig = sv::load_default_sim_rig();
+  const acq::TwinScene scene(an::ModelKind::Vjm, device(), device().joint_set("thesis"), e, plan, rig);
+  const sv::Target t = sv::hiphad_four_circle_target();
+  auto circles_in_device = [&](int capture) {
+    std::vector<Eigen::Vector3d> out;
+    std::vector<std::vector<acq::CircleTruth>> truth;
+    for (int k = 0; k < 2; ++k)
+      truth.push_back(acq::project_truth(t, sv::cam_from_plate(rig, k, scene.truth()[capture].device_from_plate), rig.cameras[k].model));
+    for (size_t i = 0; i < t.circles.size(); ++i) {
+      std::vector<sv::PixelObservation> obs;
+      for (int k = 0; k < 2; ++k) obs.push_back({k, truth[k][i].center_px, Eigen::Matrix2d::Identity() * 1e-6});
+      out.push_back(rig.device->device_from_rig * sv::triangulate(rig, obs).p_rig_m);
+    }
+    return out;
+  };
+  int checked = 0;
+  for (const acq::PlannedCapture& pc : scene.captures()) {
+    if (pc.state.role != rec::Role::loaded) continue;
+    const int k = &pc - scene.captures().data();
+    const an::PlannedMeasurement& item = scene.plan().items[static_cast<size_t>(pc.plan_item)];
+    const an::WristMotion w = an::twin_wrist_motion(an::ModelKind::Vjm, an::apply_modulus(device(), e.modulus_scale),
+                                                    device().joint_set("thesis"), e, item.node_m, item.load_n(),
+                                                    item.time_s - item.reference_time_s);
+    const auto before = circles_in_device(pc.state.reference_capture), after = circles_in_device(k);
+    // Rigid motion of the circles about W_r: after_i - W_after = R (before_i - W_before).
+    const Eigen::Vector3d wb = scene.truth()[pc.state.reference_capture].wrist_m;
+    const Eigen::Matrix3d R = sv::rotation_from_vector(w.measured.tail<3>());
+    for (size_t i = 0; i < before.size(); ++i) {
+      const Eigen::Vector3d predicted = wb + w.measured.head<3>() + R * (before[i] - wb);
+      EXPECT_LT((after[i] - predicted).norm(), 1e-8) << "capture " << k << " circle " << i;
+    }
+    EXPECT_GT(w.measured.head<3>().norm(), 1e-4);  // a real motion (0.1 mm or more), not a trivial pass
+    ++checked;
+  }
+  EXPECT_EQ(checked, 6);
+}
+
+// The small plan on the shipped device and the twin's rig, into dir/session.
+acq::TwinSessionOptions small_session(const fs::path& dir) {
+  acq::TwinSessionOptions o;
+  o.device_file = an::default_device_path();
+  o.rig_file = sv::default_sim_rig_path();
+  o.plan_file = small_plan(dir);
+  o.session_dir = dir / "session";
+  return o;
+}
+
+TEST(TwinSession, WritesAValidSessionAndKeepsTheTruthApart) {
+  const fs::path dir = fresh_dir("session");
+  acq::TwinSessionOptions o = small_session(dir);
+  o.effects_file = source("config/effects/realistic.yaml");
+  o.seed = 5;
+  o.threads = 2;
+  o.truth_dir = dir / "truth";
+  size_t calls = 0, last = 0;
+  o.progress = [&](size_t done, size_t total) {
+    ++calls;
+    last = done;
+    EXPECT_EQ(total, 10u);
+  };
+  const acq::TwinSessionResult r = acq::simulate_session(o);
+  EXPECT_EQ(r.captures, 10);
+  EXPECT_EQ(r.loaded, 6);
+  EXPECT_EQ(calls, 10u);
+  EXPECT_EQ(last, 10u);
+  ASSERT_NO_THROW(rec::validate_session(o.session_dir));
+  const rec::SessionReader s = rec::SessionReader::open(o.session_dir);
+  EXPECT_EQ(s.manifest().cameras, (std::vector<std::string>{"left", "right"}));
+  EXPECT_NO_THROW(s.check_same_input("rig", o.rig_file));
+  ASSERT_EQ(s.captures().size(), 10u);
+  for (const rec::CaptureRecord& c : s.captures()) {
+    EXPECT_EQ(c.encoder_counts.size(), 3u);
+    for (const rec::CameraRecord& cam : c.cameras) {
+      EXPECT_EQ(cam.pixel_format, "Mono8");
+      EXPECT_EQ(cam.bit_depth, 8);
+      EXPECT_EQ(cam.width_px, 1600);
+      EXPECT_GT(cam.exposure_s, 0);
+      EXPECT_EQ(cam.frame_id, c.index);
+      EXPECT_EQ(cam.timestamp_ns, std::llround(c.time_s * 1e9));
+    }
+  }
+  // Nothing of the truth in the session folder.
+  for (const auto& f : fs::recursive_directory_iterator(o.session_dir)) {
+    EXPECT_NE(f.path().filename(), "truth.json");
+    EXPECT_NE(f.path().filename(), "effects.yaml");
+  }
+  // The truth: the effects used, per capture where the plate was, and the true campaign (which validates).
+  ASSERT_TRUE(fs::exists(o.truth_dir / "effects.yaml"));
+  EXPECT_EQ(rec::read_text_file(o.truth_dir / "effects.yaml"), rec::read_text_file(o.effects_file));
+  const nlohmann::json truth = nlohmann::json::parse(rec::read_text_file(o.truth_dir / "truth.json"));
+  EXPECT_EQ(truth["format"], "stiffscope-twin-truth-1");
+  ASSERT_EQ(truth["captures"].size(), 10u);
+  const an::Campaign tc = an::load_campaign((o.truth_dir / "campaign.json").string(), device());
+  ASSERT_EQ(tc.measurements.size(), 6u);
+  for (const an::Measurement& m : tc.measurements) {
+    const rec::CaptureRecord& c = s.captures()[static_cast<size_t>(m.capture_index)];
+    EXPECT_EQ(c.role, rec::Role::loaded);
+    EXPECT_EQ(c.reference_capture, m.reference_capture);
+    EXPECT_EQ(c.direction(), m.direction);
+    const nlohmann::json& t = truth["captures"][m.capture_index];
+    EXPECT_NEAR(t["measured"]["translation_mm"][0].get<double>(), m.displacement_m.x() * 1e3, 1e-9);
+  }
+}
+
+TEST(TwinSession, ImagesDoNotDependOnTheThreadCount) {
+  const fs::path dir = fresh_dir("threads");
+  auto run = [&](int threads) {
+    acq::TwinSessionOptions o = small_session(dir);
+    o.seed = 9;
+    o.threads = threads;
+    o.session_dir = dir / ("s" + std::to_string(threads));
+    acq::simulate_session(o);
+    std::vector<std::string> sha;
+    const rec::SessionReader reader = rec::SessionReader::open(o.session_dir);
+    for (const auto& c : reader.captures())
+      for (const auto& cam : c.cameras) sha.push_back(cam.image.sha256);
+    return sha;
+  };
+  const auto one = run(1), three = run(3);
+  EXPECT_EQ(one, three);
+  ASSERT_EQ(one.size(), 20u);
+  EXPECT_NE(one[0], one[1]);  // the two cameras see different images
+}
+
+TEST(TwinSession, RefusesTheTruthInsideTheSessionAndARigWithoutDeviceAxes) {
+  const fs::path dir = fresh_dir("refuse");
+  acq::TwinSessionOptions o = small_session(dir);
+  o.truth_dir = dir / "session" / "truth";
+  EXPECT_NE(o.check().find("inside the session folder"), std::string::npos) << o.check();
+  o.truth_dir = dir;
+  EXPECT_NE(o.check().find("inside the truth folder"), std::string::npos) << o.check();
+  o.truth_dir.clear();
+  sv::StereoRig rig = sv::load_default_sim_rig();
+  rig.device.reset();
+  const fs::path bare = dir / "bare_rig.yaml";
+  rec::write_file_atomically(bare, sv::rig_to_yaml(rig));
+  o.rig_file = bare;
+  try {
+    acq::simulate_session(o);
+    FAIL() << "a rig without device axes was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("device axes"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(o.session_dir));  // nothing written
+}
+
+}  // namespace
