@@ -12,6 +12,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "stiffscope/acquisition/frame_source.hpp"
+#include "stiffscope/acquisition/sim_stereo.hpp"
 #include "stiffscope/analysis/kinematics.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 
@@ -37,9 +39,7 @@ nlohmann::json twist_json(const Vec6& v) {
 
 }  // namespace
 
-std::uint64_t image_seed(std::uint64_t seed, int capture, int camera) {
-  return splitmix64(splitmix64(seed) ^ (static_cast<uint64_t>(capture) << 8 | static_cast<uint64_t>(camera)));
-}
+std::uint64_t image_seed(std::uint64_t seed, int capture) { return splitmix64(splitmix64(seed) ^ static_cast<uint64_t>(capture)); }
 
 TwinScene::TwinScene(analysis::ModelKind kind, const analysis::DeviceModel& device, const analysis::JointSet& joints,
                      const analysis::Effects& effects, const analysis::Plan& plan, const vision::StereoRig& rig)
@@ -99,36 +99,34 @@ analysis::Campaign TwinScene::true_campaign() const {
   return c;
 }
 
-std::vector<Rendered> render_rig(const vision::StereoRig& rig, const vision::Target& target,
-                                 const vision::Rigid3& device_from_plate, const RenderOptions& imaging,
-                                 std::uint64_t seed, int capture) {
-  std::vector<Rendered> out;
-  for (size_t k = 0; k < rig.cameras.size(); ++k) {
-    const vision::RigCamera& cam = rig.cameras[k];
-    const Pose pose = vision::cam_from_plate(rig, static_cast<int>(k), device_from_plate);
-    RenderOptions o = imaging;
-    o.seed = image_seed(seed, capture, static_cast<int>(k));
-    out.push_back(render(target, pose, cam.model, o));
-  }
-  return out;
+std::vector<recordings::CameraShot> twin_shots(const TwinScene& scene, const vision::Target& target, int k,
+                                               const RenderOptions& imaging, const SimCameraSettings& camera,
+                                               std::uint64_t seed) {
+  SimStereoOptions so;
+  so.render = imaging;
+  so.nominal_exposure_s = camera.exposure_s;
+  so.seed = image_seed(seed, k);
+  SimStereoSource source(scene.rig(), target, so);
+  CameraConfig config;
+  config.exposure_s = camera.exposure_s;
+  config.gain_db = camera.gain_db;
+  config.pixel_format = imaging.bits == 8 ? PixelFormat::Mono8 : PixelFormat::Mono16;
+  source.configure_all(config);
+  source.set_plate(scene.truth().at(static_cast<size_t>(k)).device_from_plate);
+  std::vector<recordings::CameraShot> shots;
+  for (const Frame& f : grab_set(source)) shots.push_back(camera_shot(f, config));
+  return shots;
 }
 
-recordings::Capture twin_capture(const TwinScene& scene, int k, std::vector<Rendered> images, const SimCameraSettings& camera) {
+recordings::Capture twin_capture(const TwinScene& scene, int k, std::vector<recordings::CameraShot> shots) {
   recordings::Capture c;
   static_cast<recordings::CaptureState&>(c) = scene.captures().at(static_cast<size_t>(k)).state;
   c.encoder_counts = scene.truth()[static_cast<size_t>(k)].encoder_counts;
-  for (Rendered& r : images) {
-    recordings::CameraShot s;
-    s.pixel_format = r.image.depth() == CV_8U ? "Mono8" : "Mono16";
-    s.image = std::move(r.image);
-    s.full_scale_dn = r.full_scale;
-    s.exposure_s = camera.exposure_s;
-    s.gain_db = camera.gain_db;
-    s.averaged_frames = 1;
-    s.frame_id = k;  // one frame per capture
+  for (recordings::CameraShot& s : shots) {
+    s.frame_id = k;
     s.timestamp_ns = std::isfinite(c.time_s) ? std::llround(c.time_s * 1e9) : -1;
-    c.cameras.push_back(std::move(s));
   }
+  c.cameras = std::move(shots);
   return c;
 }
 
@@ -153,11 +151,12 @@ namespace {
 
 // Renders the captures on `threads` threads, ahead of the writer by at most 2 x threads captures, and hands them to
 // `consume` in capture order on the calling thread.
-void render_in_order(size_t n, int threads, const std::function<std::vector<Rendered>(size_t)>& make,
-                     const std::function<void(size_t, std::vector<Rendered>&&)>& consume) {
+using Shots = std::vector<recordings::CameraShot>;
+void render_in_order(size_t n, int threads, const std::function<Shots(size_t)>& make,
+                     const std::function<void(size_t, Shots&&)>& consume) {
   std::mutex mu;
   std::condition_variable cv;
-  std::map<size_t, std::vector<Rendered>> ready;
+  std::map<size_t, Shots> ready;
   size_t next_job = 0, consumed = 0;
   std::exception_ptr failure;
   bool stop = false;
@@ -171,7 +170,7 @@ void render_in_order(size_t n, int threads, const std::function<std::vector<Rend
         if (stop || next_job >= n) return;
         k = next_job++;
       }
-      std::vector<Rendered> r;
+      Shots r;
       try {
         r = make(k);
       } catch (...) {
@@ -190,7 +189,7 @@ void render_in_order(size_t n, int threads, const std::function<std::vector<Rend
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
   std::exception_ptr consumer_failure;
   for (size_t k = 0; k < n; ++k) {
-    std::vector<Rendered> r;
+    Shots r;
     {
       std::unique_lock<std::mutex> lock(mu);
       cv.wait(lock, [&] { return stop || ready.count(k) > 0; });
@@ -315,9 +314,9 @@ TwinSessionResult simulate_session(const TwinSessionOptions& o) {
   const size_t n = scene.captures().size();
   render_in_order(
       n, o.threads,
-      [&](size_t k) { return render_rig(rig, o.target, scene.truth()[k].device_from_plate, o.imaging, o.seed, static_cast<int>(k)); },
-      [&](size_t k, std::vector<Rendered>&& images) {
-        const recordings::Capture c = twin_capture(scene, static_cast<int>(k), std::move(images), o.camera);
+      [&](size_t k) { return twin_shots(scene, o.target, static_cast<int>(k), o.imaging, o.camera, o.seed); },
+      [&](size_t k, Shots&& shots) {
+        const recordings::Capture c = twin_capture(scene, static_cast<int>(k), std::move(shots));
         writer.append(c);
         if (o.progress) o.progress(k + 1, n);
       });

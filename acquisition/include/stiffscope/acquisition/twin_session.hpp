@@ -1,9 +1,9 @@
 // acquisition/twin_session.hpp - sessions of images from the twin (issue 10 section 2): for each capture of a plan the
 // plate's 6-DoF pose follows from the node, the twin's compliance under the load (analysis::twin_plan_motions: the
 // translation and rotation at W_r with every effect of the effects file) and the rig's truth (vision::device_from_plate,
-// vision::cam_from_plate); the simulated cameras render it through the rig's camera models, with distortion and noise;
-// the images go to a session folder through the one session writer (recordings::SessionWriter), the truth to a
-// separate folder.
+// vision::cam_from_plate); the simulated cameras (SimStereoSource, behind the frame-source interface) render it through
+// the rig's camera models, with distortion and noise; the images go to a session folder through the one session writer
+// (recordings::SessionWriter), the truth to a separate folder.
 #pragma once
 #include <Eigen/Core>
 #include <cstdint>
@@ -65,27 +65,26 @@ class TwinScene {
   std::string device_source_;
 };
 
-// The noise seed of camera `camera`'s image of capture `capture` in a session simulated with `seed` (independent of
-// the order images are rendered in, so any number of threads gives the same images).
-std::uint64_t image_seed(std::uint64_t seed, int capture, int camera);
-
-// Renders what every camera of `rig` sees when the plate is at `device_from_plate`, camera k with the noise seed
-// image_seed(seed, capture, k).
-std::vector<Rendered> render_rig(const vision::StereoRig& rig, const vision::Target& target,
-                                 const vision::Rigid3& device_from_plate, const RenderOptions& imaging,
-                                 std::uint64_t seed, int capture);
-
 // How the simulated cameras take their images (recorded with each image).
 struct SimCameraSettings {
-  double exposure_s = 0.010;  // chosen: a 10 ms exposure (the sim has no exposure model; the value is recorded)
+  double exposure_s = 0.010;  // chosen: 10 ms, the exposure at which the imaging's white and contrast levels hold
   double gain_db = 0;
 };
 
-// Capture k of the scene as the session writer takes it: the planned state, the encoder counts, and the rendered images
-// with what the simulated cameras record (pixel format Mono8 or Mono16 from the image depth, exposure, gain, one frame
-// per capture: frame id k, camera timestamp = the capture's time).
-recordings::Capture twin_capture(const TwinScene& scene, int k, std::vector<Rendered> images,
-                                 const SimCameraSettings& camera = {});
+// The noise seed of capture `capture`'s images in a session simulated with `seed` (the simulated source mixes in the
+// camera), independent of the order captures are taken in, so any number of threads gives the same images.
+std::uint64_t image_seed(std::uint64_t seed, int capture);
+
+// Capture k of the scene taken by the simulated cameras behind the frame-source interface (SimStereoSource on the
+// scene's rig, the plate at the capture's device_from_plate, one synchronised set through grab_set), as the session
+// writer records the images: Mono8 (imaging.bits 8) or Mono16, the exposure and gain of `camera`.
+std::vector<recordings::CameraShot> twin_shots(const TwinScene& scene, const vision::Target& target, int k,
+                                               const RenderOptions& imaging, const SimCameraSettings& camera,
+                                               std::uint64_t seed);
+
+// Capture k of the scene as SessionWriter::append takes it: the planned state, the encoder counts and the images. The
+// simulated camera's clock is the session's: frame_id = k (one frame per capture), timestamp_ns = the capture's time.
+recordings::Capture twin_capture(const TwinScene& scene, int k, std::vector<recordings::CameraShot> shots);
 
 struct TwinSessionOptions {
   std::filesystem::path device_file;   // the device the twin is built on (copied into the session)
@@ -97,7 +96,7 @@ struct TwinSessionOptions {
   std::uint64_t seed = 1;
   int threads = 1;                     // rendering threads (>= 1); the images do not depend on it
   vision::Target target = vision::hiphad_four_circle_target();
-  RenderOptions imaging;               // seed ignored (image_seed); bits 8 (Mono8) or 16 (Mono16)
+  RenderOptions imaging;               // at camera.exposure_s; seed ignored (image_seed); bits 8 (Mono8) or 16 (Mono16)
   SimCameraSettings camera;
   std::filesystem::path session_dir;   // must not exist (its parent must) or be empty
   std::filesystem::path truth_dir;     // empty: no truth written; else created if missing; never inside the session
