@@ -253,7 +253,12 @@ Rendered render(const vision::Target& target, const Pose& pose, const CameraMode
     for (int x = 0; x < cam.width_px; ++x) {
       const double dx = x - cam.cx();
       double L = 1 + opt.illumination_gradient.x() * dx / cam.width_px + opt.illumination_gradient.y() * dy / cam.height_px;
-      if (opt.vignetting != 0) L *= std::pow(1 + (dx * dx + dy * dy) / f2, -2 * opt.vignetting);
+      if (opt.vignetting == 1) {  // the default, without pow() (a seventh of the render's time)
+        const double q = 1 + (dx * dx + dy * dy) / f2;
+        L /= q * q;
+      } else if (opt.vignetting != 0) {
+        L *= std::pow(1 + (dx * dx + dy * dy) / f2, -2 * opt.vignetting);
+      }
       double S = std::max(0.0, L * (white - contrast * d[x]));
       if (opt.noise) {
         const double var = read * read + (gain > 0 ? S / gain : 0);

@@ -103,7 +103,9 @@ std::vector<recordings::CameraShot> twin_shots(const TwinScene& scene, const vis
                                                const RenderOptions& imaging, const SimCameraSettings& camera,
                                                std::uint64_t seed) {
   SimStereoOptions so;
-  so.render = imaging;
+  so.render = imaging;  // the mean of N frames, rendered at once (see SimCameraSettings)
+  so.render.read_noise_dn8 /= std::sqrt(static_cast<double>(camera.averaged_frames));
+  so.render.full_well_e *= camera.averaged_frames;
   so.nominal_exposure_s = camera.exposure_s;
   so.seed = image_seed(seed, k);
   SimStereoSource source(scene.rig(), target, so);
@@ -114,7 +116,10 @@ std::vector<recordings::CameraShot> twin_shots(const TwinScene& scene, const vis
   source.configure_all(config);
   source.set_plate(scene.truth().at(static_cast<size_t>(k)).device_from_plate);
   std::vector<recordings::CameraShot> shots;
-  for (const Frame& f : grab_set(source)) shots.push_back(camera_shot(f, config));
+  for (const Frame& f : grab_set(source)) {
+    shots.push_back(camera_shot(f, config));
+    shots.back().averaged_frames = camera.averaged_frames;
+  }
   return shots;
 }
 
@@ -138,6 +143,7 @@ std::string TwinSessionOptions::check() const {
   if (threads < 1 || threads > 256) return "--threads must be 1 to 256 (got " + std::to_string(threads) + ").";
   if (imaging.bits != 8 && imaging.bits != 16) return "the simulated cameras write 8-bit (Mono8) or 16-bit (Mono16) images.";
   if (!(camera.exposure_s > 0 && std::isfinite(camera.exposure_s))) return "the exposure must be a positive number of seconds.";
+  if (camera.averaged_frames < 1 || camera.averaged_frames > 1024) return "the frames averaged per image must be 1 to 1024.";
   if (!truth_dir.empty()) {
     if (recordings::path_is_within(truth_dir, session_dir))
       return "--truth " + truth_dir.string() + " is inside the session folder " + session_dir.string() + ": the truth never goes into the session.";

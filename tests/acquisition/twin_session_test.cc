@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "stiffscope/acquisition/sim_stereo.hpp"
 #include "stiffscope/acquisition/twin_session.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -163,6 +164,7 @@ TEST(TwinSession, WritesAValidSessionAndKeepsTheTruthApart) {
       EXPECT_EQ(cam.width_px, 1600);
       EXPECT_GT(cam.exposure_s, 0);
       EXPECT_EQ(cam.frame_id, c.index);
+      EXPECT_EQ(cam.averaged_frames, 4);
       EXPECT_EQ(cam.timestamp_ns, std::llround(c.time_s * 1e9));
     }
   }
@@ -207,6 +209,47 @@ TEST(TwinSession, ImagesDoNotDependOnTheThreadCount) {
   EXPECT_EQ(one, three);
   ASSERT_EQ(one.size(), 20u);
   EXPECT_NE(one[0], one[1]);  // the two cameras see different images
+}
+
+// The session's images are the mean of 4 frames rendered at once: their noise must be what averaging 4 frames through
+// the frame source (grab_set with averaging 4) gives.
+TEST(TwinSession, AnAveragedImageHasTheNoiseOfFourAveragedFrames) {
+  const fs::path dir = fresh_dir("average");
+  const an::Plan plan = an::load_plan(small_plan(dir).string(), device());
+  const sv::StereoRig rig = sv::load_default_sim_rig();
+  const acq::TwinScene scene(an::ModelKind::Vjm, device(), device().joint_set("thesis"), an::Effects{}, plan, rig);
+  const sv::Target t = sv::hiphad_four_circle_target();
+  acq::RenderOptions imaging;
+  imaging.full_well_e = 10000;  // shot noise too
+  acq::SimCameraSettings one;
+  one.averaged_frames = 1;
+  // The noise of an image: the difference of two independent renderings of the same scene, in a patch of background.
+  auto noise_sd = [](const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat d;
+    cv::subtract(a(cv::Rect(40, 40, 300, 200)), b(cv::Rect(40, 40, 300, 200)), d, cv::noArray(), CV_32F);
+    cv::Scalar mean, sd;
+    cv::meanStdDev(d, mean, sd);
+    return sd[0] / std::sqrt(2.0);
+  };
+  const double mean_of_4 = noise_sd(acq::twin_shots(scene, t, 0, imaging, {}, 1)[0].image, acq::twin_shots(scene, t, 0, imaging, {}, 2)[0].image);
+  const double single = noise_sd(acq::twin_shots(scene, t, 0, imaging, one, 1)[0].image, acq::twin_shots(scene, t, 0, imaging, one, 2)[0].image);
+  auto averaged = [&](uint64_t seed) {
+    acq::SimStereoOptions so;
+    so.render = imaging;
+    so.seed = seed;
+    acq::SimStereoSource src(rig, t, so);
+    acq::CameraConfig c;
+    c.pixel_format = acq::PixelFormat::Mono8;
+    c.averaging = 4;
+    src.configure_all(c);
+    src.set_plate(scene.truth()[0].device_from_plate);
+    return acq::grab_set(src)[0].image;
+  };
+  const double four_frames = noise_sd(averaged(1), averaged(2));
+  std::printf("background noise: one frame %.3f DN, the mean of 4 rendered at once %.3f DN, 4 frames averaged %.3f DN\n", single,
+              mean_of_4, four_frames);
+  EXPECT_NEAR(mean_of_4 / four_frames, 1, 0.08);
+  EXPECT_NEAR(single / mean_of_4, 2, 0.2);
 }
 
 TEST(TwinSession, RefusesTheTruthInsideTheSessionAndARigWithoutDeviceAxes) {

@@ -69,6 +69,11 @@ class TwinScene {
 struct SimCameraSettings {
   double exposure_s = 0.010;  // chosen: 10 ms, the exposure at which the imaging's white and contrast levels hold
   double gain_db = 0;
+  // Frames averaged into each image (the lab's practice to cut the noise; recorded as averaged_frames). Chosen: 4,
+  // which halves the noise: one frame at the rig's 473-627 mm leaves the plate's tilts at a floor of ~100 urad, i.e.
+  // ~3 um at W_r, 30 mm behind the plate. The simulation renders the mean of N frames in one image, with the read noise
+  // / sqrt(N) and the shot noise of N x the full well (the mean's distribution for independent frames; rounded once).
+  int averaged_frames = 4;
 };
 
 // The noise seed of capture `capture`'s images in a session simulated with `seed` (the simulated source mixes in the
