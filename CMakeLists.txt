@@ -39,7 +39,8 @@ add_subdirectory(recordings)   # none of ours
 add_subdirectory(analysis)     # none of ours
 add_subdirectory(vision)       # none of ours
 add_subdirectory(calibration)  # vision
-add_subdirectory(acquisition)  # recordings, vision, calibration, analysis
+add_subdirectory(processing)   # recordings, vision, calibration, analysis
+add_subdirectory(acquisition)  # recordings, vision, calibration, analysis, processing
 add_subdirectory(apps)         # all
 add_subdirectory(bench)
 

@@ -23,6 +23,11 @@ stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration stiffscope_acquisition)  # acquisition: renders the plate
 stiffscope_module_test(acquisition stiffscope_acquisition)
+# The processing tests read sessions of the twin's images (acquisition renders them) and run the built binary.
+stiffscope_module_test(processing stiffscope_processing stiffscope_acquisition nlohmann_json::nlohmann_json)
+if(TARGET test_processing)
+  add_dependencies(test_processing stiffscope)
+endif()
 # CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.
 stiffscope_module_test(apps stiffscope_cli nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)

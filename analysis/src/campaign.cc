@@ -305,6 +305,14 @@ Campaign parse_campaign_fields(const std::string& text, const std::string& src, 
     pv.software_version = str(p, "software_version", "provenance ");
     pv.produced_by = str(p, "produced_by", "provenance ");
     pv.session_rig_sha256 = str(p, "session_rig_sha256", "provenance ");
+    pv.session_sha256 = str(p, "session_sha256", "provenance ");
+    if (p.contains("processing")) {
+      if (!p["processing"].is_object()) throw err(src, "field 'provenance.processing' must be an object of strings");
+      for (const auto& [k, v] : p["processing"].items()) {
+        if (!v.is_string()) throw err(src, "field 'provenance.processing' must hold strings (its values are not all strings)");
+        pv.processing[k] = v.get<std::string>();
+      }
+    }
   } else if (!v2) {
     c.provenance.device = str(j, "device", "");
   }
@@ -440,6 +448,8 @@ std::string campaign_to_json(const Campaign& c) {
   put("software_version", c.provenance.software_version);
   put("produced_by", c.provenance.produced_by);
   put("session_rig_sha256", c.provenance.session_rig_sha256);
+  put("session_sha256", c.provenance.session_sha256);
+  if (!c.provenance.processing.empty()) pv["processing"] = c.provenance.processing;
   j["provenance"] = pv;
   j["directions"] = c.directions;
   j["units"] = {{"node_mm", "mm"}, {"load_n", "N"}, {"displacement_mm", "mm"}, {"rotation_mrad", "mrad"},

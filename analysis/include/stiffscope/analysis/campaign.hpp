@@ -7,8 +7,12 @@
 //   "provenance": { "device": "config/hiphad.yaml",   // as given, never an absolute path of the machine
 //                   "device_sha256": "...", "rig": "...", "rig_sha256": "...", "session": "...",
 //                   "software_version": "0.1.0", "produced_by": "simulate" | "process",
-//                   "session_rig_sha256": "..." },  // every field optional; the last only when processed with another
-//                                                   // rig than the session recorded
+//                   "session_rig_sha256": "...",    // only when processed with another rig than the session recorded
+//                   "session_sha256": "...",        // process: SHA-256 of the session's manifest (session.json, which
+//                                                   // holds the SHA-256 of every file of the session)
+//                   "processing": { "algorithm": "...", "detector.min_radius_px": "3", ... } },  // process: the
+//                                                   // algorithm's version and every option it ran with (strings)
+//                 // every field optional
 //   "directions": ["+u1", "+u2", "-u3"],     // optional: the directions the plan promised; each must be measured
 //   "measurements": [
 //     { "node_mm": [220, 220, 220],          // where the node is believed to be (base frame)
@@ -48,6 +52,7 @@
 #pragma once
 #include <array>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -90,6 +95,8 @@ struct Measurement {
 struct Provenance {
   std::string device, device_sha256, rig, rig_sha256, session, software_version, produced_by;
   std::string session_rig_sha256;
+  std::string session_sha256;                     // process: SHA-256 of the session's session.json
+  std::map<std::string, std::string> processing;  // process: algorithm version and options, name -> value
 };
 
 // Covariance between the displacements of measurements a < b (indices) that share a reference capture:
