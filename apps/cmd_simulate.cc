@@ -90,11 +90,11 @@ stiffscope::app::Register reg(
       a::add_input(app, io, "--rig", o->rig, "rig file", "with --session: the rig's truth the images are rendered with (default config/rig_sim.yaml)");
       a::add_output_dir(app, io, "--truth", o->truth, "with --session: the folder for the twin's truth (kept out of the session)",
                         [] { return std::vector<std::string>{"truth.json", "campaign.json", "effects.yaml"}; });
-      a::add_integer(app, "--threads", o->threads, 1, 256, "with --session: rendering threads (default: all cores; the images do not depend on it)");
+      a::add_integer(app, "--threads", o->threads, 1, max_threads(), "with --session: rendering threads (default: all cores; the images do not depend on it)");
       a::add_choice(app, "--bits", o->bits, {"8", "16"}, "with --session: bits per pixel of the images (default 8: Mono8; 16: Mono16)");
       app.footer(a::examples({"stiffscope simulate --plan thesis --effects realistic --seed 4 --json campaign.json",
-                              "stiffscope simulate --plan config/plans/extended.yaml --json - > nominal.json",
-                              "stiffscope simulate --plan thesis --effects realistic --seed 4 --session S --truth S_truth"}));
+                              "stiffscope simulate --plan thesis --effects realistic --seed 4 --session S --truth S_truth"},
+                             "--json writes a campaign of displacements; --session a session of stereo images (its truth in --truth)."));
       return [o, &io] { return run(*o, io.stdout_taken()); };
     });
 

@@ -8,7 +8,8 @@
 //    {{"--square-mm", 0, 100, kOpen, kClosed, kReal, "mm"}},      // numeric options and their valid range
 //    {{"--camera", {"", "usb"}}}}                                  // other values that must be refused
 //   - args is a valid invocation: "@NAME" is an input file made by make_inputs() (device.yaml, plan.yaml,
-//     effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png; add a new kind there),
+//     effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png, rig.yaml, session_plan.yaml; add a
+//     new kind there), "#session" an input folder (a recorded session of the twin, made only for the rows that use it),
 //     "%NAME" an output file and "%NAME/" an output folder (both in out/). The option before a token names it
 //     (none for a positional).
 //   - numbers: every numeric option (given in args or not) with its range, integer or real, and its unit.
@@ -144,6 +145,16 @@ std::vector<Row> rows() {
         {"--k1", -1, 1, kClosed, kClosed, kReal, ""}},
        {{"--bits", {"10", "", "8.0"}}, {"--min-distance-mm", {"450"}} /* above the default --max-distance-mm 400 */}},
       {"track", {"track", "@image0.png", "@image1.png", "--target", "@target.yaml", "--json", "%trk.json"}, {}, {}},
+      {"simulate_session",
+       {"simulate", "--plan", "@session_plan.yaml", "--effects", "@effects.yaml", "--seed", "3", "--rig", "@rig.yaml", "--session",
+        "%session/", "--truth", "%truth/", "--threads", "1", "--bits", "8"},
+       {{"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}, {"--threads", 1, threads, kClosed, kClosed, kInteger, ""}},
+       {{"--bits", {"12", "", "8.0"}}, {"--plan", {"no_such_plan"}}}},
+      {"process",
+       {"process", "--session", "#session", "--rig", "@rig.yaml", "--device", "@device.yaml", "--target", "@target.yaml",
+        "--threads", "1", "--json", "%campaign.json"},
+       {{"--threads", 1, threads, kClosed, kClosed, kInteger, ""}},
+       {{"--target", {"", "no_such_target"}}}},
       {"version", {"version"}, {}, {}},
   };
 }
@@ -152,8 +163,10 @@ std::vector<Row> rows() {
 
 // The valid inputs of every row, written into `in` (small: one-line flow YAML, so that half of a file is never a
 // valid file by accident).
-void make_inputs(const fs::path& in, const fs::path& capture) {
+void make_inputs(const fs::path& in, const fs::path& capture, bool session) {
   fs::create_directories(in);
+  fs::copy_file(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/rig_sim.yaml", in / "rig.yaml");
+  std::ofstream(in / "session_plan.yaml") << "{name: one, series: [{nodes: [[220, 220, 220]], directions: [-u3], loads_n: [6.867]}]}\n";
   fs::copy_file(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/hiphad.yaml", in / "device.yaml");
   std::ofstream(in / "plan.yaml") << "{name: small, series: [{nodes: [[200, 200, 200], [240, 200, 200], [200, 240, 200], "
                                      "[200, 200, 240], [240, 240, 240], [220, 220, 220]], directions: [+u1, +u2, -u3], loads_n: [6.867]}]}\n";
@@ -172,6 +185,14 @@ void make_inputs(const fs::path& in, const fs::path& capture) {
   ASSERT_EQ(r.code, 0) << r.err;
   fs::copy_file(frames / "image_000.png", in / "image0.png");
   fs::copy_file(frames / "image_001.png", in / "image1.png");
+  if (!session) return;
+  // A recorded session (two captures of the twin; outside `in`, whose entries must all be files).
+  const fs::path dir = in.parent_path() / "sessions" / "session";
+  fs::create_directories(dir.parent_path());
+  const CliRun t = stiffscope_test::run_in_fork({"simulate", "--plan", (in / "session_plan.yaml").string(), "--seed", "2",
+                                                 "--session", dir.string(), "--threads", "1"},
+                                                capture);
+  ASSERT_EQ(t.code, 0) << t.err;
 }
 
 // Every file and folder below `root`: path -> "dir", the link target of a symlink, or for a file its inode, size and
@@ -219,7 +240,8 @@ const std::vector<std::string> kJargon = {"basic_filebuf", "bad file", "yaml-cpp
 class Hostile : public ::testing::TestWithParam<Row> {
  protected:
   fs::path root, in, hostile, out, capture;
-  std::map<std::string, std::string> inputs;  // fixture name -> path
+  std::map<std::string, std::string> inputs;   // fixture name -> path
+  std::map<std::string, std::string> folders;  // input folders ("#NAME") -> path
   void SetUp() override {
     const fs::path base = stiffscope_test::scratch_dir("stiffscope_hostile_" + GetParam().label);
     fs::remove_all(base);
@@ -228,7 +250,9 @@ class Hostile : public ::testing::TestWithParam<Row> {
     hostile = root / "hostile";
     out = root / "out";
     capture = base / "capture";
-    make_inputs(in, capture);
+    const auto& a = GetParam().args;
+    make_inputs(in, capture, std::find(a.begin(), a.end(), "#session") != a.end());
+    if (fs::exists(root / "sessions")) folders["session"] = (root / "sessions" / "session").string();
     fs::create_directories(hostile / "folder");
     fs::create_directories(out);
     std::ofstream(hostile / "empty");
@@ -248,6 +272,7 @@ class Hostile : public ::testing::TestWithParam<Row> {
     std::vector<std::string> r;
     for (const std::string& a : args) {
       if (a.rfind("@", 0) == 0) r.push_back(inputs.at(a.substr(1)));
+      else if (a.rfind("#", 0) == 0) r.push_back(folders.at(a.substr(1)));
       else if (a.rfind("%", 0) == 0) r.push_back((out_dir / (a.back() == '/' ? a.substr(1, a.size() - 2) : a.substr(1))).string());
       else r.push_back(a);
     }
@@ -312,7 +337,18 @@ class Hostile : public ::testing::TestWithParam<Row> {
         return a;
       };
       const std::string who = opt.empty() ? "positional " + std::to_string(i) : opt;
-      if (marker.rfind("@", 0) == 0) {
+      if (marker.rfind("#", 0) == 0) {
+        // an input folder: missing, a file, an empty folder, a file of bytes; and an output inside it
+        for (const std::string& bad : {(hostile / "missing_folder").string(), (hostile / "empty").string(),
+                                       (hostile / "folder").string(), (hostile / "binary").string()})
+          cs.push_back({who + " = " + bad, replaced(bad), 1, {bad}, ""});
+        for (size_t j = 0; j < row.args.size(); ++j)
+          if (row.args[j].rfind("%", 0) == 0 && row.args[j].back() != '/') {
+            auto a = valid;
+            a[j] = (fs::path(valid[i]) / "inside.json").string();
+            cs.push_back({row.args[j - 1] + " inside " + who, a, 1, {a[j], row.args[j - 1]}, ""});
+          }
+      } else if (marker.rfind("@", 0) == 0) {
         const std::string name = marker.substr(1), src = valid[i];
         const std::string ext = fs::path(name).extension().string();
         const fs::path trunc = hostile / ("truncated_" + name), missing = hostile / ("missing" + ext);
