@@ -71,7 +71,7 @@ a::Register reg("process", "Turn a recorded session of stereo images into a camp
                   app.footer(a::examples(
                       {"stiffscope process --session S --json campaign.json",
                        "stiffscope process --session S --rig rig_recalibrated.yaml --json campaign2.json --threads 2"},
-                      "A session of the twin: stiffscope simulate --plan thesis --effects realistic --session S --truth T; then "
+                      "A session of the twin: stiffscope simulate --plan thesis --effects realistic --session S --truth-out T; then "
                       "stiffscope diagnose --measured campaign.json. Each capture is detected, its plate pose fitted, its reference's pose subtracted; flagged captures "
                       "(blur, edge_not_elliptic, scale, not_settled, target_not_found) are listed and left out."));
                   return [o, &io] { return run(*o, io.stdout_taken()); };

@@ -49,7 +49,7 @@ int run_session(const Options& o, bool quiet) {
   std::cout << "simulated a session of " << r.captures << " captures (" << r.loaded << " loaded, " << r.captures - r.loaded
             << " references; seed " << o.seed << ") -> " << o.session << "\n";
   if (o.truth.empty())
-    std::cout << "the truth was not written (give --truth DIR to keep it)\n";
+    std::cout << "the truth was not written (give --truth-out DIR to keep it)\n";
   else
     std::cout << "the twin's truth (truth.json, campaign.json, effects.yaml) -> " << o.truth << "\n";
   return 0;
@@ -59,7 +59,7 @@ int run(const Options& o, bool quiet) {
   if (o.session.empty() == o.json_out.empty())
     throw CLI::ValidationError("--json/--session", "give either --json CAMPAIGN.json (displacements) or --session DIR (images)");
   if (o.session.empty() && (!o.rig.empty() || !o.truth.empty() || o.threads > 0 || o.bits != "8"))
-    throw CLI::ValidationError("--rig/--truth/--threads/--bits", "go with --session");
+    throw CLI::ValidationError("--rig/--truth-out/--threads/--bits", "go with --session");
   if (!o.session.empty()) return run_session(o, quiet);
   const DeviceModel m = stiffscope::app::load_device_option(o.device);
   const Effects e = o.effects.empty() ? Effects{} : load_effects(o.effects);
@@ -88,13 +88,13 @@ stiffscope::app::Register reg(
       a::add_output_dir(app, io, "--session", o->session,
                         "the session of stereo images to write (a new or empty folder; recordings/FORMAT.md)");
       a::add_input(app, io, "--rig", o->rig, "rig file", "with --session: the rig's truth the images are rendered with (default config/rig_sim.yaml)");
-      a::add_output_dir(app, io, "--truth", o->truth, "with --session: the folder for the twin's truth (kept out of the session)",
+      a::add_output_dir(app, io, "--truth-out", o->truth, "with --session: the folder for the twin's truth (kept out of the session)",
                         [] { return std::vector<std::string>{"truth.json", "campaign.json", "effects.yaml"}; });
       a::add_integer(app, "--threads", o->threads, 1, max_threads(), "with --session: rendering threads (default: all cores; the images do not depend on it)");
       a::add_choice(app, "--bits", o->bits, {"8", "16"}, "with --session: bits per pixel of the images (default 8: Mono8; 16: Mono16)");
       app.footer(a::examples({"stiffscope simulate --plan thesis --effects realistic --seed 4 --json campaign.json",
-                              "stiffscope simulate --plan thesis --effects realistic --seed 4 --session S --truth S_truth"},
-                             "--json writes a campaign of displacements; --session a session of stereo images (its truth in --truth)."));
+                              "stiffscope simulate --plan thesis --effects realistic --seed 4 --session S --truth-out S_truth"},
+                             "--json writes a campaign of displacements; --session a session of stereo images (its truth in --truth-out)."));
       return [o, &io] { return run(*o, io.stdout_taken()); };
     });
 

@@ -146,7 +146,7 @@ std::string TwinSessionOptions::check() const {
   if (camera.averaged_frames < 1 || camera.averaged_frames > 1024) return "the frames averaged per image must be 1 to 1024.";
   if (!truth_dir.empty()) {
     if (recordings::path_is_within(truth_dir, session_dir))
-      return "--truth " + truth_dir.string() + " is inside the session folder " + session_dir.string() + ": the truth never goes into the session.";
+      return "--truth-out " + truth_dir.string() + " is inside the session folder " + session_dir.string() + ": the truth never goes into the session.";
     if (recordings::path_is_within(session_dir, truth_dir))
       return "--session " + session_dir.string() + " is inside the truth folder " + truth_dir.string() + ": keep them apart.";
   }

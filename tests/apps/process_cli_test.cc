@@ -34,7 +34,7 @@ struct Small {
                                         "    loads_n: [6.867]\n";
     const auto r = run_stiffscope("simulate --plan " + (dir / "plan.yaml").string() + " --effects " +
                                       src("config/effects/realistic.yaml") + " --seed 2 --session " + session.string() +
-                                      " --truth " + truth.string() + " --threads 2",
+                                      " --truth-out " + truth.string() + " --threads 2",
                                   dir / "sim");
     EXPECT_EQ(r.code, 0) << r.err;
   }
