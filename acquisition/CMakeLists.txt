@@ -4,4 +4,5 @@ file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(stiffscope_acquisition STATIC ${SRC})
 target_include_directories(stiffscope_acquisition PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(stiffscope_acquisition PUBLIC stiffscope_recordings stiffscope_vision
-  stiffscope_calibration stiffscope_analysis ${OpenCV_LIBS})
+  stiffscope_calibration stiffscope_analysis ${OpenCV_LIBS} PkgConfig::ARAVIS
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)

@@ -23,6 +23,10 @@ stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration)
 stiffscope_module_test(acquisition stiffscope_acquisition)
+# A fake GigE camera in a process of its own, for the tests that kill one mid-session.
+add_executable(fake_camera_process acquisition/helpers/fake_camera_process.cc)
+target_link_libraries(fake_camera_process PRIVATE stiffscope_acquisition)
+add_dependencies(test_acquisition fake_camera_process stiffscope)
 # CLI tests run the built binary.
 stiffscope_module_test(apps nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)

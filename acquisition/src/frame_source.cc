@@ -50,8 +50,8 @@ void FrameSource::configure_all(const CameraConfig& c) {
 
 std::vector<Frame> grab_set(FrameSource& src, const GrabOptions& opt) {
   const int n = src.camera_count();
-  const int averaging = n ? src.config(0).averaging : 1;
-  for (int k = 1; k < n; ++k)
+  const int averaging = opt.averaging > 0 ? opt.averaging : n ? src.config(0).averaging : 1;
+  for (int k = 1; k < n && opt.averaging <= 0; ++k)
     if (src.config(k).averaging != averaging)
       throw AcquisitionError(AcquisitionError::Kind::config, k,
                              "camera '" + src.camera_name(k) + "': averaging must be the same for every camera (" +

@@ -1,6 +1,8 @@
 // acquisition/sim_stereo.cc - the simulated cameras behind the frame-source interface (sim_stereo.hpp).
 #include "stiffscope/acquisition/sim_stereo.hpp"
 
+#include "stiffscope/acquisition/sim_faults.hpp"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -46,12 +48,7 @@ std::string SimStereoSource::camera_name(int camera) const {
 
 void SimStereoSource::configure(int camera, const CameraConfig& c) {
   check_camera(camera);
-  const std::string why = c.check();
-  if (!why.empty()) throw AcquisitionError(AcquisitionError::Kind::config, camera, "camera '" + camera_name(camera) + "': " + why);
-  if (c.pixel_format == PixelFormat::Mono12Packed)
-    throw AcquisitionError(AcquisitionError::Kind::config, camera,
-                           "camera '" + camera_name(camera) +
-                               "' does not offer pixel format Mono12Packed (the simulated camera offers Mono8, Mono12 and Mono16)");
+  check_simulated_config(camera, camera_name(camera), c);
   configs_[static_cast<size_t>(camera)] = c;
 }
 
@@ -95,27 +92,13 @@ Frame SimStereoSource::grab(int camera, uint64_t trigger_id, double) {
   f.camera = camera;
   f.trigger_id = trigger_id;
   const std::string name = "camera '" + camera_name(camera) + "'";
-  if (camera == opt_.dies_camera && trigger_id >= opt_.dies_at_trigger) {
-    f.status = FrameStatus::lost;
-    f.message = name + " is lost (the simulated camera died at trigger " + std::to_string(opt_.dies_at_trigger) + ")";
-    return f;
-  }
   const auto it = pending_.find(trigger_id);
-  if (it == pending_.end()) {
-    f.status = FrameStatus::timeout;
-    f.message = name + " has no frame for trigger " + std::to_string(trigger_id);
-    return f;
-  }
+  if (simulated_frame_missing(f, name, opt_.dies_camera, opt_.dies_at_trigger, it != pending_.end())) return f;
   const CameraConfig& c = configs_[static_cast<size_t>(camera)];
   f.frame_id = ++frame_ids_[static_cast<size_t>(camera)];
   f.timestamp_ns = std::llround(static_cast<double>(trigger_id) * opt_.frame_period_s * 1e9);
   f.full_scale_dn = full_scale_dn(c.pixel_format);
-  const uint64_t fault = hash(opt_.seed, trigger_id, camera, 2);
-  if (static_cast<double>(fault >> 11) * 0x1p-53 < opt_.incomplete_probability) {
-    f.status = FrameStatus::incomplete;
-    f.stream.missing_packets = 1 + static_cast<int64_t>(fault % 50);
-    f.message = name + ": frame " + std::to_string(f.frame_id) + " arrived incomplete (" +
-                std::to_string(f.stream.missing_packets) + " packets missing)";
+  if (simulated_frame_incomplete(f, name, opt_.incomplete_probability, hash(opt_.seed, trigger_id, camera, 2))) {
     ++incomplete_injected_;
   } else {
     f.image = render(target_, cam_from_plate(camera, it->second), rig_.cameras[static_cast<size_t>(camera)].model,

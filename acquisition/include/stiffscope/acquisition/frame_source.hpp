@@ -91,6 +91,7 @@ class FrameSource {
 struct GrabOptions {
   double timeout_s = 2.0;   // per frame
   int max_dropped = 20;     // incomplete or timed-out sets tolerated for one grab_set before it gives up
+  int averaging = 0;        // sets averaged; 0: the cameras' own setting (CameraConfig::averaging)
 };
 
 // One synchronised set of images, one per camera: trigger, take every camera's frame of that trigger; a set with any
