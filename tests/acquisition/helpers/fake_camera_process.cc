@@ -2,6 +2,8 @@
 // network namespace NETNS, serving camera CAMERA's view of the twin's plate at rest at the centre node of the simulated
 // rig (config/rig_sim.yaml), with fresh noise in every frame. Prints "ready" once it listens; runs until killed.
 //   fake_camera_process NETNS SERIAL CAMERA [LOST_RATIO]
+#include <sys/prctl.h>
+
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +26,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: fake_camera_process NETNS SERIAL CAMERA [LOST_RATIO]\n");
     return 2;
   }
+  ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // a test that dies takes its cameras with it
   std::signal(SIGTERM, on_signal);
   std::signal(SIGINT, on_signal);
   const int camera = std::atoi(argv[3]);
