@@ -1,5 +1,5 @@
 // Crash safety of the session writer: a real writer process (helpers/session_crash_writer.cc) is killed with SIGKILL at
-// random moments, up to twice per trial (the second kill hits the resuming writer). After every kill the folder
+// random moments, up to three times per trial (the later kills hit resuming writers). After every kill the folder
 // validates, or names the one incomplete capture (always the one after the last listed), or holds no session yet (its
 // creation was interrupted, no capture taken). Resuming always completes the session, the captures recorded before a
 // kill are untouched, and the finished session holds each capture exactly once, equal to what its generator made.
@@ -171,13 +171,17 @@ TEST(SessionCrash, KilledWriterAlwaysLeavesAValidOrResumableSession) {
   std::uniform_real_distribution<double> u(0, 1);
   Tally t;
   int trials = 0;
-  while (t.kills < 22 && trials < 40) {
+  // The number of kills must not depend on the machine's speed: a trial's kill times are drawn within the part of the
+  // work still to do (a resuming writer has fewer captures left), and trials go on until 20 kills, at most 400 trials.
+  while (t.kills < 20 && trials < 400) {
     const fs::path dir = root / ("trial" + std::to_string(trials++));
-    for (int attempt = 0; attempt < 2; ++attempt) {
+    for (int attempt = 0; attempt < 3; ++attempt) {
       const int listed_before = listed_captures(dir);
       const auto before = listed_files(dir, listed_before);
       const bool early = u(rng) < 0.25;
-      if (!run_writer(dir, inputs, {.after_open = !early, .after_s = u(rng) * (early ? open_s : captures_s)}).killed)
+      const double left = static_cast<double>(kCaptures - listed_before) / kCaptures;
+      if (!run_writer(dir, inputs, {.after_open = !early, .after_s = u(rng) * (early ? open_s : 0.9 * left * captures_s)})
+               .killed)
         break;  // it finished before the kill
       ++t.kills;
       check_after_kill(dir, t);
