@@ -30,7 +30,7 @@ int run(const Options& o) {
       if (!in->empty() && !out->empty() && *out != "-" && (fs::equivalent(*in, *out, ec) || *in == *out))
         throw stiffscope::app::RunError("the output " + *out + " is an input of this command; choose another path.");
   const cal::EncoderRun r = cal::load_encoder_run(o.run);
-  const auto device = stiffscope::app::device_option(o.device);
+  const auto device = stiffscope::app::load_device_option(o.device.empty() ? stiffscope::analysis::default_device_path() : o.device);
   std::optional<stiffscope::vision::StereoRig> rig;
   if (!o.rig.empty()) rig = stiffscope::vision::load_rig(o.rig);
   cal::EncoderCalibration c;
@@ -64,7 +64,7 @@ int run(const Options& o) {
 
 stiffscope::app::Register reg(
     "device-axes", "The rig-to-device transform from a sweep: positions from the encoders, plate positions from the cameras",
-    [](CLI::App& app) {
+    [](CLI::App& app, stiffscope::app::Files&) {
       app.add_option("--run", opts->run, "run file (CSV, format stiffscope-encoder-run-1)")->required();
       app.add_option("--calibration", opts->calibration,
                      "encoder calibration JSON (from `stiffscope encoders --json`); default: the thesis's method on the run");

@@ -38,7 +38,7 @@ int run(const Options& o) {
       if (!in->empty() && !out->empty() && *out != "-" && same_file(*in, *out))
         throw stiffscope::app::RunError("the output " + *out + " is an input of this command; choose another path.");
   const cal::EncoderRun r = cal::load_encoder_run(o.run);
-  const auto device = stiffscope::app::device_option(o.device);
+  const auto device = stiffscope::app::load_device_option(o.device.empty() ? stiffscope::analysis::default_device_path() : o.device);
   std::optional<stiffscope::vision::StereoRig> rig;
   if (!o.rig.empty()) rig = stiffscope::vision::load_rig(o.rig);
   cal::EncoderReportOptions ro;
@@ -64,7 +64,7 @@ int run(const Options& o) {
 
 stiffscope::app::Register reg(
     "encoders", "Encoder calibration from a run file: the thesis's method and least squares, with the device axes",
-    [](CLI::App& app) {
+    [](CLI::App& app, stiffscope::app::Files&) {
       app.add_option("--run", opts->run, "run file (CSV, format stiffscope-encoder-run-1, calibration/README.md)")->required();
       app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
       app.add_option("--rig", opts->rig, "rig file: its plate mount, and its cameras for --rig-out");

@@ -61,7 +61,7 @@ int run(const Options& o) {
 
 stiffscope::app::Register reg(
     "encoders-read", "Encoder counts from a file, a pipe or standard input -> crank angles and wrist positions",
-    [](CLI::App& app) {
+    [](CLI::App& app, stiffscope::app::Files&) {
       app.add_option("--stream", opts->stream, "counts: a file, a named pipe or '-' (standard input)")->required();
       app.add_option("--calibration", opts->calibration, "encoder calibration JSON (from `stiffscope encoders --json`)")->required();
       app.add_option("--timeout-s", opts->timeout_s, "longest wait for a reading")

@@ -28,7 +28,7 @@ struct Options {
 auto opts = std::make_shared<Options>();
 
 int run(const Options& o) {
-  const auto device = stiffscope::app::device_option(o.device);
+  const auto device = stiffscope::app::load_device_option(o.device.empty() ? stiffscope::analysis::default_device_path() : o.device);
   const auto rig = stiffscope::vision::load_rig(o.rig);
   cal::EncoderSweepSpec spec;
   spec.gain_error = triple(o.gain_percent) * 1e-2;
@@ -66,7 +66,7 @@ int run(const Options& o) {
 
 stiffscope::app::Register reg(
     "encoders-sim", "Simulate an encoder calibration run of the twin with chosen encoder errors (a run file)",
-    [](CLI::App& app) {
+    [](CLI::App& app, stiffscope::app::Files&) {
       app.add_option("--csv", opts->csv, "run file to write ('-' = standard output)")->required();
       app.add_option("--truth", opts->truth, "also write the twin's truth (encoders, device axes) as JSON");
       app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
