@@ -277,7 +277,6 @@ class Driver {
         // Resuming at a loaded capture: its reference was taken before the stop; the device must not have moved.
         if (env_.act) env_.act(s.reference_capture, now());
         position(k);
-        load_reference(s.reference_capture);
       }
       ask("capture " + std::to_string(k + 1) + "/" + std::to_string(steps_.size()) + ": " + load + ", then press Enter");
       if (env_.act) env_.act(k, now());
@@ -301,14 +300,8 @@ class Driver {
                    (s.role == Role::reference ? std::string("reference") : "loaded " + s.direction() + " " + grams(s.load_level_n, o_.gravity_m_per_s2)) +
                    ") written";
     emit();
-    if (s.role == Role::reference) {
-      reference_index_ = index;
-      reference_ = std::move(c);
-      return;
-    }
-    Feedback fb;
-    if (reference_index_ != s.reference_capture) load_reference(s.reference_capture);
-    fb = measure(reference_, c);
+    if (s.role == Role::reference) return;
+    Feedback fb = measure(s.reference_capture, index);
     for (const Frame& f : frames)
       if (f.stream.frames_dropped > 0) {
         fb.flags.push_back("frames-dropped");
@@ -334,26 +327,10 @@ class Driver {
     r.feedback.emplace_back(index, fb);
   }
 
-  Feedback measure(const recordings::Capture& ref, const recordings::Capture& loaded) {
-    if (env_.measure) return env_.measure(ref, loaded);
-    std::vector<cv::Mat> a, b;
-    for (const auto& x : ref.cameras) a.push_back(x.image);
-    for (const auto& x : loaded.cameras) b.push_back(x.image);
-    return stereo_displacement(env_.rig, env_.target, a, b);
-  }
-
-  // The reference capture's images from the session (after a resume).
-  void load_reference(int index) {
-    const recordings::SessionReader reader = recordings::SessionReader::open(w_.dir());
-    recordings::Capture c;
-    static_cast<CaptureState&>(c) = reader.captures().at(static_cast<size_t>(index));
-    for (size_t k = 0; k < reader.manifest().cameras.size(); ++k) {
-      recordings::CameraShot shot;
-      shot.image = reader.image(index, static_cast<int>(k));
-      c.cameras.push_back(shot);
-    }
-    reference_ = std::move(c);
-    reference_index_ = index;
+  // The displacement from the two captures as written (the session's files: what `process` will measure).
+  Feedback measure(int reference, int loaded) {
+    if (env_.measure) return env_.measure(reference, loaded);
+    return session_displacement(env_.rig, env_.target, w_.dir(), reference, loaded);
   }
 
   recordings::SessionWriter& w_;
@@ -366,8 +343,6 @@ class Driver {
     return g;
   }();
   CaptureStatus status_;
-  recordings::Capture reference_;
-  int reference_index_ = -1;
   int64_t dropped_ = 0, missing_ = 0, resent_ = 0;
 };
 

@@ -1,9 +1,16 @@
-// acquisition/feedback.cc - the operator's immediate displacement (feedback.hpp).
+// acquisition/feedback.cc - the operator's immediate displacement (feedback.hpp), through the plate pose of
+// calibration/plate_pose.hpp.
 #include "stiffscope/acquisition/feedback.hpp"
 
+#include <cstdio>
 #include <stdexcept>
 
+#include "stiffscope/calibration/plate_pose.hpp"
+#include "stiffscope/calibration/stereo_track.hpp"
+
 namespace stiffscope::acquisition {
+
+namespace cal = stiffscope::calibration;
 
 CameraDetection detect_circles(const cv::Mat& image, const vision::Target& target, const std::string& camera_name) {
   CameraDetection d;
@@ -20,82 +27,72 @@ CameraDetection detect_circles(const cv::Mat& image, const vision::Target& targe
   return d;
 }
 
-PlatePoint plate_point(const vision::StereoRig& rig, const std::vector<CameraDetection>& detections) {
-  PlatePoint out;
-  if (detections.size() != rig.cameras.size()) {
-    out.message = "the rig has " + std::to_string(rig.cameras.size()) + " cameras, " + std::to_string(detections.size()) + " images were given";
-    return out;
-  }
-  size_t n = 0;
-  for (const CameraDetection& d : detections) {
-    if (!d.ok) {
-      out.message = d.error;
-      return out;
-    }
-    n = n ? std::min(n, d.circles.size()) : d.circles.size();
-  }
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  double rms2 = 0;
-  for (size_t i = 0; i < n; ++i) {
-    std::vector<vision::PixelObservation> obs;
-    for (size_t k = 0; k < detections.size(); ++k) {
-      vision::PixelObservation o;
-      o.camera = static_cast<int>(k);
-      o.uv_px = detections[k].circles[i].center_px;
-      o.cov_px2 = detections[k].center_cov_px2[i];
-      if (!(o.cov_px2.determinant() > 0)) o.cov_px2 = Eigen::Matrix2d::Identity() * 1e-4;
-      obs.push_back(o);
-    }
-    vision::TriangulatedPoint p;
-    try {
-      p = vision::triangulate(rig, obs);
-    } catch (const std::exception& e) {
-      out.message = std::string("circle ") + std::to_string(i) + " cannot be triangulated: " + e.what();
-      return out;
-    }
-    sum += p.p_rig_m;
-    cov += p.cov_m2;
-    rms2 += p.rms_px * p.rms_px;
-  }
-  if (n == 0) {
-    out.message = "no circle was found";
-    return out;
-  }
-  out.p_m = sum / static_cast<double>(n);
-  out.cov_m2 = cov / static_cast<double>(n * n);  // the circles' errors taken as independent
-  out.rms_px = std::sqrt(rms2 / static_cast<double>(n));
-  if (rig.device) {
-    const Eigen::Matrix3d R = rig.device->device_from_rig.R;
-    out.p_m = rig.device->device_from_rig * out.p_m;
-    out.cov_m2 = R * out.cov_m2 * R.transpose();
-  }
-  out.ok = true;
-  return out;
+namespace {
+
+constexpr double kLargeReprojectionPx = 0.5;  // a pose fit worse than this: the images or the rig are suspect
+
+Feedback from_poses(const vision::StereoRig& rig, const cal::PlatePose& before, const cal::PlatePose& after) {
+  Feedback f;
+  const cal::PlateDisplacement pd = cal::plate_displacement(rig, before, after);
+  const cal::Displacement& d = pd.wrist ? *pd.wrist : pd.plate;
+  f.ok = true;
+  f.device_axes = pd.wrist.has_value();
+  f.displacement_m = d.translation_m;
+  f.covariance_m2 = d.covariance.topLeftCorner<3, 3>();
+  f.rotation_rad = d.rotation_rad;
+  f.rotation_sigma_rad = d.standard_deviation().tail<3>();
+  f.rms_px = std::max(before.rms_px, after.rms_px);
+  if (f.rms_px > kLargeReprojectionPx) f.flags.push_back("large-reprojection");
+  return f;
 }
+
+Feedback failed(const std::string& message) {
+  Feedback f;
+  f.flags.push_back("target-not-found");
+  f.message = message;
+  return f;
+}
+
+}  // namespace
 
 Feedback stereo_displacement(const vision::StereoRig& rig, const vision::Target& target, const std::vector<cv::Mat>& reference,
                              const std::vector<cv::Mat>& loaded) {
-  Feedback f;
-  f.device_axes = rig.device.has_value();
-  auto point = [&](const std::vector<cv::Mat>& images, const char* which) {
-    std::vector<CameraDetection> d;
-    for (size_t k = 0; k < images.size() && k < rig.cameras.size(); ++k) d.push_back(detect_circles(images[k], target, rig.cameras[k].name));
-    PlatePoint p = plate_point(rig, d);
-    if (!p.ok) p.message = std::string("the ") + which + " capture: " + p.message;
+  auto pose = [&](const std::vector<cv::Mat>& images, const char* which, int index) {
+    if (images.size() != rig.cameras.size())
+      throw std::invalid_argument(std::string("the ") + which + " capture has " + std::to_string(images.size()) +
+                                  " images for a rig of " + std::to_string(rig.cameras.size()) + " cameras");
+    std::vector<vision::Detection> d;
+    for (size_t k = 0; k < images.size(); ++k) {
+      d.push_back(vision::detect_target(images[k], target));
+      if (!d.back().ok) throw std::invalid_argument(std::string("the ") + which + " capture, camera '" + rig.cameras[k].name + "': " + d.back().error);
+    }
+    cal::PlatePose p = cal::estimate_plate_pose(rig, target, d);
+    p.capture = index;
     return p;
   };
-  const PlatePoint a = point(reference, "reference"), b = point(loaded, "loaded");
-  if (!a.ok || !b.ok) {
-    f.flags.push_back("target-not-found");
-    f.message = !a.ok ? a.message : b.message;
-    return f;
+  try {
+    return from_poses(rig, pose(reference, "reference", 0), pose(loaded, "loaded", 1));
+  } catch (const std::exception& e) {
+    return failed(e.what());
   }
-  f.ok = true;
-  f.displacement_m = b.p_m - a.p_m;
-  f.covariance_m2 = a.cov_m2 + b.cov_m2;
-  if (std::max(a.rms_px, b.rms_px) > 0.5) f.flags.push_back("large-reprojection");
-  return f;
+}
+
+Feedback session_displacement(const vision::StereoRig& rig, const vision::Target& target, const std::filesystem::path& session_dir,
+                              int reference_capture, int loaded_capture) {
+  auto files = [&](int index) {
+    char folder[32];
+    std::snprintf(folder, sizeof folder, "captures/%05d", index);
+    std::vector<std::filesystem::path> out;
+    for (size_t k = 0; k < rig.cameras.size(); ++k) out.push_back(session_dir / folder / ("cam" + std::to_string(k) + ".png"));
+    return out;
+  };
+  try {
+    const cal::CaptureMeasurement a = cal::measure_capture(rig, target, files(reference_capture), reference_capture);
+    const cal::CaptureMeasurement b = cal::measure_capture(rig, target, files(loaded_capture), loaded_capture);
+    return from_poses(rig, a.pose, b.pose);
+  } catch (const std::exception& e) {
+    return failed(e.what());
+  }
 }
 
 }  // namespace stiffscope::acquisition

@@ -85,14 +85,12 @@ std::vector<Frame> grab_set(FrameSource& src, const GrabOptions& opt) {
       if (got == 0) {
         out[k] = f;
         out[k].stream = {};
-        sum[k] = cv::Mat::zeros(f.image.size(), CV_64F);
+        if (averaging > 1) sum[k] = cv::Mat::zeros(f.image.size(), CV_32S);  // exact: 1000 x 65535 < 2^31
       }
-      if (f.image.size() != sum[k].size() || f.image.type() != out[k].image.type())
+      if (f.image.size() != out[k].image.size() || f.image.type() != out[k].image.type())
         throw AcquisitionError(AcquisitionError::Kind::config, k,
                                "camera '" + src.camera_name(k) + "' changed its image size or format while averaging");
-      cv::Mat d;
-      f.image.convertTo(d, CV_64F);
-      sum[k] += d;
+      if (averaging > 1) cv::add(sum[k], f.image, sum[k], cv::noArray(), CV_32S);
       out[k].stream.missing_packets += f.stream.missing_packets;
       out[k].stream.resent_packets += f.stream.resent_packets;
       out[k].frame_id = f.frame_id;

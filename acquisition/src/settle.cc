@@ -11,13 +11,34 @@ namespace stiffscope::acquisition {
 
 namespace {
 
-cv::Mat block_means(const cv::Mat& img, int block) {
-  cv::Mat f, out;
-  img.convertTo(f, CV_32F);
+// The mean of each whole block x block tile (one pass over the pixels, no converted copy of the image).
+template <typename T>
+cv::Mat block_means_of(const cv::Mat& img, int block) {
   const int w = std::max(1, img.cols / block), h = std::max(1, img.rows / block);
-  cv::resize(f(cv::Rect(0, 0, w * block <= img.cols ? w * block : img.cols, h * block <= img.rows ? h * block : img.rows)), out,
-             cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  const int bw = std::min(block, img.cols), bh = std::min(block, img.rows);
+  cv::Mat out(h, w, CV_32F, cv::Scalar(0));
+  std::vector<double> row(static_cast<size_t>(w));
+  for (int by = 0; by < h; ++by) {
+    std::fill(row.begin(), row.end(), 0.0);
+    for (int y = by * bh; y < (by + 1) * bh; ++y) {
+      const T* p = img.ptr<T>(y);
+      for (int bx = 0; bx < w; ++bx) {
+        uint64_t sum = 0;
+        for (int x = bx * bw; x < (bx + 1) * bw; ++x) sum += p[x];
+        row[static_cast<size_t>(bx)] += static_cast<double>(sum);
+      }
+    }
+    for (int bx = 0; bx < w; ++bx) out.at<float>(by, bx) = static_cast<float>(row[static_cast<size_t>(bx)] / (bw * bh));
+  }
   return out;
+}
+
+cv::Mat block_means(const cv::Mat& img, int block) {
+  if (img.type() == CV_8U) return block_means_of<uint8_t>(img, block);
+  if (img.type() == CV_16U) return block_means_of<uint16_t>(img, block);
+  cv::Mat f;
+  img.convertTo(f, CV_16U);
+  return block_means_of<uint16_t>(f, block);
 }
 
 double median_of(std::vector<float>& v) {

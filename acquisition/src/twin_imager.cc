@@ -30,8 +30,13 @@ std::string pose_key(const vision::Rigid3& p) {
 }
 
 // Unit Gaussian noise for one frame: one of a few fields drawn once per image size, cyclically shifted by an offset
-// drawn from the seed (drawing 2 Mpx of fresh normals for every frame would cost more than the rest of a frame).
-cv::Mat unit_noise(cv::Size size, uint64_t seed) {
+// drawn from the seed (drawing 2 Mpx of fresh normals for every frame would cost more than the rest of a frame):
+// noise(x, y) = field((x + dx) mod w, (y + dy) mod h).
+struct NoiseField {
+  const cv::Mat* field;
+  int dx, dy;
+};
+NoiseField unit_noise(cv::Size size, uint64_t seed) {
   constexpr int kFields = 4;
   static std::mutex mu;
   static std::map<std::pair<int, int>, std::vector<cv::Mat>> bank;
@@ -48,16 +53,9 @@ cv::Mat unit_noise(cv::Size size, uint64_t seed) {
       }
   }
   cv::RNG rng(seed);
-  const cv::Mat& f = (*fields)[rng.uniform(0, kFields)];
+  const cv::Mat* f = &(*fields)[rng.uniform(0, kFields)];
   const int dx = rng.uniform(0, size.width), dy = rng.uniform(0, size.height);
-  cv::Mat out(size, CV_32F);
-  // out(x, y) = f((x + dx) mod w, (y + dy) mod h): four rectangles.
-  const int w1 = size.width - dx, h1 = size.height - dy;
-  f(cv::Rect(dx, dy, w1, h1)).copyTo(out(cv::Rect(0, 0, w1, h1)));
-  if (dx > 0) f(cv::Rect(0, dy, dx, h1)).copyTo(out(cv::Rect(w1, 0, dx, h1)));
-  if (dy > 0) f(cv::Rect(dx, 0, w1, dy)).copyTo(out(cv::Rect(0, h1, w1, dy)));
-  if (dx > 0 && dy > 0) f(cv::Rect(0, 0, dx, dy)).copyTo(out(cv::Rect(w1, h1, dx, dy)));
-  return out;
+  return {f, dx, dy};
 }
 
 }  // namespace
@@ -120,35 +118,41 @@ void TwinImager::frame_into(cv::Mat& out, int camera, const PlateView& view, Pix
                             uint64_t seed) {
   const std::shared_ptr<const cv::Mat> base = clean(camera, view.settled);
   if (out.size() != base->size()) throw std::invalid_argument("TwinImager: the buffer is not the camera's image size");
-  cv::Mat signal;
+  const cv::Mat* signal = base.get();
+  thread_local cv::Mat shifted;  // reused: a frame allocates nothing of its size
   const Eigen::Vector2d d = offset_px(camera, view);
-  if (d.isZero()) {
-    signal = base->clone();
-  } else {
+  if (!d.isZero()) {
     const cv::Matx23d shift(1, 0, d.x(), 0, 1, d.y());
-    cv::warpAffine(*base, signal, shift, base->size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::warpAffine(*base, shifted, shift, base->size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    signal = &shifted;
   }
   const double fs = full_scale_dn(format);
   const double s8 = fs / 255.0;
   const double g = std::pow(10.0, gain_db / 20);
-  signal *= s8 * exposure_s / opt_.nominal_exposure_s * g;  // the format's DN
+  const float scale = static_cast<float>(s8 * exposure_s / opt_.nominal_exposure_s * g);  // clean 8-bit DN -> the format's DN
   const RenderOptions& r = opt_.render;
-  if (r.noise) {
-    const double read = r.read_noise_dn8 * s8 * g;
-    const double gain_e = r.full_well_e > 0 ? r.full_well_e / fs : 0;  // e- per DN
-    cv::Mat sigma;
-    if (gain_e > 0) {
-      cv::Mat var = cv::max(signal, 0.0) / gain_e + read * read;
-      cv::sqrt(var, sigma);
+  const float read = static_cast<float>(r.noise ? r.read_noise_dn8 * s8 * g : 0.0);
+  const float inv_gain_e = static_cast<float>(r.noise && r.full_well_e > 0 ? fs / r.full_well_e : 0.0);  // DN per e-
+  const float top = static_cast<float>(format == PixelFormat::Mono12 || format == PixelFormat::Mono12Packed ? 4095.0 : fs);
+  const NoiseField n = unit_noise(signal->size(), seed);
+  const int w = signal->cols, h = signal->rows;
+  const bool eight = out.type() == CV_8U;
+  // One pass: signal, shot noise (variance signal / gain) and read noise, rounded and clipped to the format.
+  for (int y = 0; y < h; ++y) {
+    const float* sp = signal->ptr<float>(y);
+    const float* np = n.field->ptr<float>((y + n.dy) % h);
+    uint8_t* o8 = eight ? out.ptr<uint8_t>(y) : nullptr;
+    uint16_t* o16 = eight ? nullptr : out.ptr<uint16_t>(y);
+    for (int x = 0; x < w; ++x) {
+      int nx = x + n.dx;
+      if (nx >= w) nx -= w;
+      float v = sp[x] * scale;
+      if (r.noise) v += np[nx] * std::sqrt(std::max(v, 0.0f) * inv_gain_e + read * read);
+      v = std::min(std::max(std::nearbyint(v), 0.0f), top);
+      if (eight) o8[x] = static_cast<uint8_t>(v);
+      else o16[x] = static_cast<uint16_t>(v);
     }
-    const cv::Mat n = unit_noise(signal.size(), seed);
-    if (gain_e > 0)
-      signal += n.mul(sigma);
-    else
-      signal += n * read;
   }
-  signal.convertTo(out, out.type());  // rounds and saturates to 0 .. 255 / 65535
-  if (format == PixelFormat::Mono12 || format == PixelFormat::Mono12Packed) cv::min(out, 4095, out);
 }
 
 }  // namespace stiffscope::acquisition

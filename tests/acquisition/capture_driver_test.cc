@@ -121,16 +121,16 @@ TEST(CaptureDriver, ASessionOnTheTwinWithPromptsSettleAndFeedback) {
   // The settle wait outlasted the swing: no loaded set was grabbed while the plate moved.
   EXPECT_EQ(max_swing_at_grab, 0.0);
   EXPECT_GT(settle_frames_loaded, 4 * 4) << "the swing (about 1 s at 15 frames/s) must hold each loaded capture back";
-  // The displacement shown at once: the plate's mean circle translation, against the twin's truth.
+  // The displacement shown at once (the plate pose of calibration::measure_capture on the files written, at W_r along
+  // u1 u2 u3), against the twin's truth.
   ASSERT_EQ(r.feedback.size(), 4u);
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& c : f.target.circles) centroid += Eigen::Vector3d(c.center_m.x(), c.center_m.y(), 0) / f.target.circles.size();
   for (const auto& [k, fb] : r.feedback) {
     ASSERT_TRUE(fb.ok) << fb.message;
     EXPECT_TRUE(fb.device_axes);
     const TwinState& loaded = bench.states()[static_cast<size_t>(k)];
     const TwinState& ref = bench.states()[static_cast<size_t>(f.steps[static_cast<size_t>(k)].reference_capture)];
-    const Eigen::Vector3d truth = loaded.device_from_plate * centroid - ref.device_from_plate * centroid;
+    // W_r of the reference carried rigidly with the plate to the loaded pose (the displacement is measured at W_r)
+    const Eigen::Vector3d truth = loaded.device_from_plate * (ref.device_from_plate.inverse() * ref.wrist_m) - ref.wrist_m;
     EXPECT_GT(truth.norm(), 5e-6) << "the twin moved the plate";
     for (int a = 0; a < 3; ++a)
       EXPECT_NEAR(fb.displacement_m[a], truth[a], 4 * fb.sigma_m()[a] + 0.5e-6) << "capture " << k << " axis u" << a + 1;
@@ -182,10 +182,10 @@ TEST(CaptureDriver, EncodersThatStopEndTheRunWithOneSentence) {
   SimulatedClock clock;
   TwinCameras cams(bench.imager(), bench.device(), clock);
   CaptureEnvironment env = twin_environment(f, bench, clock, &cams);
-  bench.stop_encoders_after(3);
+  bench.stop_encoders_after(2);  // the two readings that find the wrist at the first node; the third (the capture's counts) fails
   recordings::SessionWriter w = recordings::SessionWriter::create(f.dir, f.info());
   const CaptureResult r = run_capture(w, f.steps, env, fast_options());
   EXPECT_EQ(r.captured, 0);
-  EXPECT_EQ(r.stopped, "the encoders stopped: encoder source simulated has stopped after 3 readings.");
+  EXPECT_EQ(r.stopped, "the encoders stopped: encoder source simulated has stopped after 2 readings.");
   ASSERT_NO_THROW(recordings::SessionReader::open(f.dir));
 }

@@ -79,8 +79,9 @@ struct CaptureEnvironment {
   std::function<void(const CaptureStatus&)> on_status;
   // Every set of frames grabbed (the live view shows the latest).
   std::function<void(const std::vector<Frame>&, const CaptureStatus&)> on_frames;
-  // The displacement of a loaded capture from its reference (default: stereo_displacement on `rig`).
-  std::function<Feedback(const recordings::Capture& reference, const recordings::Capture& loaded)> measure;
+  // The displacement of loaded capture `loaded` from its reference capture (default: session_displacement of the
+  // files written, on `rig`: the plate pose of calibration::measure_capture).
+  std::function<Feedback(int reference, int loaded)> measure;
 };
 
 struct CaptureResult {

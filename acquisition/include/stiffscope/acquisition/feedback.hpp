@@ -1,9 +1,11 @@
-// acquisition/feedback.hpp - what the operator sees at once after a loaded capture: the plate's displacement from its
-// reference capture, measured on the rig given (the circles detected in every camera, triangulated with their
-// covariance, their mean translation in the device axes when the rig knows them), with quality flags. A quick look, not
-// the campaign: `stiffscope process` measures the displacement at W_r with the plate's full pose from the session.
+// acquisition/feedback.hpp - what the operator sees at once after a loaded capture: the plate's compliant displacement
+// from its reference capture, measured as `stiffscope track --rig` and `process` measure it (calibration/plate_pose.hpp:
+// the target detected in every camera, the plate's 6-DoF pose fitted over all cameras, the displacement at W_r along
+// u1 u2 u3 when the rig knows the device axes and the plate mount, else at the plate origin in the rig frame), with
+// quality flags.
 #pragma once
 #include <Eigen/Core>
+#include <filesystem>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -26,25 +28,23 @@ CameraDetection detect_circles(const cv::Mat& image, const vision::Target& targe
 struct Feedback {
   bool ok = false;
   Eigen::Vector3d displacement_m = Eigen::Vector3d::Zero();  // loaded - reference, device axes (rig axes without them)
-  Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Zero();     // of the translation (every error source)
+  Eigen::Vector3d rotation_rad = Eigen::Vector3d::Zero();      // the plate's rotation vector, same axes
+  Eigen::Vector3d rotation_sigma_rad = Eigen::Vector3d::Zero();
+  double rms_px = 0;                   // the worse of the two pose fits' residual RMS
   bool device_axes = false;            // false: in the rig frame (the rig has no device axes)
   std::vector<std::string> flags;      // e.g. "target-not-found", "frames-dropped", "large-reprojection"
   std::string message;                 // one sentence when !ok
   Eigen::Vector3d sigma_m() const { return covariance_m2.diagonal().cwiseMax(0).cwiseSqrt(); }
 };
 
-// The plate's mean circle position, triangulated from every camera's detection, in the device axes (or the rig's).
-struct PlatePoint {
-  bool ok = false;
-  std::string message;
-  Eigen::Vector3d p_m = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d cov_m2 = Eigen::Matrix3d::Zero();
-  double rms_px = 0;
-};
-PlatePoint plate_point(const vision::StereoRig& rig, const std::vector<CameraDetection>& detections);
-
-// Displacement of the plate between two sets of images (one per rig camera, in rig order).
+// The displacement between two sets of images (one per rig camera, in rig order) held in memory.
 Feedback stereo_displacement(const vision::StereoRig& rig, const vision::Target& target, const std::vector<cv::Mat>& reference,
                              const std::vector<cv::Mat>& loaded);
+
+// The displacement between two captures of a session folder as they were written (captures/NNNNN/camK.png, FORMAT.md),
+// through calibration::measure_capture (which also refuses images recorded with another rig).
+Feedback session_displacement(const vision::StereoRig& rig, const vision::Target& target, const std::filesystem::path& session_dir,
+                              int reference_capture, int loaded_capture);
 
 }  // namespace stiffscope::acquisition
