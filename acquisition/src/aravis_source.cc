@@ -280,6 +280,15 @@ AravisSource::AravisSource(std::vector<GigECamera> cameras, const AravisOptions&
   const std::string why = opt_.check();
   if (!why.empty()) throw AcquisitionError(AcquisitionError::Kind::config, -1, "Aravis options: " + why);
   if (cameras.empty()) throw AcquisitionError(AcquisitionError::Kind::config, -1, "no GigE camera to open");
+  try {
+    open_all(cameras);
+  } catch (...) {
+    close_all();  // the cameras opened before the one that failed (no destructor runs for a constructor that throws)
+    throw;
+  }
+}
+
+void AravisSource::open_all(const std::vector<GigECamera>& cameras) {
   for (size_t k = 0; k < cameras.size(); ++k) {
     auto c = std::make_unique<Cam>();
     c->spec = cameras[k];
@@ -317,7 +326,7 @@ AravisSource::AravisSource(std::vector<GigECamera> cameras, const AravisOptions&
     }
     c->lost_handler = g_signal_connect(arv_camera_get_device(c->camera), "control-lost", G_CALLBACK(&Cam::on_control_lost), c.get());
     Cam* raw = c.get();
-    cams_.push_back(std::move(c));  // from here the destructor cleans up
+    cams_.push_back(std::move(c));  // from here close_all() cleans up
     // The image size, the trigger, continuous acquisition.
     if (raw->spec.width_px > 0 && raw->spec.height_px > 0) {
       arv_camera_set_region(raw->camera, 0, 0, raw->spec.width_px, raw->spec.height_px, &e);
@@ -351,7 +360,9 @@ AravisSource::AravisSource(std::vector<GigECamera> cameras, const AravisOptions&
   }
 }
 
-AravisSource::~AravisSource() {
+AravisSource::~AravisSource() { close_all(); }
+
+void AravisSource::close_all() {  // stops and frees every camera opened (cams_ is empty afterwards)
   for (auto& c : cams_) {
     {
       std::lock_guard<std::mutex> lock(c->mu);
@@ -370,6 +381,7 @@ AravisSource::~AravisSource() {
       g_object_unref(c->camera);
     }
   }
+  cams_.clear();
 }
 
 void AravisSource::check_camera(int camera) const {

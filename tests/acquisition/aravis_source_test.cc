@@ -162,12 +162,14 @@ TEST(AravisSource, RefusesWhatTheCameraLacks) {
     EXPECT_NE(m.find("Mono16"), std::string::npos) << m;  // it says what the camera offers
   }
   c.pixel_format = PixelFormat::Mono8;
-  c.exposure_s = 5.0;  // the fake camera's exposure range ends below
+  c.exposure_s = 5e-6;  // the fake camera's exposure range is 10 us to 10 s
   try {
     src.configure(0, c);
     FAIL() << "an exposure outside the camera's range was taken";
   } catch (const AcquisitionError& e) {
-    EXPECT_NE(std::string(e.what()).find("camera 'left' (127.0.0.1, serial FAKE-L): exposure_s 5 s is outside"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("camera 'left' (127.0.0.1, serial FAKE-L): exposure_s 5e-06 s is outside the camera's 1e-05 to 10 s"),
+              std::string::npos)
+        << e.what();
   }
   c.exposure_s = 0.01;
   c.gain_db = 6;  // the fake camera has only GainRaw

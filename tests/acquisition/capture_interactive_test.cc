@@ -139,7 +139,8 @@ TEST(CaptureInteractive, TheLiveViewInAHeadlessBrowser) {
     EXPECT_NE(std::regex_search(a, std::regex("<img id=\"img" + std::to_string(k) + "\"[^>]*data-loaded=\"1\"")), false) << "frame " << k << " not drawn\n" << a.substr(0, 3000);
     EXPECT_EQ(attr(a, "<svg id=\"svg" + std::to_string(k) + "\"[^>]*data-circles=\"([0-9]+)\""), "4") << "camera " << k << "'s circles";
   }
-  EXPECT_GE(std::distance(std::sregex_iterator(a.begin(), a.end(), std::regex("<ellipse class=\"circle\"")), std::sregex_iterator()), 8);
+  const std::regex ellipse("<ellipse class=\"circle\"");
+  EXPECT_GE(std::distance(std::sregex_iterator(a.begin(), a.end(), ellipse), std::sregex_iterator()), 8);
   EXPECT_TRUE(std::regex_search(a, std::regex(R"(id="displacement"[^>]*>capture 2: \([-+0-9., ]+\) um \+- \([0-9., ]+\) um)"))) << a.substr(a.find("displacement"), 300);
   EXPECT_GE(std::stoi("0" + attr(a, "data-updates=\"([0-9]+)\"")), 2) << "the page did not update by itself";
   const std::string seq_a = attr(a, "<img id=\"img0\"[^>]*data-seq=\"([0-9]+)\"");

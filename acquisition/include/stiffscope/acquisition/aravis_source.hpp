@@ -87,6 +87,8 @@ class AravisSource : public FrameSource {
   StreamTotals totals(int camera) const;
 
  private:
+  void open_all(const std::vector<GigECamera>& cameras);
+  void close_all();
   struct Cam;
   void check_camera(int camera) const;
   std::vector<std::unique_ptr<Cam>> cams_;
