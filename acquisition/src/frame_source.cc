@@ -39,8 +39,8 @@ std::string CameraConfig::check() const {
   if (!(exposure_s >= 1e-6 && exposure_s <= 10)) return "exposure_s must be within 1 us and 10 s";
   if (!(std::abs(gain_db) <= 48)) return "gain_db must be within -48 and 48 dB";
   if (averaging < 1 || averaging > 1000) return "averaging must be 1 to 1000 frames";
-  if (packet_size_bytes != 0 && (packet_size_bytes < 576 || packet_size_bytes > 16384))
-    return "packet_size_bytes must be 0 (the camera's default) or 576 to 16384";
+  if (packet_size_bytes != 0 && (packet_size_bytes < 576 || packet_size_bytes > 65500))
+    return "packet_size_bytes must be 0 (the camera's default) or 576 to 65500 (jumbo frames, or loopback)";
   return "";
 }
 

@@ -23,6 +23,7 @@ std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::Dev
       if (s.role == recordings::Role::reference) {
         t.wrist_m = analysis::true_node(dm, node, effects);
         t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m);
+        t.sensed_wrist_m = t.wrist_m;
       } else {
         const TwinState& ref = out.at(static_cast<size_t>(s.reference_capture));
         analysis::Vec3 load = analysis::Vec3::Zero();
@@ -31,6 +32,7 @@ std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::Dev
         t.wrist_m = ref.wrist_m + m.measured.head<3>();
         t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m, m.measured.tail<3>());
         t.load_direction = load.normalized();
+        t.sensed_wrist_m = ref.sensed_wrist_m;  // the encoders do not see the compliant motion
       }
     } catch (const std::exception& e) {
       throw std::invalid_argument("capture " + std::to_string(k) + " at node (" + std::to_string(s.node_mm[0]) + ", " + std::to_string(s.node_mm[1]) +
@@ -53,7 +55,7 @@ TwinBench::TwinBench(analysis::ModelKind kind, const analysis::DeviceModel& devi
 }
 
 EncoderSample TwinBench::read_encoders(double t_s) {
-  encoders_->move_to(device_->wrist(t_s));
+  encoders_->move_to(device_->sensed_wrist(t_s));
   const EncoderReading r = encoders_->read(std::chrono::milliseconds(0));
   const WristReading w = to_wrist(r, calibration_);
   EncoderSample s;

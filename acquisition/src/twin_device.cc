@@ -32,7 +32,7 @@ std::string TwinMotionOptions::check() const {
 }
 
 TwinDevice::TwinDevice(std::vector<TwinState> states, const Eigen::Vector3d& start_wrist_m, const TwinMotionOptions& options)
-    : states_(std::move(states)), opt_(options), from_wrist_m_(start_wrist_m), start_wrist_m_(start_wrist_m) {
+    : states_(std::move(states)), opt_(options), from_wrist_m_(start_wrist_m), from_sensed_m_(start_wrist_m), start_wrist_m_(start_wrist_m) {
   const std::string why = opt_.check();
   if (!why.empty()) throw std::invalid_argument("TwinMotionOptions: " + why);
   if (states_.empty()) throw std::invalid_argument("TwinDevice: no captures");
@@ -50,13 +50,15 @@ void TwinDevice::go_to(int capture, double t_s) {
   const TwinState& next = states_.at(static_cast<size_t>(capture));
   const TwinState* prev = current_ >= 0 ? &states_[static_cast<size_t>(current_)] : nullptr;
   // Where the wrist is now (mid-move or at rest).
-  Eigen::Vector3d here = start_wrist_m_;
+  Eigen::Vector3d here = start_wrist_m_, here_sensed = start_wrist_m_;
   if (prev) {
     const double u = opt_.approach_s > 0 ? std::clamp((t_s - move_start_s_) / opt_.approach_s, 0.0, 1.0) : 1.0;
     here = from_wrist_m_ + (prev->wrist_m - from_wrist_m_) * (0.5 - 0.5 * std::cos(M_PI * u));
+    here_sensed = from_sensed_m_ + (prev->sensed_wrist_m - from_sensed_m_) * (0.5 - 0.5 * std::cos(M_PI * u));
   }
   if (!prev || (next.wrist_m - prev->wrist_m).norm() > 1e-4) {  // another node: the hand moves the wrist there
     from_wrist_m_ = here;
+    from_sensed_m_ = here_sensed;
     move_start_s_ = t_s;
   }
   const Eigen::Vector3d load_prev = prev ? prev->load_direction : Eigen::Vector3d::Zero();
@@ -86,6 +88,14 @@ Eigen::Vector3d TwinDevice::wrist(double t_s) const {
   const Eigen::Vector3d to = states_[static_cast<size_t>(current_)].wrist_m;
   const double u = opt_.approach_s > 0 ? std::clamp((t_s - move_start_s_) / opt_.approach_s, 0.0, 1.0) : 1.0;
   return from_wrist_m_ + (to - from_wrist_m_) * (0.5 - 0.5 * std::cos(M_PI * u));
+}
+
+Eigen::Vector3d TwinDevice::sensed_wrist(double t_s) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (current_ < 0) return start_wrist_m_;
+  const Eigen::Vector3d to = states_[static_cast<size_t>(current_)].sensed_wrist_m;
+  const double u = opt_.approach_s > 0 ? std::clamp((t_s - move_start_s_) / opt_.approach_s, 0.0, 1.0) : 1.0;
+  return from_sensed_m_ + (to - from_sensed_m_) * (0.5 - 0.5 * std::cos(M_PI * u));
 }
 
 PlateView TwinDevice::plate(double t_s) const {

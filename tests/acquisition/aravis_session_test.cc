@@ -16,7 +16,7 @@
 using namespace stiffscope;
 using namespace stiffscope::acquisition;
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using WallClock = std::chrono::steady_clock;
 
 namespace {
 
@@ -119,12 +119,12 @@ GigERun capture_through_aravis(const Bench& b, const test::GigENamespaces& ns, c
   return run;
 }
 
-Eigen::Vector3d plate_centroid_motion(const Bench& b, const std::vector<TwinState>& truth, int k) {
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& t : b.target.circles) c += Eigen::Vector3d(t.center_m.x(), t.center_m.y(), 0) / b.target.circles.size();
+// The twin's true motion of the wrist point W_r (the point the displacement is measured at): W_r of the reference,
+// carried rigidly with the plate to the loaded capture's pose.
+Eigen::Vector3d wrist_motion(const Bench& b, const std::vector<TwinState>& truth, int k) {
   const TwinState& loaded = truth[static_cast<size_t>(k)];
   const TwinState& ref = truth[static_cast<size_t>(b.steps[static_cast<size_t>(k)].reference_capture)];
-  return loaded.device_from_plate * c - ref.device_from_plate * c;
+  return loaded.device_from_plate * (ref.device_from_plate.inverse() * ref.wrist_m) - ref.wrist_m;
 }
 
 }  // namespace
@@ -138,9 +138,9 @@ TEST(AravisSession, TheTwinsFullGridThroughFakeGigECamerasMatchesTheSimulatedBac
   opt.camera.pixel_format = PixelFormat::Mono8;
   opt.camera.averaging = 2;
   TempDir gige("grid"), sim("grid-sim");
-  const auto t0 = Clock::now();
+  const auto t0 = WallClock::now();
   const GigERun g = capture_through_aravis(b, ns, gige.dir, 0, 8000, opt);
-  const double gige_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double gige_s = std::chrono::duration<double>(WallClock::now() - t0).count();
   ASSERT_TRUE(g.result.stopped.empty()) << g.result.stopped;
   ASSERT_TRUE(g.result.complete);
   // The same session through the simulated backend (the twin's own frame source, simulated clock).
@@ -174,7 +174,7 @@ TEST(AravisSession, TheTwinsFullGridThroughFakeGigECamerasMatchesTheSimulatedBac
     const Feedback& fs = ds.at(k);
     ASSERT_TRUE(fg.ok) << "capture " << k << ": " << fg.message;
     ASSERT_TRUE(fs.ok) << "capture " << k << ": " << fs.message;
-    const Eigen::Vector3d truth = plate_centroid_motion(b, g.truth, k);
+    const Eigen::Vector3d truth = wrist_motion(b, g.truth, k);
     for (int a = 0; a < 3; ++a) {
       const double sg = fg.sigma_m()[a], ss = fs.sigma_m()[a];
       const double z = std::abs(fg.displacement_m[a] - fs.displacement_m[a]) / std::sqrt(sg * sg + ss * ss);
@@ -221,7 +221,7 @@ TEST(AravisSession, FivePercentPacketLossDropsEveryIncompleteFrameAndTheSessionI
   ASSERT_EQ(d.size(), 2u);
   for (const auto& [k, f] : d) {
     ASSERT_TRUE(f.ok) << f.message;
-    const Eigen::Vector3d truth = plate_centroid_motion(b, g.truth, k);
+    const Eigen::Vector3d truth = wrist_motion(b, g.truth, k);
     for (int a = 0; a < 3; ++a) EXPECT_NEAR(f.displacement_m[a], truth[a], 5 * f.sigma_m()[a] + 0.3e-6) << "capture " << k << " u" << a + 1;
   }
   std::printf("[ numbers  ] 5 %% packet loss: %lld sets dropped in the run (%lld recorded with the captures), %lld + %lld incomplete frames of %lld + %lld\n",

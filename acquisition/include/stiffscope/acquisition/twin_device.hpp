@@ -49,6 +49,10 @@ class SimulatedClock : public Clock {
 struct TwinState {
   vision::Rigid3 device_from_plate;
   Eigen::Vector3d wrist_m = Eigen::Vector3d::Zero();
+  // Where the crank encoders put the wrist: the node the operator brought it to. A load deflects the links and joints
+  // downstream of the encoders, which do not see it (that is why the cameras measure the compliance, thesis ch. 4):
+  // for a loaded capture the reference's wrist, for a reference its own.
+  Eigen::Vector3d sensed_wrist_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d load_direction = Eigen::Vector3d::Zero();  // unit, device axes; zero for a reference (no load)
 };
 
@@ -78,6 +82,8 @@ class TwinDevice {
   int current() const;
   PlateView plate(double t_s) const;    // where the cameras see the plate at t
   Eigen::Vector3d wrist(double t_s) const;
+  // What the encoders see at time t (TwinState::sensed_wrist_m, along the same approach path).
+  Eigen::Vector3d sensed_wrist(double t_s) const;
   double swing_m(double t_s) const;     // the swing's envelope at t (0 when at rest)
 
  private:
@@ -85,7 +91,7 @@ class TwinDevice {
   std::vector<TwinState> states_;
   TwinMotionOptions opt_;
   int current_ = -1;
-  Eigen::Vector3d from_wrist_m_, start_wrist_m_;
+  Eigen::Vector3d from_wrist_m_, from_sensed_m_, start_wrist_m_;
   double move_start_s_ = -1e9;
   double swing_start_s_ = -1e9;
   Eigen::Vector3d swing_dir_ = Eigen::Vector3d::Zero();
