@@ -15,17 +15,18 @@
 namespace {
 
 namespace acq = stiffscope::acquisition;
+namespace a = stiffscope::app;
 
 struct Options {
-  std::string plan, session, rig, device, effects, camera = "sim", model = "vjm", joints = "thesis";
+  std::string plan, session, rig, device, effects, camera = "sim", joints = "thesis";
   std::string encoders, encoder_calibration, pixel_format = "Mono12", trigger_line, operator_name;
+  stiffscope::analysis::ModelKind model = stiffscope::analysis::ModelKind::Vjm;
   bool resume = false, yes = false;
   int view_port = -1;  // -1: no live view
   uint64_t seed = 1;
   int averaging = 4, packet_size_bytes = 0;
   double exposure_s = 0.01, gain_db = 0, tolerance_mm = 0.5, settle_timeout_s = 60;
 };
-auto opts = std::make_shared<Options>();
 
 // The terminal: transient lines (guidance, settle wait) overwrite each other on a TTY; everything else is one line.
 class Terminal {
@@ -35,7 +36,13 @@ class Terminal {
     using P = acq::CaptureStatus::Phase;
     const bool transient = s.phase == P::positioning || s.phase == P::settling || s.phase == P::grabbing;
     if (tty_) {
+      // A transient line overwrites the one before it while it is of the same kind; the last line of each kind stays.
+      const bool same_kind = last_transient_ && s.phase == last_phase_ && s.capture == last_capture_;
+      if (transient && last_transient_ && !same_kind) std::printf("\n");
       std::printf("\r\033[K%s%s", s.line.c_str(), transient ? "" : "\n");
+      last_transient_ = transient;
+      last_phase_ = s.phase;
+      last_capture_ = s.capture;
     } else if (!transient || s.line.substr(0, 24) != last_.substr(0, 24)) {
       std::printf("%s\n", s.line.c_str());  // plain lines: one per kind of transient line
     }
@@ -45,31 +52,26 @@ class Terminal {
 
  private:
   bool tty_;
+  bool last_transient_ = false;
+  acq::CaptureStatus::Phase last_phase_ = acq::CaptureStatus::Phase::done;
+  int last_capture_ = -1;
   std::string last_;
 };
 
-// NAME (config/<folder>/NAME.yaml of the sources) or a FILE.
-std::string named_file(const std::string& v, const std::string& folder) {
-  if (v.empty() || v.find('/') != std::string::npos || v.find(".yaml") != std::string::npos) return v;
-  return std::string(STIFFSCOPE_SOURCE_DIR) + "/config/" + folder + "/" + v + ".yaml";
-}
-
-int run(const Options& o) {
+acq::CaptureSessionOptions session_options(const Options& o) {
   acq::CaptureSessionOptions s;
-  s.plan_file = named_file(o.plan, "plans");
+  s.plan_file = o.plan;
   s.session_dir = o.session;
   s.rig_file = o.rig;
   s.device_file = o.device;
-  s.effects_file = o.effects.empty() ? std::filesystem::path() : std::filesystem::path(named_file(o.effects, "effects"));
+  s.effects_file = o.effects;
   s.camera = o.camera == "aravis" ? acq::CameraBackend::aravis : acq::CameraBackend::sim;
   s.resume = o.resume;
   s.operator_name = o.operator_name;
-  s.model = stiffscope::app::full_model_option(o.model);
+  s.model = o.model;
   s.joints = o.joints;
   s.seed = o.seed;
-  const auto pf = acq::parse_pixel_format(o.pixel_format);
-  if (!pf) throw CLI::ValidationError("--pixel-format", "must be Mono8, Mono12, Mono12Packed or Mono16 (got " + o.pixel_format + ")");
-  s.capture.camera.pixel_format = *pf;
+  s.capture.camera.pixel_format = *acq::parse_pixel_format(o.pixel_format);  // add_choice: one of the four
   s.capture.camera.exposure_s = o.exposure_s;
   s.capture.camera.gain_db = o.gain_db;
   s.capture.camera.averaging = o.averaging;
@@ -85,7 +87,11 @@ int run(const Options& o) {
   s.encoder_calibration = o.encoder_calibration;
   const std::string why = s.check();
   if (!why.empty()) throw CLI::ValidationError(why);
+  return s;
+}
 
+int run(const Options& o) {
+  const acq::CaptureSessionOptions s = session_options(o);
   Terminal term;
   std::unique_ptr<acq::LiveView> view;
   acq::CaptureCallbacks cb;
@@ -110,7 +116,12 @@ int run(const Options& o) {
     std::printf("live view: %s\n", view->url().c_str());
     std::fflush(stdout);
   };
-  const acq::CaptureSessionResult r = acq::run_capture_session(s, cb);
+  acq::CaptureSessionResult r;
+  try {
+    r = acq::run_capture_session(s, cb);
+  } catch (const std::exception& e) {
+    throw a::RunError(e.what());
+  }
   if (o.resume) {
     if (r.resume.created) std::printf("resume: %s held no session; started it\n", o.session.c_str());
     else std::printf("resume: %d captures were recorded%s%s\n", r.resume.complete_captures,
@@ -120,40 +131,69 @@ int run(const Options& o) {
   std::printf("%d captures taken in this run (%d of %d in the session); %lld incomplete sets dropped and grabbed again, %lld packets missing, %lld resent\n",
               r.run.captured, r.run.first + r.run.captured, r.total, static_cast<long long>(r.run.frames_dropped),
               static_cast<long long>(r.run.missing_packets), static_cast<long long>(r.run.resent_packets));
-  if (!r.run.stopped.empty()) {
-    std::fprintf(stderr, "capture stopped: %s; the %d captures written are intact: run again with --resume to go on.\n", r.run.stopped.c_str(),
-                 r.run.first + r.run.captured);
-    return 1;
+  std::fflush(stdout);
+  if (!r.run.stopped.empty())
+    throw a::RunError("capture stopped: " + r.run.stopped + "; the " + std::to_string(r.run.first + r.run.captured) +
+                      " captures written are intact: run again with --resume to go on");
+  std::printf("session %s is complete (stiffscope process --session %s measures it)\n", o.session.c_str(), o.session.c_str());
+  if (view && !o.yes) {  // the operator still sees the last displacement until they close the view
+    std::printf("press Enter to close the live view\n");
+    std::fflush(stdout);
+    std::string line;
+    std::getline(std::cin, line);
   }
-  std::printf("session %s is complete -> %s\n", o.session.c_str(), "stiffscope process --session DIR");
   return 0;
 }
 
-stiffscope::app::Register reg("capture", "Capture a measurement session: guidance, reference, load, settle, loaded, displacement", [](CLI::App& app) {
-  app.add_option("--plan", opts->plan, "plan NAME (config/plans/NAME.yaml) or FILE")->required();
-  app.add_option("--session", opts->session, "session folder to write (new, or --resume)")->required();
-  app.add_option("--rig", opts->rig, "rig file (default config/rig_sim.yaml, the twin's)");
-  app.add_option("--camera", opts->camera, "sim (the twin) | aravis (the rig's GigE cameras)")->check(CLI::IsMember({"sim", "aravis"}))->capture_default_str();
-  app.add_flag("--resume", opts->resume, "continue an interrupted session");
-  app.add_flag("--yes", opts->yes, "no prompts (scripted or simulated use)");
-  app.add_option("--view", opts->view_port, "serve the live view on 127.0.0.1:PORT (0: any free port)")->expected(0, 1)->default_str("8765")->check(CLI::Range(0, 65535));
-  app.add_option("--device", opts->device, "device file (default config/hiphad.yaml)");
-  app.add_option("--effects", opts->effects, "--camera sim: the twin's effects NAME or FILE");
-  app.add_option("--model", opts->model, "--camera sim: model the twin is built on: vjm | sma")->capture_default_str();
-  app.add_option("--joints", opts->joints, "--camera sim: joint stiffness set of the device file")->capture_default_str();
-  app.add_option("--seed", opts->seed, "--camera sim: image noise seed")->capture_default_str();
-  app.add_option("--encoders", opts->encoders, "--camera aravis: encoder counts from FILE, a named pipe or - (stdin)");
-  app.add_option("--encoder-calibration", opts->encoder_calibration, "--camera aravis: encoder calibration file (stiffscope encoders --json)");
-  app.add_option("--pixel-format", opts->pixel_format, "Mono8 | Mono12 | Mono12Packed | Mono16")->capture_default_str();
-  app.add_option("--exposure-s", opts->exposure_s, "exposure time, s")->check(CLI::Range(1e-6, 10.0))->capture_default_str();
-  app.add_option("--gain-db", opts->gain_db, "gain, dB")->check(CLI::Range(-48.0, 48.0))->capture_default_str();
-  app.add_option("--averaging", opts->averaging, "frames averaged per state")->check(CLI::Range(1, 1000))->capture_default_str();
-  app.add_option("--packet-size-bytes", opts->packet_size_bytes, "GigE stream packet size (0: the camera's)")->check(CLI::Range(0, 65500));
-  app.add_option("--trigger-line", opts->trigger_line, "--camera aravis: a hardware trigger on this input line (e.g. Line0) instead of software triggers");
-  app.add_option("--tolerance-mm", opts->tolerance_mm, "how close to the node the wrist must be, mm")->check(CLI::Range(0.001, 10.0))->capture_default_str();
-  app.add_option("--settle-timeout-s", opts->settle_timeout_s, "give up when the images have not settled after this long, s")->check(CLI::Range(0.1, 3600.0))->capture_default_str();
-  app.add_option("--operator", opts->operator_name, "the operator's name (recorded)");
-  return [] { return run(*opts); };
-});
+a::Register reg(
+    "capture", "Capture a measurement session: guidance to each node, reference, load, settle, loaded, displacement at once",
+    [](CLI::App& app, a::Files& io) {
+      auto o = std::make_shared<Options>();
+      o->rig = a::config_path("rig_sim.yaml");
+      a::add_plan(app, io, o->plan, "the plan to capture")->required();
+      a::add_output_dir(app, io, "--session", o->session, "session folder to write (new, or with --resume the one to go on with)")->required();
+      a::add_input(app, io, "--rig", o->rig, "rig file", "rig file (default config/rig_sim.yaml, the twin's rig)");
+      a::add_choice(app, "--camera", o->camera, {"sim", "aravis"}, "sim (the twin) or aravis (the rig's GigE cameras; default sim)");
+      app.add_flag("--resume", o->resume, "continue an interrupted session");
+      app.add_flag("--yes", o->yes, "no prompts (scripted or simulated use)");
+      CLI::Option* view = app.add_option_function<std::string>(
+             "--view",
+             [o](const std::string& v) {
+               o->view_port = v.empty() ? 8765 : static_cast<int>(a::parse_integer(v, "--view", 0, 65535));
+             },
+             "serve the live view on 127.0.0.1:PORT (default 8765; 0: any free port, printed)")
+          ->expected(0, 1)
+          ->type_name("PORT");
+      a::add_device(app, io, o->device);
+      a::add_effects(app, io, o->effects, "--camera sim: the twin's effects");
+      a::add_model(app, o->model, true);
+      a::add_joints(app, o->joints);
+      a::add_seed(app, o->seed, "--camera sim: image noise seed");
+      app.add_option("--encoders", o->encoders, "--camera aravis: encoder counts from FILE, a named pipe or - (standard input)")
+          ->type_name("FILE|PIPE|-");
+      a::add_input(app, io, "--encoder-calibration", o->encoder_calibration, "encoder calibration file",
+                   "--camera aravis: encoder calibration file (stiffscope encoders --json)");
+      a::add_choice(app, "--pixel-format", o->pixel_format, {"Mono8", "Mono12", "Mono12Packed", "Mono16"}, "pixel format (default Mono12)");
+      a::add_real(app, "--exposure-s", o->exposure_s, {1e-6, 10, false, false, "s"}, "exposure time (default 0.01 s)");
+      a::add_real(app, "--gain-db", o->gain_db, {-48, 48, false, false, "dB"}, "gain (default 0 dB)");
+      a::add_integer(app, "--averaging", o->averaging, 1, 1000, "frames averaged per state (default 4)");
+      a::add_integer(app, "--packet-size-bytes", o->packet_size_bytes, 0, 65500, "GigE stream packet size (0: the camera's)");
+      app.add_option("--trigger-line", o->trigger_line,
+                     "--camera aravis: a hardware trigger on this input line (e.g. Line0) instead of software triggers")
+          ->type_name("LINE");
+      a::add_real(app, "--tolerance-mm", o->tolerance_mm, {0, 10, true, false, "mm"}, "how close to the node the wrist must be (default 0.5 mm)");
+      a::add_real(app, "--settle-timeout-s", o->settle_timeout_s, {0.1, 3600, false, false, "s"},
+                  "give up when the images have not settled after this long (default 60 s)");
+      app.add_option("--operator", o->operator_name, "the operator's name (recorded)")->type_name("NAME");
+      app.footer(a::examples(
+          {"stiffscope capture --plan thesis --session s1 --camera sim --yes --view 8765",
+           "stiffscope capture --plan thesis --session lab1 --rig rig.yaml --camera aravis --encoders - --encoder-calibration enc.json"},
+          "Prompts wait for Enter (q stops; the session stays resumable: run again with --resume). --camera sim captures the "
+          "twin through the same driver; its effects and seed are not recorded in the session."));
+      return [o, view] {
+        if (view->count() > 0 && o->view_port < 0) o->view_port = 8765;  // --view without a port
+        return run(*o);
+      };
+    });
 
 }  // namespace

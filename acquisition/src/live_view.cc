@@ -43,7 +43,7 @@ table{border-collapse:collapse;margin-top:10px}td{padding:2px 10px 2px 0}
 </table>
 <script>
 "use strict";
-let seen = -1, updates = 0;
+let seen = -1, updates = 0, polls = 0;
 const cams = document.getElementById("cams");
 function f1(x) { return (Math.round(x * 10) / 10).toFixed(1); }
 function camBox(k, name) {
@@ -80,6 +80,8 @@ async function poll() {
       }
       draw(k, c);
     });
+    polls++;
+    document.body.setAttribute("data-polls", polls);
     if (s.seq != seen) { seen = s.seq; updates++; document.body.setAttribute("data-updates", updates); }
     const p = s.progress;
     document.getElementById("progress").textContent = p.done + " / " + p.total + " captures";

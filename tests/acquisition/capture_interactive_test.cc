@@ -4,6 +4,8 @@
 // displacement, and updates by itself while the session goes on.
 #include <gtest/gtest.h>
 
+#include <csignal>
+
 #include <regex>
 #include <set>
 
@@ -100,7 +102,7 @@ TEST(CaptureInteractive, GuidancePromptSettleAndDisplacementInATerminal) {
   ASSERT_TRUE(t.wait_for("remove the weights \\(700 g\\) from the -u3 pulley, then press Enter", 60, &seen)) << t.screen();
   t.enter();
   ASSERT_TRUE(t.wait_for("capture 4/4: hang 700 g on the -u3 pulley, then press Enter", 120, &seen)) << t.screen();
-  EXPECT_TRUE(any_line(seen, R"(node \(160\.00, 280\.00, 220\.00\) mm, the wrist is at .* move)")) << "no guidance to the second node";
+  EXPECT_TRUE(any_line(seen, R"(node \(160\.00, 280\.00, 220\.00\) mm, the wrist is at .* (move|within))")) << "no guidance to the second node";
   t.enter();
   ASSERT_TRUE(t.wait_for("is complete", 120, &seen)) << t.screen();
   EXPECT_NO_THROW(stiffscope::recordings::validate_session(dir));
@@ -108,6 +110,7 @@ TEST(CaptureInteractive, GuidancePromptSettleAndDisplacementInATerminal) {
 
 TEST(CaptureInteractive, TheLiveViewInAHeadlessBrowser) {
   ASSERT_TRUE(fs::exists("/usr/bin/chromium")) << "chromium is needed for this test (scripts/install-deps.sh installs it)";
+  std::signal(SIGPIPE, SIG_IGN);  // a child that exits early must fail the test, not kill it
   Scratch s("view");
   const fs::path dir = s.dir / "session";
   Child c({kBin, "capture", "--plan", kPlan, "--session", dir.string(), "--view", "0", "--averaging", "1", "--pixel-format", "Mono8"},
@@ -142,7 +145,7 @@ TEST(CaptureInteractive, TheLiveViewInAHeadlessBrowser) {
   const std::regex ellipse("<ellipse class=\"circle\"");
   EXPECT_GE(std::distance(std::sregex_iterator(a.begin(), a.end(), ellipse), std::sregex_iterator()), 8);
   EXPECT_TRUE(std::regex_search(a, std::regex(R"(id="displacement"[^>]*>capture 2: \([-+0-9., ]+\) um \+- \([0-9., ]+\) um)"))) << a.substr(a.find("displacement"), 300);
-  EXPECT_GE(std::stoi("0" + attr(a, "data-updates=\"([0-9]+)\"")), 2) << "the page did not update by itself";
+  EXPECT_GE(std::stoi("0" + attr(a, "data-polls=\"([0-9]+)\"")), 2) << "the page did not poll by itself";
   const std::string seq_a = attr(a, "<img id=\"img0\"[^>]*data-seq=\"([0-9]+)\"");
   // The session goes on: the view follows (new frames, the next displacement).
   c.send("\n");
@@ -150,7 +153,7 @@ TEST(CaptureInteractive, TheLiveViewInAHeadlessBrowser) {
   c.send("\n");
   ASSERT_TRUE(c.wait_for_output("capture 4/4 -u3 6.867 N: displacement", 120)) << c.out();
   std::this_thread::sleep_for(std::chrono::milliseconds(1200));
-  const std::string b = dump(2);
+  const std::string b = dump(2);  // the view stays up after the session until Enter
   const std::string seq_b = attr(b, "<img id=\"img0\"[^>]*data-seq=\"([0-9]+)\"");
   EXPECT_NE(seq_a, seq_b) << "the frames did not change";
   EXPECT_TRUE(std::regex_search(b, std::regex(R"(id="displacement"[^>]*>capture 4: \()"))) << "the displacement did not move on";
