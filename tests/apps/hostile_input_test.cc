@@ -8,7 +8,8 @@
 //    {{"--square-mm", 0, 100, kOpen, kClosed, kReal, "mm"}},      // numeric options and their valid range
 //    {{"--camera", {"", "usb"}}}}                                  // other values that must be refused
 //   - args is a valid invocation: "@NAME" is an input file made by make_inputs() (device.yaml, plan.yaml,
-//     effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png; add a new kind there),
+//     plan1.yaml (one node, one load), effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png;
+//     add a new kind there),
 //     "%NAME" an output file and "%NAME/" an output folder (both in out/). The option before a token names it
 //     (none for a positional).
 //   - numbers: every numeric option (given in args or not) with its range, integer or real, and its unit.
@@ -144,6 +145,19 @@ std::vector<Row> rows() {
         {"--k1", -1, 1, kClosed, kClosed, kReal, ""}},
        {{"--bits", {"10", "", "8.0"}}, {"--min-distance-mm", {"450"}} /* above the default --max-distance-mm 400 */}},
       {"track", {"track", "@image0.png", "@image1.png", "--target", "@target.yaml", "--json", "%trk.json"}, {}, {}},
+      {"capture",
+       {"capture", "--plan", "@plan1.yaml", "--session", "%sess/", "--device", "@device.yaml", "--yes", "--averaging", "1",
+        "--pixel-format", "Mono8"},
+       {{"--exposure-s", 1e-6, 10, kClosed, kClosed, kReal, "s"},
+        {"--gain-db", -48, 48, kClosed, kClosed, kReal, "dB"},
+        {"--averaging", 1, 1000, kClosed, kClosed, kInteger, ""},
+        {"--packet-size-bytes", 0, 65500, kClosed, kClosed, kInteger, ""},
+        {"--tolerance-mm", 0, 10, kOpen, kClosed, kReal, "mm"},
+        {"--settle-timeout-s", 0.1, 3600, kClosed, kClosed, kReal, "s"},
+        {"--view", 0, 65535, kClosed, kClosed, kInteger, ""},
+        {"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}},
+       {{"--camera", {"", "usb", "Sim"}}, {"--pixel-format", {"", "Mono10", "mono8"}}, {"--plan", {"no_such_plan", ""}},
+        {"--model", {"vjm-thesis", ""}}}},
       {"version", {"version"}, {}, {}},
   };
 }
@@ -157,6 +171,7 @@ void make_inputs(const fs::path& in, const fs::path& capture) {
   fs::copy_file(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/hiphad.yaml", in / "device.yaml");
   std::ofstream(in / "plan.yaml") << "{name: small, series: [{nodes: [[200, 200, 200], [240, 200, 200], [200, 240, 200], "
                                      "[200, 200, 240], [240, 240, 240], [220, 220, 220]], directions: [+u1, +u2, -u3], loads_n: [6.867]}]}\n";
+  std::ofstream(in / "plan1.yaml") << "{name: one, series: [{nodes: [[220, 220, 220]], directions: [-u3], loads_n: [6.867]}]}\n";
   std::ofstream(in / "effects.yaml") << "{joint_stiffness: [{joint: j1, dof: rz, scale: 0.5}], noise_sigma_mm: 0.01}\n";
   std::ofstream(in / "target.yaml") << "{name: t, circles: [{id: 0, x_mm: 0.0, y_mm: 0.0, diameter_mm: 3.03}, {id: 1, x_mm: 30.0, "
                                        "y_mm: 0.0, diameter_mm: 3.08}, {id: 2, x_mm: 0.0, y_mm: 20.0, diameter_mm: 3.5}, {id: 3, "
