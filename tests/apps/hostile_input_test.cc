@@ -154,7 +154,6 @@ std::vector<Row> rows() {
         {"--packet-size-bytes", 0, 65500, kClosed, kClosed, kInteger, ""},
         {"--tolerance-mm", 0, 10, kOpen, kClosed, kReal, "mm"},
         {"--settle-timeout-s", 0.1, 3600, kClosed, kClosed, kReal, "s"},
-        {"--view", 0, 65535, kClosed, kClosed, kInteger, ""},
         {"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}},
        {{"--camera", {"", "usb", "Sim"}}, {"--pixel-format", {"", "Mono10", "mono8"}}, {"--plan", {"no_such_plan", ""}},
         {"--model", {"vjm-thesis", ""}}}},
