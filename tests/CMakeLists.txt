@@ -29,6 +29,10 @@ stiffscope_module_test(processing stiffscope_processing stiffscope_acquisition n
 if(TARGET test_processing)
   add_dependencies(test_processing stiffscope)
 endif()
+# A fake GigE camera in a process of its own, for the tests that kill one mid-session.
+add_executable(fake_camera_process acquisition/helpers/fake_camera_process.cc)
+target_link_libraries(fake_camera_process PRIVATE stiffscope_acquisition)
+add_dependencies(test_acquisition fake_camera_process stiffscope)
 # CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.
 stiffscope_module_test(apps stiffscope_cli nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)

@@ -39,8 +39,8 @@ std::string CameraConfig::check() const {
   if (!(exposure_s >= 1e-6 && exposure_s <= 10)) return "exposure_s must be within 1 us and 10 s";
   if (!(std::abs(gain_db) <= 48)) return "gain_db must be within -48 and 48 dB";
   if (averaging < 1 || averaging > 1000) return "averaging must be 1 to 1000 frames";
-  if (packet_size_bytes != 0 && (packet_size_bytes < 576 || packet_size_bytes > 16384))
-    return "packet_size_bytes must be 0 (the camera's default) or 576 to 16384";
+  if (packet_size_bytes != 0 && (packet_size_bytes < 576 || packet_size_bytes > 65500))
+    return "packet_size_bytes must be 0 (the camera's default) or 576 to 65500 (jumbo frames, or loopback)";
   return "";
 }
 
@@ -50,8 +50,8 @@ void FrameSource::configure_all(const CameraConfig& c) {
 
 std::vector<Frame> grab_set(FrameSource& src, const GrabOptions& opt) {
   const int n = src.camera_count();
-  const int averaging = n ? src.config(0).averaging : 1;
-  for (int k = 1; k < n; ++k)
+  const int averaging = opt.averaging > 0 ? opt.averaging : n ? src.config(0).averaging : 1;
+  for (int k = 1; k < n && opt.averaging <= 0; ++k)
     if (src.config(k).averaging != averaging)
       throw AcquisitionError(AcquisitionError::Kind::config, k,
                              "camera '" + src.camera_name(k) + "': averaging must be the same for every camera (" +
@@ -85,14 +85,12 @@ std::vector<Frame> grab_set(FrameSource& src, const GrabOptions& opt) {
       if (got == 0) {
         out[k] = f;
         out[k].stream = {};
-        sum[k] = cv::Mat::zeros(f.image.size(), CV_64F);
+        if (averaging > 1) sum[k] = cv::Mat::zeros(f.image.size(), CV_32S);  // exact: 1000 x 65535 < 2^31
       }
-      if (f.image.size() != sum[k].size() || f.image.type() != out[k].image.type())
+      if (f.image.size() != out[k].image.size() || f.image.type() != out[k].image.type())
         throw AcquisitionError(AcquisitionError::Kind::config, k,
                                "camera '" + src.camera_name(k) + "' changed its image size or format while averaging");
-      cv::Mat d;
-      f.image.convertTo(d, CV_64F);
-      sum[k] += d;
+      if (averaging > 1) cv::add(sum[k], f.image, sum[k], cv::noArray(), CV_32S);
       out[k].stream.missing_packets += f.stream.missing_packets;
       out[k].stream.resent_packets += f.stream.resent_packets;
       out[k].frame_id = f.frame_id;

@@ -9,7 +9,7 @@
 //    {{"--camera", {"", "usb"}}}}                                  // other values that must be refused
 //   - args is a valid invocation: "@NAME" is an input file made by make_inputs() (device.yaml, plan.yaml,
 //     effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png, rig.yaml, b_left.png, b_right.png,
-//     a_left.png, a_right.png, run.csv, enc.json, counts.txt, session_plan.yaml; add a new kind there), "#session" an
+//     a_left.png, a_right.png, run.csv, enc.json, counts.txt, session_plan.yaml, plan1.yaml (one node, one load); add a new kind there), "#session" an
 //     input folder (a recorded session of the twin, made only for the rows that use it),
 //     "%NAME" an output file and "%NAME/" an output folder (both in out/). The option before a token names it
 //     (none for a positional).
@@ -194,6 +194,18 @@ std::vector<Row> rows() {
         "--threads", "1", "--json", "%campaign.json"},
        {{"--threads", 1, threads, kClosed, kClosed, kInteger, ""}},
        {{"--target", {"", "no_such_target"}}}},
+      {"capture",
+       {"capture", "--plan", "@plan1.yaml", "--session", "%sess/", "--device", "@device.yaml", "--yes", "--averaging", "1",
+        "--pixel-format", "Mono8"},
+       {{"--exposure-s", 1e-6, 10, kClosed, kClosed, kReal, "s"},
+        {"--gain-db", -48, 48, kClosed, kClosed, kReal, "dB"},
+        {"--averaging", 1, 1000, kClosed, kClosed, kInteger, ""},
+        {"--packet-size-bytes", 0, 65500, kClosed, kClosed, kInteger, ""},
+        {"--tolerance-mm", 0, 10, kOpen, kClosed, kReal, "mm"},
+        {"--settle-timeout-s", 0.1, 3600, kClosed, kClosed, kReal, "s"},
+        {"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}},
+       {{"--camera", {"", "usb", "Sim"}}, {"--pixel-format", {"", "Mono10", "mono8"}}, {"--plan", {"no_such_plan", ""}},
+        {"--model", {"vjm-thesis", ""}}}},
       {"version", {"version"}, {}, {}},
   };
 }
@@ -208,6 +220,7 @@ void make_inputs(const fs::path& in, const fs::path& capture, bool session) {
   fs::copy_file(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/hiphad.yaml", in / "device.yaml");
   std::ofstream(in / "plan.yaml") << "{name: small, series: [{nodes: [[200, 200, 200], [240, 200, 200], [200, 240, 200], "
                                      "[200, 200, 240], [240, 240, 240], [220, 220, 220]], directions: [+u1, +u2, -u3], loads_n: [6.867]}]}\n";
+  std::ofstream(in / "plan1.yaml") << "{name: one, series: [{nodes: [[220, 220, 220]], directions: [-u3], loads_n: [6.867]}]}\n";
   std::ofstream(in / "effects.yaml") << "{joint_stiffness: [{joint: j1, dof: rz, scale: 0.5}], noise_sigma_mm: 0.01}\n";
   std::ofstream(in / "target.yaml") << "{name: t, circles: [{id: 0, x_mm: 0.0, y_mm: 0.0, diameter_mm: 3.03}, {id: 1, x_mm: 30.0, "
                                        "y_mm: 0.0, diameter_mm: 3.08}, {id: 2, x_mm: 0.0, y_mm: 20.0, diameter_mm: 3.5}, {id: 3, "
