@@ -1,94 +1,67 @@
-// stiffscope demo: the main job on the built-in HIPHAD twin. It simulates a thesis-plan campaign with a
-// "realistic" effect set, diagnoses it from the measurements alone, writes DIR/report.html, and prints a summary.
-#include <chrono>
-#include <filesystem>
+// stiffscope demo: the main job end to end on the built-in HIPHAD twin (demo_pipeline.hpp): calibrate the simulated
+// rig, calibrate the encoders and find the device axes, capture a session through the lab's capture driver, process
+// it from its images, predict with VJM and SMA, diagnose the gap, write DIR/report.html and print a summary.
+#include <algorithm>
 #include <iostream>
+#include <map>
+#include <memory>
+#include <thread>
+
+#include <unistd.h>
 
 #include "command.hpp"
-#include "report_output.hpp"
-#include "stiffscope/report/diagnosis_report.hpp"
+#include "demo_pipeline.hpp"
 #include "options.hpp"
-#include "stiffscope/analysis/hiphad.hpp"
-#include "stiffscope/analysis/twin.hpp"
-#include "stiffscope/recordings/atomic_file.hpp"
+#include "progress.hpp"
 
 namespace {
 
-using namespace stiffscope::analysis;
 namespace fs = std::filesystem;
 
-struct Options {
-  std::string out = "out";
-  std::string device;
-  std::string plan = stiffscope::app::config_path("plans/thesis.yaml");
-  std::string effects = stiffscope::app::config_path("effects/realistic.yaml");
+struct Args {
+  std::string out = "out", device, plan, effects = stiffscope::app::config_path("effects/realistic.yaml");
   std::uint64_t seed = 2026;
+  int threads = 2;
   bool quick = false;
 };
-// What the demo writes into its folder (checked before the work: none of them may be an input).
-const std::vector<std::string> kWrites = {"campaign.json", "truth/effects.yaml", "report.html", "diagnosis.json"};
-
-int run(const Options& o) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const DeviceModel m = stiffscope::app::load_device_option(o.device);
-  const Plan plan = load_plan(o.plan, m);
-  const std::string& effects_path = o.effects;
-  const Effects truth = load_effects(effects_path);
-  stiffscope::app::make_output_dir(o.out, "--out");
-  stiffscope::app::make_output_dir((fs::path(o.out) / "truth").string(), "--out");
-
-  // 1. The twin measures. The truth (the effects file) stays in truth/, which the diagnosis never reads.
-  const JointSet& joints = m.joint_set("thesis");
-  Campaign campaign = simulate(ModelKind::Vjm, m, joints, truth, plan, o.seed);
-  campaign.source = (fs::path(o.out) / "campaign.json").string();
-  stiffscope::recordings::write_file_atomically(campaign.source, campaign_to_json(campaign));
-  stiffscope::recordings::write_file_atomically(fs::path(o.out) / "truth" / "effects.yaml",
-                                                stiffscope::recordings::read_text_file(effects_path));
-
-  // 2. Diagnosis from the measurements alone (the campaign file as written).
-  const Campaign measured = load_campaign(campaign.source, m);
-  const DiagnosisContext ctx{ModelKind::Vjm, &m, joints, &measured};
-  const CampaignModel model(ctx);
-  DiagnoseOptions dopt;
-  dopt.cross_validate = !o.quick;
-  dopt.design = !o.quick;
-  const Diagnosis d = diagnose(model, dopt);
-
-  // 3. Report and summary.
-  const fs::path report = fs::path(o.out) / "report.html";
-  stiffscope::report::KeptTruth kept;
-  kept.source = "truth/effects.yaml";
-  kept.text = stiffscope::recordings::read_text_file(effects_path);
-  {
-    Effects exact = truth;  // the same twin without noise: the truth's own displacements
-    exact.noise_sigma_m = 0;
-    exact.noise_sigma_rad = 0;
-    for (const Measurement& x : simulate(ModelKind::Vjm, m, joints, exact, plan, o.seed).measurements) kept.clean.push_back(x.displacement_m);
-  }
-  stiffscope::app::write_report(stiffscope::report::diagnosis_report(model, d, "stiffscope demo: the HIPHAD twin, thesis plan", &kept), report);
-  stiffscope::recordings::write_file_atomically(fs::path(o.out) / "diagnosis.json", diagnosis_to_json(model, d));
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "stiffscope demo: twin with " << effects_path << " (kept in " << (fs::path(o.out) / "truth").string()
-            << ", not read by the diagnosis), plan " << plan.name << ", seed " << o.seed << "\n";
-  for (const auto& line : stiffscope::report::diagnosis_summary(model, d)) std::cout << "  " << line << "\n";
-  std::cout << "  report: " << report.string() << " (figures as CSV in " << (fs::path(o.out) / "report_figures").string()
-            << "), " << secs << " s\n";
-  return 0;
-}
 
 stiffscope::app::Register reg(
-    "demo", "Simulate a thesis campaign on the HIPHAD twin, diagnose it, write the report",
+    "demo", "The main job on the HIPHAD twin: calibrate, encoders, capture, process, predict, diagnose, report",
     [](CLI::App& app, stiffscope::app::Files& io) {
       namespace a = stiffscope::app;
-      auto o = std::make_shared<Options>();
-      a::add_out_dir(app, io, o->out, "output folder (default out)", kWrites);
-      app.add_flag("--quick", o->quick, "skip the leave-one-node-out cross-validation");
+      auto o = std::make_shared<Args>();
+      a::add_out_dir(app, io, o->out, "output folder (default out)", stiffscope::app::demo_outputs());
+      app.add_flag("--quick", o->quick, "a reduced plan (config/plans/demo_quick.yaml), fewer calibration views, no cross-validation");
       a::add_seed(app, o->seed);
       a::add_device(app, io, o->device);
-      a::add_plan(app, io, o->plan, "measurement plan (default thesis)");
+      a::add_plan(app, io, o->plan, "measurement plan (default thesis; --quick: demo_quick)");
       a::add_effects(app, io, o->effects, "the twin's hidden effects (default realistic)");
-      app.footer(a::examples({"stiffscope demo", "stiffscope demo --quick --plan extended --effects fixture --out out/extended"}));
-      return [o] { return run(*o); };
+      a::add_integer(app, "--threads", o->threads, 1, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+                     "worker threads (default 2, at most the machine's cores)");
+      app.footer(a::examples({"stiffscope demo", "stiffscope demo --quick --out out/quick"}));
+      return [o] {
+        stiffscope::app::DemoOptions d;
+        d.out = o->out;
+        d.device = o->device;
+        d.plan = !o->plan.empty() ? o->plan : stiffscope::app::config_path(o->quick ? "plans/demo_quick.yaml" : "plans/thesis.yaml");
+        d.effects = o->effects;
+        d.true_rig = stiffscope::app::config_path("rig_sim.yaml");
+        d.calibration_target = stiffscope::app::config_path("calibration_dots.yaml");
+        d.seed = o->seed;
+        d.quick = o->quick;
+        d.threads = o->threads;
+        d.calibration_views = o->quick ? 8 : 12;
+        stiffscope::app::make_output_dir(o->out, "--out");
+        std::map<std::string, std::unique_ptr<stiffscope::app::Progress>> bars;
+        const auto res = stiffscope::app::run_demo(d, [&](const std::string& stage, std::size_t done, std::size_t total) {
+          auto& p = bars[stage];
+          if (!p) p = std::make_unique<stiffscope::app::Progress>("demo " + stage, "items", std::cerr, ::isatty(2) != 0);
+          p->update(done, total);
+          if (done == total) p->finish();
+        });
+        for (const auto& line : res.summary) std::cout << line << "\n";
+        return 0;
+      };
     });
 
 }  // namespace

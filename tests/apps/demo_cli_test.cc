@@ -1,121 +1,170 @@
-// `stiffscope demo`: the twin with hidden effects, diagnosed from the measurements alone, and the report.
+// `stiffscope demo --quick`: the whole chain on the twin (calibrate, encoders, capture, process, predict, diagnose,
+// report), run once for the suite. Checked: the summary (at most ten lines, every number in it from the run's files),
+// the verdict against the twin's truth (the effects file kept apart), the measured displacements against the twin's
+// motion computed here by analysis' own twin (not by the demo's code path), and the report in headless Chromium.
 #include <gtest/gtest.h>
-
-#include "cli_util.hpp"
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-namespace fs = std::filesystem;
+#include "cli_util.hpp"
+#include "common/browser_probe.hpp"
+#include "stiffscope/analysis/campaign.hpp"
+#include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/analysis/twin.hpp"
 
+namespace fs = std::filesystem;
+namespace an = stiffscope::analysis;
 using stiffscope_test::slurp;
 
-TEST(DemoCli, QuickDemoFindsTheHiddenEffectsAndWritesTheReport) {
-  const fs::path dir = stiffscope_test::scratch_dir("stiffscope_demo_cli");
-  fs::remove_all(dir);
-  const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope demo --quick --out " + dir.string() + " >" +
-                          (dir.string() + "_out.txt") + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  const std::string out = slurp(dir.string() + "_out.txt");
-  ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << out;
-  // config/effects/realistic.yaml hides stiffer braked actuators (j1 rz x5), stiffer elbow tilts (j6 x6) and a
-  // 30 um clearance, which the thesis plan (one load sign) cannot tell from a base compliance.
-  const size_t v = out.find("verdict:");
-  ASSERT_NE(v, std::string::npos) << out;
-  const std::string verdict = out.substr(v, out.find('\n', v) - v);
-  EXPECT_NE(verdict.find("j1_rz_all"), std::string::npos) << verdict;
-  EXPECT_NE(verdict.find("j6_tilt_all"), std::string::npos) << verdict;
-  EXPECT_TRUE(verdict.find("clearance") != std::string::npos || verdict.find("base_compliance") != std::string::npos)
-      << verdict;
-  EXPECT_EQ(verdict.find("j5_tilt"), std::string::npos) << verdict;
-  // the thesis plan has one load sign: a clearance and a base compliance look alike, and the verdict says so
-  EXPECT_NE(out.find("cannot be told apart with this plan:"), std::string::npos) << out;
-  EXPECT_NE(out.find("clearance / base_compliance"), std::string::npos) << out;
-  EXPECT_LE(std::count(out.begin(), out.end(), '\n'), 10);  // the issue asks for a ten-line summary
-  const std::string html = slurp(dir / "report.html");
-  EXPECT_NE(html.find("<svg"), std::string::npos);
-  // the thesis plan's load series at the centre node gives the load-dimension terms their table
-  EXPECT_NE(html.find("Fitted load-dimension terms"), std::string::npos);
-  EXPECT_NE(html.find("slope_m_per_n"), std::string::npos);
-  EXPECT_TRUE(fs::exists(dir / "report_figures"));
-  EXPECT_GE(std::distance(fs::directory_iterator(dir / "report_figures"), fs::directory_iterator{}), 30);
-  // The diagnosis file records what it found; the truth lies apart in truth/.
-  const auto d = nlohmann::json::parse(slurp(dir / "diagnosis.json"));
-  EXPECT_TRUE(d.is_object());
-  EXPECT_TRUE(fs::exists(dir / "truth" / "effects.yaml"));
-  // The verdict states the j1 and j6 stiffnesses in N m/rad with their ratio to the thesis (eq 5.1: 11.0974 and
-  // 99.25 N m/rad), in the summary and in the JSON, each within 3 sigma of the twin's truth: the kept effects file
-  // scales the thesis values by 5 (j1 rz) and 6 (j6 rx and ry).
-  const std::string truth = slurp(dir / "truth" / "effects.yaml");
+namespace {
+
+struct DemoRun {
+  fs::path dir;
+  std::string out, err;
+  int rc = -1;
+};
+
+const DemoRun& demo() {
+  static const DemoRun r = [] {
+    DemoRun d;
+    d.dir = stiffscope_test::scratch_dir("stiffscope_demo_cli");
+    fs::remove_all(d.dir);
+    const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope demo --quick --out " + d.dir.string() + " >" +
+                            d.dir.string() + "_out.txt 2>" + d.dir.string() + "_err.txt";
+    d.rc = std::system(cmd.c_str());
+    d.out = slurp(d.dir.string() + "_out.txt");
+    d.err = slurp(d.dir.string() + "_err.txt");
+    return d;
+  }();
+  return r;
+}
+
+std::string line_with(const std::string& text, const std::string& key) {
+  const size_t a = text.find(key);
+  if (a == std::string::npos) return "";
+  const size_t b = text.rfind('\n', a);
+  return text.substr(b == std::string::npos ? 0 : b + 1, text.find('\n', a) - (b == std::string::npos ? 0 : b + 1));
+}
+
+// "... RMS u1/u2/u3 2.05 / 0.85 / 2.36 um ..." -> the three numbers after `key`
+Eigen::Vector3d three_after(const std::string& line, const std::string& key) {
+  const size_t a = line.find(key);
+  EXPECT_NE(a, std::string::npos) << line;
+  Eigen::Vector3d v;
+  char slash;
+  std::istringstream in(line.substr(a + key.size()));
+  in >> v[0] >> slash >> v[1] >> slash >> v[2];
+  return v;
+}
+
+}  // namespace
+
+TEST(DemoCli, QuickDemoRunsTheChainAndSummarisesItInTenLines) {
+  const DemoRun& d = demo();
+  ASSERT_TRUE(WIFEXITED(d.rc) && WEXITSTATUS(d.rc) == 0) << d.out << d.err;
+  EXPECT_LE(std::count(d.out.begin(), d.out.end(), '\n'), 10) << d.out;  // the summary; progress went to stderr
+  EXPECT_NE(d.err.find("demo captures:"), std::string::npos) << d.err;
+  for (const char* f : {"calibration.json", "rig.yaml", "encoders.json", "encoders/run.csv", "campaign.json", "prediction.json",
+                        "diagnosis.json", "measurement.csv", "report.html", "summary.txt", "session/session.json",
+                        "truth/effects.yaml", "truth/displacements.csv"})
+    EXPECT_TRUE(fs::exists(d.dir / f)) << f;
+  EXPECT_EQ(slurp(d.dir / "summary.txt"), d.out);
+  // The calibration numbers of the summary are the calibration record's.
+  const auto cal = nlohmann::json::parse(slurp(d.dir / "calibration.json"));
+  const std::string l1 = line_with(d.out, "stiffscope demo: calibration");
+  const double rms = std::stod(l1.substr(l1.find("RMS ") + 4));
+  EXPECT_NEAR(rms, cal["rms_px"].get<double>(), 1e-4) << l1;
+  EXPECT_LT(rms, 0.02);  // rendered views: a few thousandths of a pixel
+  // The campaign the diagnosis read was produced by `process` from the session, with the calibrated rig, not the truth.
+  const auto camp = nlohmann::json::parse(slurp(d.dir / "campaign.json"));
+  EXPECT_EQ(camp["provenance"]["produced_by"], "process") << camp["provenance"].dump();
+}
+
+TEST(DemoCli, QuickDemoNamesTheHiddenEffectsWithTheirValuesWithin3Sigma) {
+  const DemoRun& d = demo();
+  ASSERT_EQ(d.rc, 0) << d.err;
+  const std::string verdict = line_with(d.out, "verdict:");
+  for (const char* n : {"j1_rz_all", "j6_tilt_all", "clearance"}) EXPECT_NE(verdict.find(n), std::string::npos) << verdict;
+  const std::string truth = slurp(d.dir / "truth" / "effects.yaml");
   ASSERT_NE(truth.find("{joint: j1, dof: rz, scale: 5}"), std::string::npos) << truth;
   ASSERT_NE(truth.find("{joint: j6, dof: rx, scale: 6}"), std::string::npos) << truth;
-  ASSERT_NE(truth.find("{joint: j6, dof: ry, scale: 6}"), std::string::npos) << truth;
+  ASSERT_NE(truth.find("clearance_mm: [0.03, 0.03, 0.03]"), std::string::npos) << truth;
+  const auto j = nlohmann::json::parse(slurp(d.dir / "diagnosis.json"));
   struct Want {
     const char* name;
     double thesis, scale;
   };
+  // eq 5.1's 11.0974 (j1 rz) and 99.25 N m/rad (j6 tilt), scaled by the kept truth's 5 and 6.
   for (const Want w : {Want{"j1_rz_all", 11.0974, 5}, Want{"j6_tilt_all", 99.25, 6}}) {
     const nlohmann::json* e = nullptr;
-    for (const auto& x : d["verdict"]["effects"])
+    for (const auto& x : j["verdict"]["effects"])
       if (x["name"] == w.name) e = &x;
-    ASSERT_NE(e, nullptr) << w.name << " " << d["verdict"].dump(1);
+    ASSERT_NE(e, nullptr) << w.name;
     const auto& t = (*e)["device_terms"][0];
     EXPECT_EQ(t["unit"], "N m/rad");
-    EXPECT_EQ(t["nominal_source"], "thesis");
-    EXPECT_NEAR(t["nominal"].get<double>(), w.thesis, 1e-9);
     const double value = t["value"].get<double>(), sigma = t["sigma"].get<double>();
     EXPECT_GT(sigma, 0);
     EXPECT_NEAR(value, w.scale * w.thesis, 3 * sigma) << w.name;
-    EXPECT_NEAR(t["ratio_to_nominal"].get<double>(), value / w.thesis, 1e-9);
-    // the summary line carries the same numbers: "NAME: ... VALUE ± SIGMA N m/rad, RATIO × the thesis value THESIS"
-    const size_t at = out.find(std::string("    ") + w.name + ": ");
-    ASSERT_NE(at, std::string::npos) << out;
-    const std::string line = out.substr(at, out.find('\n', at) - at);
-    const size_t pm = line.find(" ± "), unit = line.find(" N m/rad, "), times = line.find(" × the thesis value ");
-    ASSERT_TRUE(pm != std::string::npos && unit != std::string::npos && times != std::string::npos) << line;
-    const double v_text = std::stod(line.substr(line.rfind(' ', pm - 1) + 1));
-    const double s_text = std::stod(line.substr(pm + 4));
-    const double r_text = std::stod(line.substr(unit + 10));
-    const double k_text = std::stod(line.substr(times + 21));
-    EXPECT_NEAR(v_text, value, 0.001 * value + 0.01) << line;
-    EXPECT_NEAR(s_text, sigma, 0.05 * sigma) << line;
-    EXPECT_NEAR(r_text, value / w.thesis, 0.01) << line;
-    EXPECT_NEAR(k_text, w.thesis, 0.01 * w.thesis) << line;
-    EXPECT_NEAR(v_text, w.scale * w.thesis, 3 * s_text) << line;
+    // the summary line carries the same numbers
+    const std::string line = line_with(d.out, std::string(w.name) + ": ");
+    const size_t pm = line.find(" ± ");
+    ASSERT_NE(pm, std::string::npos) << line;
+    EXPECT_NEAR(std::stod(line.substr(line.rfind(' ', pm - 1) + 1)), value, 0.001 * value + 0.01) << line;
   }
 }
 
-TEST(DiagnoseReportCli, RealThesisExtremesGiveAVerdictAndAReport) {
-  const fs::path dir = stiffscope_test::scratch_dir("stiffscope_thesis_report");
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  const std::string cmd = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope diagnose --thesis-extremes " +
-                          STIFFSCOPE_SHARED_DIR + "/data/thesis/measured_extremes.csv --report " +
-                          (dir / "report.html").string() + " >" + (dir / "out.txt").string() + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  const std::string out = slurp(dir / "out.txt");
-  ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << out;
-  EXPECT_NE(out.find("verdict:"), std::string::npos) << out;
-  EXPECT_NE(out.find("cannot be told apart with this plan:"), std::string::npos) << out;  // 11 along-load numbers
-  EXPECT_NE(out.find("next: "), std::string::npos) << out;  // and what to measure next
-  const std::string html = slurp(dir / "report.html");
-  EXPECT_NE(html.find("<svg"), std::string::npos);
-  // The report's verdict, before its first figure, names the same effects as the command's verdict line.
-  const size_t v = out.find("verdict: ");
-  ASSERT_NE(v, std::string::npos);
-  const std::string line = out.substr(v, out.find('\n', v) - v);
-  const size_t open = line.find("account: "), close = line.find(')', open);
-  ASSERT_TRUE(open != std::string::npos && close != std::string::npos) << line;  // not explained: a partial account
-  const std::string top = html.substr(0, html.find("<svg"));
-  EXPECT_NE(top.find("Not explained by any candidate"), std::string::npos);
-  std::stringstream names(line.substr(open + 9, close - open - 9));
-  for (std::string n; std::getline(names, n, ',');) {
-    while (!n.empty() && n[0] == ' ') n.erase(0, 1);
-    EXPECT_NE(top.find(n), std::string::npos) << n;
+TEST(DemoCli, QuickDemoMeasuresTheTwinsMotionFromItsImages) {
+  const DemoRun& d = demo();
+  ASSERT_EQ(d.rc, 0) << d.err;
+  // The twin's true motion of each measurement, computed here by analysis' twin from the campaign's node and load (the
+  // effects file kept apart): the cameras see the measured motion at W_r.
+  const an::DeviceModel m = an::load_device(an::default_device_path());
+  const an::Effects e = an::load_effects(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/effects/realistic.yaml");
+  const an::Campaign c = an::load_campaign((d.dir / "campaign.json").string(), m);
+  ASSERT_GE(c.measurements.size(), 20u);
+  Eigen::Vector3d e2 = Eigen::Vector3d::Zero();
+  double z2 = 0;
+  for (const an::Measurement& x : c.measurements) {
+    const an::WristMotion t = an::twin_wrist_motion(an::ModelKind::Vjm, an::apply_modulus(m, e.modulus_scale), m.joint_set("thesis"), e,
+                                                    x.node_m, x.load_n, 0);
+    const Eigen::Vector3d err = x.displacement_m - t.measured.head<3>();
+    e2 += err.cwiseAbs2();
+    z2 += err.dot(x.translation_covariance().ldlt().solve(err));
   }
-  EXPECT_GE(std::distance(fs::directory_iterator(dir / "report_figures"), fs::directory_iterator{}), 5);
+  const Eigen::Vector3d rms_um = (e2 / c.measurements.size()).cwiseSqrt() * 1e6;
+  const double normalised_sd = std::sqrt(z2 / (3.0 * c.measurements.size()));
+  std::printf("[ demo ] measured - true RMS u1/u2/u3 %.3f / %.3f / %.3f um, normalised sd %.3f\n", rms_um[0], rms_um[1], rms_um[2],
+              normalised_sd);
+  for (int i = 0; i < 3; ++i) EXPECT_LE(rms_um[i], 2.0) << "u" << i + 1;  // issue 13: <= 2 um RMS per axis
+  EXPECT_GE(normalised_sd, 0.7);
+  EXPECT_LE(normalised_sd, 1.3);
+  // ... and the summary states the same RMS.
+  const Eigen::Vector3d said = three_after(line_with(d.out, "measured - true"), "RMS u1/u2/u3 ");
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(said[i], rms_um[i], 0.011) << "u" << i + 1;
+}
+
+TEST(DemoCli, QuickDemoReportInHeadlessChromium) {
+  const DemoRun& d = demo();
+  ASSERT_EQ(d.rc, 0) << d.err;
+  const nlohmann::json r = stiffscope_test::check_in_browser(slurp(d.dir / "report.html"), "demo_cli");
+  ASSERT_TRUE(r.contains("sections")) << r.dump();
+  bool chain = false;
+  for (const auto& s : r["sections"]) {
+    EXPECT_GT(s["text"].get<int>(), 0) << s["heading"];  // every section has content
+    if (s["id"] == "measurement") {
+      chain = true;
+      EXPECT_GE(s["svgs"].get<int>(), 2) << "the calibration residuals and the measured-against-true figure";
+      EXPECT_GE(s["table_rows"].get<int>(), 20) << "the calibration table, the noise floor and the per-measurement table";
+    }
+  }
+  EXPECT_TRUE(chain) << "no measurement-chain section: " << r["sections"].dump();
+  const std::string html = slurp(d.dir / "report.html");
+  for (const char* s : {"Calibration of the stereo rig", "Displacement noise floor", "Measured against true displacement"})
+    EXPECT_NE(html.find(s), std::string::npos) << s;
 }

@@ -233,7 +233,7 @@ void NormalisedErrorsHaveUnitSpread() {
 
 std::vector<std::string> selected(const an::Diagnosis& d) {
   std::vector<std::string> out;
-  for (int c : d.final_fit.candidates) out.push_back(an::candidate_library()[static_cast<size_t>(c)].name);
+  for (int c : d.final_fit().candidates) out.push_back(an::candidate_library()[static_cast<size_t>(c)].name);
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -250,12 +250,12 @@ void DiagnosisGivesTheVerdictOfTheTwinsDisplacementLevelCampaign() {
   const an::JointSet joints = device().joint_set("thesis");
   const an::Diagnosis from_images = an::diagnose({an::ModelKind::Vjm, &device(), joints, &f.result.campaign});
   const an::Diagnosis from_twin = an::diagnose({an::ModelKind::Vjm, &device(), joints, &twin});
-  std::printf("[ e2e ] verdict from the images: %s\n[ e2e ] verdict from simulate --json: %s\n", from_images.verdict.c_str(),
-              from_twin.verdict.c_str());
+  std::printf("[ e2e ] verdict from the images: %s\n[ e2e ] verdict from simulate --json: %s\n", from_images.verdict.text.c_str(),
+              from_twin.verdict.text.c_str());
   // realistic.yaml's effects: the j1 rz and j6 tilt joint scales and the clearance.
   EXPECT_EQ(selected(from_images), (std::vector<std::string>{"clearance", "j1_rz_all", "j6_tilt_all"}));
   EXPECT_EQ(selected(from_images), selected(from_twin));
-  EXPECT_EQ(from_images.explained, from_twin.explained);
+  EXPECT_EQ(from_images.explained(), from_twin.explained());
 }
 
 void TheSessionIsNotModified() {

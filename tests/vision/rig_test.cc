@@ -95,6 +95,7 @@ TEST(RigFile, WritesAndReadsBackTheSameRig) {
   std::mt19937 g(5);
   rig.covariance = random_spd(rig.parameter_count(), 1e-6, g);
   rig.cameras[1].connection = {CameraConnection::Kind::GigE, "192.168.10.12", "S1234567"};
+  rig.name = "demo: calibrated # pair";  // YAML's special characters in a name are quoted
   const StereoRig back = parse_rig(rig_to_yaml(rig), "back.yaml");
   EXPECT_LT((back.parameter_vector() - rig.parameter_vector()).norm(), 1e-12);
   EXPECT_LT((back.covariance - rig.covariance).norm(), 1e-15);
@@ -103,6 +104,7 @@ TEST(RigFile, WritesAndReadsBackTheSameRig) {
   EXPECT_LT((back.device->device_from_rig.t_m - rig.device->device_from_rig.t_m).norm(), 1e-15);
   EXPECT_LT((*back.plate->device_from_plate_R - *rig.plate->device_from_plate_R).norm(), 1e-14);
   EXPECT_EQ(back.plate->note, rig.plate->note);
+  EXPECT_EQ(back.name, rig.name);
 }
 
 TEST(RigFile, RefusesBadFilesWithOneSentenceNamingTheField) {

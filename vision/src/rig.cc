@@ -344,6 +344,13 @@ StereoRig load_rig(const std::filesystem::path& path) {
 std::filesystem::path default_sim_rig_path() { return std::filesystem::path(STIFFSCOPE_SOURCE_DIR) / "config" / "rig_sim.yaml"; }
 StereoRig load_default_sim_rig() { return load_rig(default_sim_rig_path()); }
 
+// A string as a YAML scalar, quoted where YAML needs it (": ", "#", a leading "-", ...).
+static std::string yaml_scalar(const std::string& text) {
+  YAML::Emitter e;
+  e << text;
+  return e.c_str();
+}
+
 std::string rig_to_yaml(const StereoRig& rig) {
   const std::string why = rig.check();
   if (!why.empty()) throw std::invalid_argument("rig_to_yaml: " + why + ".");
@@ -361,10 +368,10 @@ std::string rig_to_yaml(const StereoRig& rig) {
   };
   o << "# stiffscope rig file (vision/README.md). Rig frame = the first camera's frame (x right, y down, z forward).\n";
   o << "format: " << kRigFormat << "\n";
-  if (!rig.name.empty()) o << "name: " << YAML::Node(rig.name).as<std::string>() << "\n";
+  if (!rig.name.empty()) o << "name: " << yaml_scalar(rig.name) << "\n";
   o << "cameras:\n";
   for (const auto& c : rig.cameras) {
-    o << "  - name: " << c.name << "\n";
+    o << "  - name: " << yaml_scalar(c.name) << "\n";
     if (c.connection.kind == CameraConnection::Kind::Simulated) {
       o << "    connection: {kind: sim}\n";
     } else {
