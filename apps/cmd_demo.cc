@@ -51,7 +51,6 @@ stiffscope::app::Register reg(
         d.quick = o->quick;
         d.threads = o->threads;
         d.calibration_views = o->quick ? 8 : 12;
-        stiffscope::app::make_output_dir(o->out, "--out");
         std::map<std::string, std::unique_ptr<stiffscope::app::Progress>> bars;
         const auto res = stiffscope::app::run_demo(d, [&](const std::string& stage, std::size_t done, std::size_t total) {
           auto& p = bars[stage];

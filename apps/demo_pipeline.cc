@@ -101,19 +101,23 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   DemoResult res;
   Stopwatch clock;
   const fs::path dir = o.out;
+  // Every input is read and checked before anything is written.
+  const an::DeviceModel device = an::load_device(o.device.string());
+  const an::Effects effects = an::load_effects(o.effects.string());
+  const vision::StereoRig true_rig = vision::load_rig(o.true_rig.string());
+  const an::Plan plan_checked = an::load_plan(o.plan.string(), device);
+  const cal::TargetSpec dots = cal::parse_target_spec(o.calibration_target.string());
+  (void)plan_checked;
+  make_output_dir(dir.string(), "--out");
   for (const char* sub : {"encoders", "truth"}) {
     std::error_code ec;
     fs::create_directory(dir / sub, ec);
     if (ec) throw std::runtime_error("cannot make the folder " + (dir / sub).string() + ": " + ec.message());
   }
-  const an::DeviceModel device = an::load_device(o.device.string());
-  const an::Effects effects = an::load_effects(o.effects.string());
-  const vision::StereoRig true_rig = vision::load_rig(o.true_rig.string());
   recordings::write_file_atomically(dir / "truth" / "effects.yaml", recordings::read_text_file(o.effects));
   recordings::write_file_atomically(dir / "truth" / "rig_sim.yaml", recordings::read_text_file(o.true_rig));
 
   // 1. The cameras, calibrated from rendered views of a dot target (the twin's true rig renders them).
-  const cal::TargetSpec dots = cal::parse_target_spec(o.calibration_target.string());
   acq::CalibrationViewOptions vo;
   vo.views = o.calibration_views;
   vo.seed = o.seed;

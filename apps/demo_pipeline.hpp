@@ -62,7 +62,8 @@ struct DemoResult {
 // Progress of a stage: its name, items done and total.
 using DemoProgress = std::function<void(const std::string& stage, std::size_t done, std::size_t total)>;
 
-// Runs the whole chain into options.out (which must exist). Throws std::runtime_error with one sentence.
+// Runs the whole chain into options.out (created when missing, its parent must exist), after reading and checking every
+// input. Throws std::runtime_error (or the loaders' errors) with one sentence.
 DemoResult run_demo(const DemoOptions& options, const DemoProgress& progress = {});
 
 }  // namespace stiffscope::app

@@ -63,11 +63,9 @@ Eigen::Vector3d three_after(const std::string& line, const std::string& key) {
   return v;
 }
 
-}  // namespace
-
-TEST(DemoCli, QuickDemoRunsTheChainAndSummarisesItInTenLines) {
+void QuickDemoRunsTheChainAndSummarisesItInTenLines() {
   const DemoRun& d = demo();
-  ASSERT_TRUE(WIFEXITED(d.rc) && WEXITSTATUS(d.rc) == 0) << d.out << d.err;
+  ASSERT_EQ(d.rc, 0) << d.out << d.err;
   EXPECT_LE(std::count(d.out.begin(), d.out.end(), '\n'), 10) << d.out;  // the summary; progress went to stderr
   EXPECT_NE(d.err.find("demo captures:"), std::string::npos) << d.err;
   for (const char* f : {"calibration.json", "rig.yaml", "encoders.json", "encoders/run.csv", "campaign.json", "prediction.json",
@@ -86,7 +84,7 @@ TEST(DemoCli, QuickDemoRunsTheChainAndSummarisesItInTenLines) {
   EXPECT_EQ(camp["provenance"]["produced_by"], "process") << camp["provenance"].dump();
 }
 
-TEST(DemoCli, QuickDemoNamesTheHiddenEffectsWithTheirValuesWithin3Sigma) {
+void QuickDemoNamesTheHiddenEffectsWithTheirValuesWithin3Sigma() {
   const DemoRun& d = demo();
   ASSERT_EQ(d.rc, 0) << d.err;
   const std::string verdict = line_with(d.out, "verdict:");
@@ -119,7 +117,7 @@ TEST(DemoCli, QuickDemoNamesTheHiddenEffectsWithTheirValuesWithin3Sigma) {
   }
 }
 
-TEST(DemoCli, QuickDemoMeasuresTheTwinsMotionFromItsImages) {
+void QuickDemoMeasuresTheTwinsMotionFromItsImages() {
   const DemoRun& d = demo();
   ASSERT_EQ(d.rc, 0) << d.err;
   // The twin's true motion of each measurement, computed here by analysis' twin from the campaign's node and load (the
@@ -149,7 +147,7 @@ TEST(DemoCli, QuickDemoMeasuresTheTwinsMotionFromItsImages) {
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(said[i], rms_um[i], 0.011) << "u" << i + 1;
 }
 
-TEST(DemoCli, QuickDemoReportInHeadlessChromium) {
+void QuickDemoReportInHeadlessChromium() {
   const DemoRun& d = demo();
   ASSERT_EQ(d.rc, 0) << d.err;
   const nlohmann::json r = stiffscope_test::check_in_browser(slurp(d.dir / "report.html"), "demo_cli");
@@ -167,4 +165,27 @@ TEST(DemoCli, QuickDemoReportInHeadlessChromium) {
   const std::string html = slurp(d.dir / "report.html");
   for (const char* s : {"Calibration of the stereo rig", "Displacement noise floor", "Measured against true displacement"})
     EXPECT_NE(html.find(s), std::string::npos) << s;
+}
+
+}  // namespace
+
+// One test, so that ctest (a process per test) runs the demo once.
+TEST(DemoCli, QuickDemoEndToEnd) {
+  ASSERT_TRUE(WIFEXITED(demo().rc) && WEXITSTATUS(demo().rc) == 0) << demo().out << demo().err;
+  {
+    SCOPED_TRACE("summary and files");
+    QuickDemoRunsTheChainAndSummarisesItInTenLines();
+  }
+  {
+    SCOPED_TRACE("verdict against the kept truth");
+    QuickDemoNamesTheHiddenEffectsWithTheirValuesWithin3Sigma();
+  }
+  {
+    SCOPED_TRACE("metrology against analysis' twin");
+    QuickDemoMeasuresTheTwinsMotionFromItsImages();
+  }
+  {
+    SCOPED_TRACE("report in headless Chromium");
+    QuickDemoReportInHeadlessChromium();
+  }
 }
