@@ -22,7 +22,7 @@ add_dependencies(test_recordings session_crash_writer)
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
 stiffscope_module_test(calibration stiffscope_calibration stiffscope_acquisition)  # acquisition: renders the plate and calibration views with ground truth
-stiffscope_module_test(acquisition stiffscope_acquisition)
+stiffscope_module_test(acquisition stiffscope_acquisition stiffscope_processing)  # processing: sessions captured through Aravis reprocessed as `process` does
 stiffscope_module_test(report stiffscope_report ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
 # The processing tests read sessions of the twin's images (acquisition renders them) and run the built binary.
 stiffscope_module_test(processing stiffscope_processing stiffscope_acquisition nlohmann_json::nlohmann_json)

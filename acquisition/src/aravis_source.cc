@@ -39,7 +39,50 @@ std::string fmt_s(double s) {
   return o.str();
 }
 
+// Releasing a lost camera's stream and device talks to the camera (the stream channel closed, control given up), and
+// every such command to a dead camera waits out Aravis's 5 tries of 0.5 s: about 10 s in all. That release runs on a
+// thread of its own, so that a source whose camera died closes at once; opening cameras again waits until every
+// release has finished, so that a late command of an old device never reaches a camera opened anew at the same
+// address. The counter is never destroyed (a release may still run while the process exits).
+struct Releases {
+  std::mutex mu;
+  std::condition_variable cv;
+  int pending = 0;
+};
+Releases& releases() {
+  static Releases* r = new Releases;
+  return *r;
+}
+
+void release_in_background(ArvStream* stream, ArvCamera* camera) {
+  Releases& r = releases();
+  {
+    std::lock_guard<std::mutex> lock(r.mu);
+    ++r.pending;
+  }
+  std::thread([stream, camera] {
+    if (stream) g_object_unref(stream);
+    if (camera) g_object_unref(camera);
+    Releases& q = releases();
+    std::lock_guard<std::mutex> lock(q.mu);
+    --q.pending;
+    q.cv.notify_all();
+  }).detach();
+}
+
 }  // namespace
+
+int aravis_releases_pending() {
+  Releases& r = releases();
+  std::lock_guard<std::mutex> lock(r.mu);
+  return r.pending;
+}
+
+void wait_for_aravis_releases(double max_s) {
+  Releases& r = releases();
+  std::unique_lock<std::mutex> lock(r.mu);
+  r.cv.wait_for(lock, std::chrono::duration<double>(max_s), [&] { return r.pending == 0; });
+}
 
 std::string GigECamera::describe() const {
   std::string where = ip;
@@ -90,6 +133,8 @@ std::string AravisOptions::check() const {
   if (buffers < 4 || buffers > 64) return "buffers must be 4 to 64 per camera";
   if (!(sync_tolerance_s > 0 && sync_tolerance_s <= 1)) return "sync_tolerance_s must be within 0 and 1 s";
   if (max_command_failures < 1 || max_command_failures > 100) return "max_command_failures must be 1 to 100";
+  if (!(frame_retention_s == 0 || (frame_retention_s >= 0.001 && frame_retention_s <= 10)))
+    return "frame_retention_s must be 0 (Aravis's own) or within 0.001 and 10 s";
   if (trigger == TriggerMode::hardware && trigger_line.empty()) return "a hardware trigger needs trigger_line (e.g. Line0)";
   return "";
 }
@@ -145,6 +190,8 @@ struct AravisSource::Cam {
     if (!stream) throw AcquisitionError(AcquisitionError::Kind::config, -1, who + ": its stream cannot be opened (" + take(e) + ")");
     if (ARV_IS_GV_STREAM(stream))
       g_object_set(stream, "packet-resend", opt.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS : ARV_GV_STREAM_PACKET_RESEND_NEVER, nullptr);
+    if (ARV_IS_GV_STREAM(stream) && opt.frame_retention_s > 0)
+      g_object_set(stream, "frame-retention", static_cast<guint>(std::lround(opt.frame_retention_s * 1e6)), nullptr);
     const guint payload = arv_camera_get_payload(camera, &e);
     if (e) throw AcquisitionError(AcquisitionError::Kind::config, -1, who + ": its payload size cannot be read (" + take(e) + ")");
     for (int i = 0; i < opt.buffers; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
@@ -155,10 +202,12 @@ struct AravisSource::Cam {
     grabber = std::thread([this] { grab_loop(); });
   }
 
+  // A live camera is stopped and its stream freed here; a lost one's stream is left for close_all to release.
   void close_stream(bool camera_alive) {
     stop_grabber = true;
     if (grabber.joinable()) grabber.join();
-    if (camera_alive && camera) {
+    if (!camera_alive) return;
+    if (camera) {
       GError* e = nullptr;
       arv_camera_stop_acquisition(camera, &e);
       g_clear_error(&e);
@@ -280,6 +329,7 @@ AravisSource::AravisSource(std::vector<GigECamera> cameras, const AravisOptions&
   const std::string why = opt_.check();
   if (!why.empty()) throw AcquisitionError(AcquisitionError::Kind::config, -1, "Aravis options: " + why);
   if (cameras.empty()) throw AcquisitionError(AcquisitionError::Kind::config, -1, "no GigE camera to open");
+  wait_for_aravis_releases(30.0);  // a lost camera of an earlier source is released first (at most its timeouts)
   try {
     open_all(cameras);
   } catch (...) {
@@ -376,10 +426,14 @@ void AravisSource::close_all() {  // stops and frees every camera opened (cams_ 
       alive = !c->lost;
     }
     c->close_stream(alive);
-    if (c->camera) {
-      if (c->lost_handler) g_signal_handler_disconnect(arv_camera_get_device(c->camera), c->lost_handler);
-      g_object_unref(c->camera);
+    if (c->camera && c->lost_handler) g_signal_handler_disconnect(arv_camera_get_device(c->camera), c->lost_handler);
+    if (alive) {
+      if (c->camera) g_object_unref(c->camera);
+    } else {
+      release_in_background(c->stream, c->camera);  // a dead camera: without waiting for its commands to time out
     }
+    c->stream = nullptr;
+    c->camera = nullptr;
   }
   cams_.clear();
 }

@@ -1,7 +1,8 @@
 // The real Aravis code path without hardware: the twin's 27-node session captured through two fake GigE cameras
 // (Aravis's own, in this process, each in its own network namespace on 127.0.0.1) whose frames are the twin's rendered
 // plate as it moves and swings in real time, and the same session through the simulated backend; both sessions,
-// reprocessed from their recorded images, give the same displacements within noise and the twin's within noise. And
+// reprocessed from their recorded images by `process` (processing::process_session), give the same displacements
+// within noise and the twin's within noise. And
 // with 5 % of the stream packets lost (the fake camera never resends), every incomplete frame is rejected and grabbed
 // again, the counts are in the session, and the session is complete and correct.
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 #include "stiffscope/acquisition/capture_driver.hpp"
 #include "stiffscope/acquisition/twin_bench.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/processing/process.hpp"
 #include "stiffscope/recordings/session.hpp"
 
 using namespace stiffscope;
@@ -57,18 +59,30 @@ struct TempDir {
   ~TempDir() { fs::remove_all(dir); }
 };
 
-// The plate's displacement of every loaded capture, measured again from the session's recorded images.
-std::map<int, Feedback> reprocess(const fs::path& dir, const Bench& b) {
-  const recordings::SessionReader r = recordings::SessionReader::open(dir, recordings::Check::images);
-  std::map<int, Feedback> out;
-  for (const recordings::CaptureRecord& c : r.captures()) {
-    if (c.role != recordings::Role::loaded) continue;
-    std::vector<cv::Mat> ref, load;
-    for (int k = 0; k < 2; ++k) {
-      ref.push_back(r.image(c.reference_capture, k));
-      load.push_back(r.image(c.index, k));
-    }
-    out[c.index] = stereo_displacement(b.rig, b.target, ref, load);
+// What `process` measures of one loaded capture: W_r's displacement along u1 u2 u3 and its standard deviation from
+// the images alone (the rig's calibration is the same for every session here, and the true one).
+struct Reprocessed {
+  bool ok = false;
+  std::string why;
+  Eigen::Vector3d displacement_m = Eigen::Vector3d::Zero(), sigma_m = Eigen::Vector3d::Zero();
+};
+
+// The session reprocessed from its recorded images, as `stiffscope process` does (processing::process_session, with
+// the rig the session recorded): every loaded capture.
+std::map<int, Reprocessed> reprocess(const fs::path& dir, const Bench& b) {
+  processing::ProcessOptions po;
+  po.threads = 2;
+  const processing::ProcessResult pr = processing::process_session(dir, vision::default_sim_rig_path(), b.target, po);
+  EXPECT_TRUE(pr.rig_as_recorded);
+  std::map<int, Reprocessed> out;
+  for (const processing::MeasuredDisplacement& m : pr.measured) {
+    Reprocessed& r = out[m.capture];
+    r.ok = m.usable();
+    for (const auto& f : m.flags) r.why += f.message + " ";
+    if (!r.ok) continue;
+    const calibration::Displacement& w = *m.displacement->wrist;
+    r.displacement_m = w.translation_m;
+    r.sigma_m = w.covariance_pixels.diagonal().head<3>().cwiseSqrt();
   }
   return out;
 }
@@ -81,7 +95,7 @@ struct GigERun {
 
 // The session through Aravis: fake cameras serving the twin in real time.
 GigERun capture_through_aravis(const Bench& b, const test::GigENamespaces& ns, const fs::path& dir, double lost_ratio, int packet_size,
-                               const CaptureOptions& opt) {
+                               const CaptureOptions& opt, const AravisOptions& aravis = {}) {
   TwinBench bench(analysis::ModelKind::Vjm, b.device, b.device.joint_set("thesis"), analysis::Effects{}, b.steps, b.rig, b.target, quick_twin());
   SteadyClock clock;
   std::vector<std::unique_ptr<FakeGigECamera>> fakes;
@@ -100,7 +114,7 @@ GigERun capture_through_aravis(const Bench& b, const test::GigENamespaces& ns, c
     g.height_px = 1200;
     specs.push_back(g);
   }
-  AravisSource cams(specs);
+  AravisSource cams(specs, aravis);
   CaptureEnvironment env;
   env.cameras = &cams;
   env.clock = &clock;
@@ -171,12 +185,12 @@ TEST(AravisSession, TheTwinsFullGridThroughFakeGigECamerasMatchesTheSimulatedBac
   ASSERT_EQ(ds.size(), 27u);
   double max_z = 0, rms_um = 0;
   for (const auto& [k, fg] : dg) {
-    const Feedback& fs = ds.at(k);
-    ASSERT_TRUE(fg.ok) << "capture " << k << ": " << fg.message;
-    ASSERT_TRUE(fs.ok) << "capture " << k << ": " << fs.message;
+    const Reprocessed& fs = ds.at(k);
+    ASSERT_TRUE(fg.ok) << "capture " << k << ": " << fg.why;
+    ASSERT_TRUE(fs.ok) << "capture " << k << ": " << fs.why;
     const Eigen::Vector3d truth = wrist_motion(b, g.truth, k);
     for (int a = 0; a < 3; ++a) {
-      const double sg = fg.sigma_m()[a], ss = fs.sigma_m()[a];
+      const double sg = fg.sigma_m[a], ss = fs.sigma_m[a];
       const double z = std::abs(fg.displacement_m[a] - fs.displacement_m[a]) / std::sqrt(sg * sg + ss * ss);
       max_z = std::max(max_z, z);
       EXPECT_LT(z, 5.0) << "capture " << k << " u" << a + 1 << ": GigE " << fg.displacement_m[a] * 1e6 << " um, sim " << fs.displacement_m[a] * 1e6 << " um";
@@ -200,8 +214,12 @@ TEST(AravisSession, FivePercentPacketLossDropsEveryIncompleteFrameAndTheSessionI
   opt.grab.timeout_s = 1.0;
   opt.settle.still_frames = 2;
   TempDir dir("loss");
-  // 65000-byte packets on loopback: 31 per 1600 x 1200 frame, so a frame is whole with probability 0.95^32 = 0.19.
-  const GigERun g = capture_through_aravis(b, ns, dir.dir, 0.05, 65000, opt);
+  // 65000-byte packets on loopback: 31 per 1600 x 1200 frame, so a frame is whole with probability 0.95^32 = 0.19 and
+  // a pair with 0.036: about 28 triggers per whole pair. On loopback nothing late is still coming, so a frame with
+  // missing packets is given up after 20 ms instead of Aravis's 100 ms.
+  AravisOptions aravis;
+  aravis.frame_retention_s = 0.02;
+  const GigERun g = capture_through_aravis(b, ns, dir.dir, 0.05, 65000, opt, aravis);
   ASSERT_TRUE(g.result.stopped.empty()) << g.result.stopped;
   ASSERT_TRUE(g.result.complete);
   ASSERT_NO_THROW(recordings::validate_session(dir.dir));
@@ -220,9 +238,9 @@ TEST(AravisSession, FivePercentPacketLossDropsEveryIncompleteFrameAndTheSessionI
   const auto d = reprocess(dir.dir, b);
   ASSERT_EQ(d.size(), 2u);
   for (const auto& [k, f] : d) {
-    ASSERT_TRUE(f.ok) << f.message;
+    ASSERT_TRUE(f.ok) << f.why;
     const Eigen::Vector3d truth = wrist_motion(b, g.truth, k);
-    for (int a = 0; a < 3; ++a) EXPECT_NEAR(f.displacement_m[a], truth[a], 5 * f.sigma_m()[a] + 0.3e-6) << "capture " << k << " u" << a + 1;
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(f.displacement_m[a], truth[a], 5 * f.sigma_m[a] + 0.3e-6) << "capture " << k << " u" << a + 1;
   }
   std::printf("[ numbers  ] 5 %% packet loss: %lld sets dropped in the run (%lld recorded with the captures), %lld + %lld incomplete frames of %lld + %lld\n",
               static_cast<long long>(g.result.frames_dropped), static_cast<long long>(recorded_drops), static_cast<long long>(g.totals[0].incomplete),

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
+#include <functional>
 #include <chrono>
 #include <thread>
 
@@ -76,6 +78,45 @@ std::unique_ptr<FakeGigECamera> fake(const test::GigENamespaces& ns, int k, doub
 }
 
 }  // namespace
+
+// Options check themselves: each unusable value is a phrase naming it, and the source refuses them before it opens a
+// camera (no camera is running here, so any attempt to open one would fail with another message).
+TEST(AravisSource, OptionsCheckThemselves) {
+  EXPECT_EQ(AravisOptions{}.check(), "");
+  struct Row {
+    std::function<void(AravisOptions&)> set;
+    std::string names;
+  };
+  const std::vector<Row> rows = {
+      {[](AravisOptions& o) { o.buffers = 3; }, "buffers"},
+      {[](AravisOptions& o) { o.sync_tolerance_s = 0; }, "sync_tolerance_s"},
+      {[](AravisOptions& o) { o.sync_tolerance_s = std::nan(""); }, "sync_tolerance_s"},
+      {[](AravisOptions& o) { o.max_command_failures = 0; }, "max_command_failures"},
+      {[](AravisOptions& o) { o.frame_retention_s = -0.1; }, "frame_retention_s"},
+      {[](AravisOptions& o) { o.frame_retention_s = 0.0001; }, "frame_retention_s"},
+      {[](AravisOptions& o) { o.frame_retention_s = std::nan(""); }, "frame_retention_s"},
+      {[](AravisOptions& o) {
+         o.trigger = TriggerMode::hardware;
+         o.trigger_line.clear();
+       },
+       "trigger_line"},
+  };
+  for (const Row& r : rows) {
+    AravisOptions o;
+    r.set(o);
+    EXPECT_NE(o.check().find(r.names), std::string::npos) << o.check();
+    GigECamera g;
+    g.name = "left";
+    g.ip = "127.0.0.1";
+    try {
+      AravisSource src({g}, o);
+      ADD_FAILURE() << r.names << ": accepted";
+    } catch (const AcquisitionError& e) {
+      EXPECT_EQ(e.kind(), AcquisitionError::Kind::config);
+      EXPECT_NE(std::string(e.what()).find("Aravis options: " + o.check()), std::string::npos) << e.what();
+    }
+  }
+}
 
 TEST(AravisSource, PairsFramesByTriggerAndDeliversThemAsDrawn) {
   test::GigENamespaces ns;
@@ -243,7 +284,8 @@ TEST(AravisSource, ACameraThatDiesIsLostAndNothingBlocks) {
   test::GigENamespaces ns;
   ASSERT_TRUE(ns.ok()) << ns.error();
   auto l = fake(ns, 0), r = fake(ns, 1);
-  AravisSource src(specs(ns, 320, 240));
+  auto owned = std::make_unique<AravisSource>(specs(ns, 320, 240));
+  AravisSource& src = *owned;
   CameraConfig c;
   c.pixel_format = PixelFormat::Mono8;
   src.configure_all(c);
@@ -270,5 +312,20 @@ TEST(AravisSource, ACameraThatDiesIsLostAndNothingBlocks) {
   const uint64_t id = src.trigger();
   EXPECT_EQ(src.grab(1, id, 5.0).status, FrameStatus::lost);
   EXPECT_LT(since(t1), 0.5);
-  std::printf("[ numbers  ] the dead camera was reported lost after %.2f s\n", detect_s);
+  // Closing the source does not wait for the dead camera's last commands to time out: they run in the background
+  // (about 10 s), and opening cameras again waits until they are done.
+  const auto t2 = Clock::now();
+  owned.reset();
+  const double close_s = since(t2);
+  EXPECT_LT(close_s, 1.0);
+  EXPECT_EQ(aravis_releases_pending(), 1) << "the dead camera's release runs in the background";
+  r = fake(ns, 1);  // the camera is back
+  const auto t3 = Clock::now();
+  AravisSource again(specs(ns, 320, 240));
+  const double reopen_s = since(t3);
+  EXPECT_EQ(aravis_releases_pending(), 0) << "a new source waits for the old release";
+  again.configure_all(c);
+  EXPECT_EQ(grab_set(again)[1].status, FrameStatus::ok);
+  std::printf("[ numbers  ] the dead camera was reported lost after %.2f s; its source closed in %.3f s; reopening waited %.2f s\n",
+              detect_s, close_s, reopen_s);
 }

@@ -161,9 +161,9 @@ TEST(CaptureCli, ACameraProcessKilledMidSessionStopsCaptureAndResumeCompletesIt)
   const int code = c.wait(30);
   const double stop_s = since(t0);
   EXPECT_EQ(code, 1) << c.out();
-  // Issue 12 asks for <= 10 s; this build takes about 12.7 s (not met, and not yet explained: fewer trigger-command
-  // failures before "lost" did not change it). The bound held here is what is achieved, so that a slower stop fails.
-  EXPECT_LT(stop_s, 15.0);
+  // Issue 12: within 10 s. (One trigger command that times out is 5 tries of 0.5 s; the dead camera's release, which
+  // waits out more such commands, runs in the background and no longer holds up the exit.)
+  EXPECT_LT(stop_s, 10.0);
   EXPECT_NE(c.err().find("capture stopped: camera 'right' (serial FAKE-R) is lost"), std::string::npos) << c.err();
   // Every capture written before the fault is intact.
   ASSERT_NO_THROW(recordings::validate_session(dir));

@@ -36,6 +36,11 @@ std::vector<GigECamera> gige_cameras(const vision::StereoRig& rig, const std::ve
 // cameras); empty when unset.
 std::vector<std::string> gige_netns_from_env();
 
+// A lost camera's Aravis objects are released on a thread of their own (their last commands to the dead camera time
+// out, about 10 s), so that closing a source whose camera died is immediate. Opening an AravisSource waits for them.
+int aravis_releases_pending();                // releases still running
+void wait_for_aravis_releases(double max_s);  // until none is running, or max_s has passed
+
 enum class TriggerMode { software, hardware };
 
 struct AravisOptions {
@@ -47,7 +52,10 @@ struct AravisOptions {
   // apart); a hardware line fires them together (microseconds).
   double sync_tolerance_s = 0.05;
   bool packet_resend = true;           // ask the camera to resend lost packets (a camera that cannot: frames incomplete)
-  int max_command_failures = 2;        // control commands that time out in a row before the camera counts as lost
+  // How long a frame with missing packets is kept waiting for them before it is given up as incomplete; 0: Aravis's
+  // own (0.1 s). Shorter on a loopback or a short link without resends, where nothing late is still coming.
+  double frame_retention_s = 0;
+  int max_command_failures = 1;        // trigger commands that time out in a row before the camera counts as lost (each is 5 tries of 0.5 s)
   std::string check() const;           // empty when usable, else one phrase naming the option
 };
 
