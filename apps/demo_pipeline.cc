@@ -17,6 +17,7 @@
 #include "stiffscope/acquisition/twin_bench.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/analysis/statistics.hpp"
 #include "stiffscope/analysis/stiffness.hpp"
 #include "stiffscope/analysis/twin.hpp"
 #include "stiffscope/calibration/calibrate_images.hpp"
@@ -46,13 +47,6 @@ std::string fixed(double v, int digits) {
 
 std::string triple_text(const Eigen::Vector3d& v, int digits) {
   return fixed(v[0], digits) + " / " + fixed(v[1], digits) + " / " + fixed(v[2], digits);
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 // The true motion of a loaded capture against its reference, as the cameras should see it (the twin's measured
@@ -266,7 +260,7 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   recordings::write_file_atomically(dir / "measurement.csv", meas_csv.str());
   recordings::write_file_atomically(dir / "prediction.json", pred.dump(2) + "\n");
   res.error_rms_um = (err2 / static_cast<double>(truth.size())).cwiseSqrt() * 1e6;
-  for (int i = 0; i < 3; ++i) res.noise_floor_um[i] = median(sigma[i]) * 1e6;
+  for (int i = 0; i < 3; ++i) res.noise_floor_um[i] = analysis::median(sigma[i], std::nan("")) * 1e6;
   {
     double s2 = 0;
     for (double w : whitened) s2 += w * w;

@@ -13,6 +13,7 @@
 #include <opencv2/calib3d.hpp>
 #include <set>
 
+#include "stiffscope/analysis/statistics.hpp"
 #include "stiffscope/calibration/projected_circle.hpp"
 
 namespace stiffscope::calibration {
@@ -158,12 +159,6 @@ Eigen::Matrix2d whitening(const Eigen::Matrix2d& cov_px2, double floor_px) {
   return L.inverse();
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 constexpr double kRayleighMedian = 1.1774100225154747;  // median of |r| for a 2-D unit Gaussian
 
 struct Settings {
@@ -262,7 +257,7 @@ Stats residual_stats(const State& s, const std::vector<Obs>& obs, const Settings
     out.e[k] = predict(s, obs[k], st.radius_m) - obs[k].uv;
     out.rw[k] = (whitening(obs[k].cov, st.floor_px) * out.e[k]).norm();
   }
-  double sigma = std::max(median(out.rw) / kRayleighMedian, 1e-12);
+  double sigma = std::max(analysis::median(out.rw, 0) / kRayleighMedian, 1e-12);
   out.inlier.assign(obs.size(), 1);
   for (int it = 0; it < 3; ++it) {
     double ss = 0;

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <queue>
 
+#include "stiffscope/analysis/statistics.hpp"
 #include "stiffscope/calibration/targets.hpp"
 #include "stiffscope/vision/blobs.hpp"
 #include "stiffscope/vision/dot_refine.hpp"
@@ -25,12 +26,6 @@ struct Node {
   int blob = -1;
   Eigen::Vector2d a = Eigen::Vector2d::Zero(), b = Eigen::Vector2d::Zero();  // local lattice vectors (i, j)
 };
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -163,7 +158,7 @@ bool has_light_centre(const cv::Mat& grey, const Blob& b) {
       else if (rho > 1.4 && rho < 1.6) bg.push_back(level);
     }
   if (centre.empty() || ring.empty() || bg.empty()) return false;
-  return *std::max_element(centre.begin(), centre.end()) > 0.5 * (median(ring) + median(bg));
+  return *std::max_element(centre.begin(), centre.end()) > 0.5 * (analysis::median(ring, 0) + analysis::median(bg, 0));
 }
 
 // The diameter of the dots: the most common size among round, filled dark blobs, found on an image reduced to
@@ -280,7 +275,7 @@ class DotGridTarget final : public CalibrationTarget {
       vision::Ellipse seed = b.ellipse;
       seed.center_px = (seed.center_px + Eigen::Vector2d(0.5, 0.5)) / f - Eigen::Vector2d(0.5, 0.5);
       seed.a_px /= f, seed.b_px /= f;
-      if (blurs.size() >= 5) ro.initial_blur_px = median(blurs);  // later dots start at the blur of the first ones
+      if (blurs.size() >= 5) ro.initial_blur_px = analysis::median(blurs, 0);  // later dots start at the blur of the first ones
       vision::DotFit fit = vision::refine_dot(work, seed, ro);
       if (!fit.ok) {
         if (fit.error.find("border") != std::string::npos) ++out.dropped_at_border;
@@ -306,8 +301,8 @@ class DotGridTarget final : public CalibrationTarget {
       return none("only " + std::to_string(out.points.size()) + " dots could be measured (" +
                   std::to_string(out.dropped_at_border) + " cut by the image border, " +
                   std::to_string(out.failed_refinements) + " failed fits)");
-    out.dot_diameter_px = median(diam);
-    out.dot_diameter_per_pitch = median(ratio);
+    out.dot_diameter_px = analysis::median(diam, 0);
+    out.dot_diameter_per_pitch = analysis::median(ratio, 0);
     out.found = true;
     return out;
   }

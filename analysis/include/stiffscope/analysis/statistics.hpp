@@ -1,0 +1,19 @@
+// analysis/statistics.hpp - small order statistics shared by the modules (robust scales, noise floors, summaries).
+#pragma once
+#include <algorithm>
+#include <vector>
+
+namespace stiffscope::analysis {
+
+// The median of `v`: the middle value, or the mean of the two middle values of an even count; `if_empty` for none.
+inline double median(std::vector<double> v, double if_empty) {
+  if (v.empty()) return if_empty;
+  const size_t n = v.size(), h = n / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
+  const double upper = v[h];
+  if (n % 2) return upper;
+  const double lower = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h));
+  return 0.5 * (lower + upper);
+}
+
+}  // namespace stiffscope::analysis
