@@ -24,7 +24,7 @@ uint64_t hash(uint64_t seed, uint64_t trigger, int camera, uint64_t purpose) {
 }  // namespace
 
 SimStereoSource::SimStereoSource(const vision::StereoRig& rig, const vision::Target& target, SimStereoOptions options)
-    : rig_(rig), target_(target), opt_(std::move(options)) {
+    : SimulatedCameras(rig.camera_names(), "the simulated rig"), rig_(rig), target_(target), opt_(std::move(options)) {
   if (rig_.cameras.empty()) throw std::invalid_argument(rig_.source + ": the rig has no cameras to simulate");
   if (!rig_.device)
     throw std::invalid_argument(rig_.source + ": the simulated cameras need the rig's device axes (field 'device')");
@@ -32,29 +32,6 @@ SimStereoSource::SimStereoSource(const vision::StereoRig& rig, const vision::Tar
   if (!why.empty()) throw std::invalid_argument(rig_.source + ": " + why);
   if (!(opt_.nominal_exposure_s > 0) || !(opt_.frame_period_s > 0))
     throw std::invalid_argument("SimStereoOptions: nominal_exposure_s and frame_period_s must be positive");
-  configs_.assign(rig_.cameras.size(), CameraConfig{});
-  frame_ids_.assign(rig_.cameras.size(), 0);
-}
-
-void SimStereoSource::check_camera(int camera) const {
-  if (camera < 0 || camera >= camera_count())
-    throw std::out_of_range("the simulated rig has no camera " + std::to_string(camera));
-}
-
-std::string SimStereoSource::camera_name(int camera) const {
-  check_camera(camera);
-  return rig_.cameras[static_cast<size_t>(camera)].name;
-}
-
-void SimStereoSource::configure(int camera, const CameraConfig& c) {
-  check_camera(camera);
-  check_simulated_config(camera, camera_name(camera), c);
-  configs_[static_cast<size_t>(camera)] = c;
-}
-
-CameraConfig SimStereoSource::config(int camera) const {
-  check_camera(camera);
-  return configs_[static_cast<size_t>(camera)];
 }
 
 uint64_t SimStereoSource::trigger() {
@@ -70,7 +47,7 @@ uint64_t SimStereoSource::trigger() {
 
 RenderOptions SimStereoSource::render_options(int camera, uint64_t trigger_id) const {
   check_camera(camera);
-  const CameraConfig& c = configs_[static_cast<size_t>(camera)];
+  const CameraConfig& c = configured(camera);
   RenderOptions o = opt_.render;
   o.bits = c.pixel_format == PixelFormat::Mono8 ? 8 : c.pixel_format == PixelFormat::Mono16 ? 16 : 12;
   // The signal grows with the exposure and the gain; the read noise with the gain.
@@ -87,20 +64,13 @@ Pose SimStereoSource::cam_from_plate(int camera, const vision::Rigid3& device_fr
 }
 
 Frame SimStereoSource::grab(int camera, uint64_t trigger_id, double) {
-  check_camera(camera);
   Frame f;
-  f.camera = camera;
-  f.trigger_id = trigger_id;
-  const std::string name = "camera '" + camera_name(camera) + "'";
   const auto it = pending_.find(trigger_id);
-  if (simulated_frame_missing(f, name, opt_.dies_camera, opt_.dies_at_trigger, it != pending_.end())) return f;
-  const CameraConfig& c = configs_[static_cast<size_t>(camera)];
-  f.frame_id = ++frame_ids_[static_cast<size_t>(camera)];
+  const bool known = it != pending_.end();
+  const bool draw = begin_frame(f, camera, trigger_id, known, opt_.faults, hash(opt_.seed, trigger_id, camera, 2));
+  if (!known || f.status == FrameStatus::lost) return f;
   f.timestamp_ns = std::llround(static_cast<double>(trigger_id) * opt_.frame_period_s * 1e9);
-  f.full_scale_dn = full_scale_dn(c.pixel_format);
-  if (simulated_frame_incomplete(f, name, opt_.incomplete_probability, hash(opt_.seed, trigger_id, camera, 2))) {
-    ++incomplete_injected_;
-  } else {
+  if (draw) {
     f.image = render(target_, cam_from_plate(camera, it->second), rig_.cameras[static_cast<size_t>(camera)].model,
                      render_options(camera, trigger_id))
                   .image;

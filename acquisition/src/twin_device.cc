@@ -130,30 +130,8 @@ uint64_t twin_frame_seed(uint64_t seed, uint64_t trigger, int camera) {
 }
 
 TwinCameras::TwinCameras(TwinImager& imager, const TwinDevice& device, Clock& clock, const TwinCamerasOptions& options)
-    : imager_(imager), device_(device), clock_(clock), opt_(options) {
+    : SimulatedCameras(imager.rig().camera_names(), "the twin"), imager_(imager), device_(device), clock_(clock), opt_(options) {
   if (!(opt_.frame_period_s > 0)) throw std::invalid_argument("TwinCamerasOptions: frame_period_s must be positive");
-  configs_.assign(static_cast<size_t>(imager_.camera_count()), CameraConfig{});
-  frame_ids_.assign(configs_.size(), 0);
-}
-
-void TwinCameras::check_camera(int camera) const {
-  if (camera < 0 || camera >= camera_count()) throw std::out_of_range("the twin has no camera " + std::to_string(camera));
-}
-
-std::string TwinCameras::camera_name(int camera) const {
-  check_camera(camera);
-  return imager_.rig().cameras[static_cast<size_t>(camera)].name;
-}
-
-void TwinCameras::configure(int camera, const CameraConfig& c) {
-  check_camera(camera);
-  check_simulated_config(camera, camera_name(camera), c);
-  configs_[static_cast<size_t>(camera)] = c;
-}
-
-CameraConfig TwinCameras::config(int camera) const {
-  check_camera(camera);
-  return configs_[static_cast<size_t>(camera)];
 }
 
 uint64_t TwinCameras::trigger() {
@@ -168,20 +146,14 @@ uint64_t TwinCameras::trigger() {
 }
 
 Frame TwinCameras::grab(int camera, uint64_t trigger_id, double) {
-  check_camera(camera);
   Frame f;
-  f.camera = camera;
-  f.trigger_id = trigger_id;
-  const std::string name = "camera '" + camera_name(camera) + "'";
   const auto it = pending_.find(trigger_id);
-  if (simulated_frame_missing(f, name, opt_.dies_camera, opt_.dies_at_trigger, it != pending_.end())) return f;
-  const CameraConfig& c = configs_[static_cast<size_t>(camera)];
-  f.frame_id = ++frame_ids_[static_cast<size_t>(camera)];
+  const bool known = it != pending_.end();
+  const bool draw = begin_frame(f, camera, trigger_id, known, opt_.faults, twin_frame_seed(opt_.seed ^ 0x5bd1e995ULL, trigger_id, camera));
+  if (!known || f.status == FrameStatus::lost) return f;
   f.timestamp_ns = std::llround(it->second.time_s * 1e9);
-  f.full_scale_dn = full_scale_dn(c.pixel_format);
-  if (simulated_frame_incomplete(f, name, opt_.incomplete_probability, twin_frame_seed(opt_.seed ^ 0x5bd1e995ULL, trigger_id, camera))) {
-    ++incomplete_injected_;
-  } else {
+  if (draw) {
+    const CameraConfig& c = configured(camera);
     f.image = imager_.frame(camera, it->second.view, c.pixel_format, c.exposure_s, c.gain_db, twin_frame_seed(opt_.seed, trigger_id, camera));
   }
   if (++it->second.grabbed == camera_count()) pending_.erase(it);

@@ -147,8 +147,8 @@ TEST(CaptureDriver, ACameraThatDiesStopsTheRunAndResumingCompletesIt) {
   TwinBench bench(analysis::ModelKind::Vjm, f.device, f.device.joint_set("thesis"), analysis::Effects{}, f.steps, f.rig, f.target);
   SimulatedClock clock;
   TwinCamerasOptions dying;
-  dying.dies_camera = 1;
-  dying.dies_at_trigger = 60;  // somewhere in the middle of the session
+  dying.faults.dies_camera = 1;
+  dying.faults.dies_at_trigger = 60;  // somewhere in the middle of the session
   CaptureEnvironment env = twin_environment(f, bench, clock, nullptr);
   int first_run = 0;
   {

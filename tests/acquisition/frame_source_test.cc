@@ -154,7 +154,7 @@ TEST(FrameSource, AveragingCutsTheNoiseBySqrtN) {
 
 TEST(FrameSource, IncompleteFramesAreDroppedAndCounted) {
   SimStereoOptions o;
-  o.incomplete_probability = 0.3;
+  o.faults.incomplete_probability = 0.3;
   o.seed = 11;
   SimStereoSource src(rig(), target(), o);
   src.set_plate(plate_at({220, 220, 220}));
@@ -175,7 +175,7 @@ TEST(FrameSource, IncompleteFramesAreDroppedAndCounted) {
   EXPECT_LE(src.incomplete_injected(), 2 * dropped);
   // A stream that never delivers a complete set gives up after max_dropped, with one sentence.
   SimStereoOptions broken = o;
-  broken.incomplete_probability = 1;
+  broken.faults.incomplete_probability = 1;
   SimStereoSource bad(rig(), target(), broken);
   try {
     grab_set(bad, {.timeout_s = 1, .max_dropped = 5});
@@ -188,8 +188,8 @@ TEST(FrameSource, IncompleteFramesAreDroppedAndCounted) {
 
 TEST(FrameSource, ACameraThatDiesEndsTheGrabAtOnce) {
   SimStereoOptions o;
-  o.dies_camera = 1;
-  o.dies_at_trigger = 3;
+  o.faults.dies_camera = 1;
+  o.faults.dies_at_trigger = 3;
   SimStereoSource src(rig(), target(), o);
   src.set_plate(plate_at({220, 220, 220}));
   grab_set(src);
@@ -217,7 +217,7 @@ TEST(FrameSource, SessionOfSimulatedStereoFrames) {
   info.cameras = {rig().cameras[0].name, rig().cameras[1].name};
   recordings::SessionWriter w = recordings::SessionWriter::create(root / "s", info);
   SimStereoOptions o;
-  o.incomplete_probability = 0.2;
+  o.faults.incomplete_probability = 0.2;
   SimStereoSource src(rig(), target(), o);
   CameraConfig cfg;
   cfg.averaging = 2;

@@ -210,6 +210,12 @@ int StereoRig::camera_index(const std::string& n) const {
   return -1;
 }
 
+std::vector<std::string> StereoRig::camera_names() const {
+  std::vector<std::string> out;
+  for (const RigCamera& c : cameras) out.push_back(c.name);
+  return out;
+}
+
 std::string StereoRig::check() const {
   if (cameras.empty()) return "a rig needs at least one camera";
   std::set<std::string> names, addresses;

@@ -7,6 +7,7 @@
 
 #include "stiffscope/acquisition/frame_source.hpp"
 #include "stiffscope/acquisition/sim_camera.hpp"
+#include "stiffscope/acquisition/sim_faults.hpp"
 #include "stiffscope/vision/rig.hpp"
 #include "stiffscope/vision/target.hpp"
 
@@ -17,14 +18,10 @@ struct SimStereoOptions {
   double nominal_exposure_s = 0.01;  // the exposure at which render.white_dn8 / contrast_dn8 hold
   double frame_period_s = 1.0 / 15;  // the simulated clock: trigger k is taken at k * frame_period_s
   uint64_t seed = 1;
-  // Faults: each frame is incomplete with this probability (its packets counted missing), and camera `dies_camera`
-  // is lost from trigger `dies_at_trigger` on (-1: never).
-  double incomplete_probability = 0;
-  int dies_camera = -1;
-  uint64_t dies_at_trigger = 0;
+  SimulatedFaults faults;
 };
 
-class SimStereoSource : public FrameSource {
+class SimStereoSource : public SimulatedCameras {
  public:
   // The rig must know its device axes (rig.device: the twin's truth of where the cameras stand).
   // Throws std::invalid_argument naming the rig file otherwise.
@@ -34,13 +31,7 @@ class SimStereoSource : public FrameSource {
   // plate where it is when it fires.
   void set_plate(const vision::Rigid3& device_from_plate) { device_from_plate_ = device_from_plate; }
   const vision::StereoRig& rig() const { return rig_; }
-  // The incomplete frames injected so far (the truth for the tests of what drops them).
-  int64_t incomplete_injected() const { return incomplete_injected_; }
 
-  int camera_count() const override { return static_cast<int>(rig_.cameras.size()); }
-  std::string camera_name(int camera) const override;
-  void configure(int camera, const CameraConfig& c) override;  // Mono8, Mono12 and Mono16 (not Mono12Packed)
-  CameraConfig config(int camera) const override;
   uint64_t trigger() override;
   Frame grab(int camera, uint64_t trigger_id, double timeout_s) override;
 
@@ -50,17 +41,13 @@ class SimStereoSource : public FrameSource {
   Pose cam_from_plate(int camera, const vision::Rigid3& device_from_plate) const;
 
  private:
-  void check_camera(int camera) const;
   vision::StereoRig rig_;
   vision::Target target_;
   SimStereoOptions opt_;
-  std::vector<CameraConfig> configs_;
-  std::vector<int64_t> frame_ids_;
   vision::Rigid3 device_from_plate_;
   std::map<uint64_t, vision::Rigid3> pending_;  // the plate at each trigger not yet grabbed by every camera
   std::map<uint64_t, int> grabbed_;             // how many cameras grabbed it
   uint64_t next_trigger_ = 1;
-  int64_t incomplete_injected_ = 0;
 };
 
 }  // namespace stiffscope::acquisition

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "stiffscope/acquisition/frame_source.hpp"
+#include "stiffscope/acquisition/sim_faults.hpp"
 #include "stiffscope/acquisition/twin_imager.hpp"
 #include "stiffscope/recordings/session.hpp"
 
@@ -104,30 +105,20 @@ class TwinDevice {
 struct TwinCamerasOptions {
   double frame_period_s = 1.0 / 15;  // the cameras' frame rate (simulated clock: each trigger advances it)
   uint64_t seed = 1;
-  double incomplete_probability = 0;
-  int dies_camera = -1;
-  uint64_t dies_at_trigger = 0;
+  SimulatedFaults faults;
 };
 
-class TwinCameras : public FrameSource {
+class TwinCameras : public SimulatedCameras {
  public:
   TwinCameras(TwinImager& imager, const TwinDevice& device, Clock& clock, const TwinCamerasOptions& options = {});
-  int camera_count() const override { return imager_.camera_count(); }
-  std::string camera_name(int camera) const override;
-  void configure(int camera, const CameraConfig& c) override;  // Mono8, Mono12, Mono16 (not Mono12Packed)
-  CameraConfig config(int camera) const override;
   uint64_t trigger() override;
   Frame grab(int camera, uint64_t trigger_id, double timeout_s) override;
-  int64_t incomplete_injected() const { return incomplete_injected_; }
 
  private:
-  void check_camera(int camera) const;
   TwinImager& imager_;
   const TwinDevice& device_;
   Clock& clock_;
   TwinCamerasOptions opt_;
-  std::vector<CameraConfig> configs_;
-  std::vector<int64_t> frame_ids_;
   struct Pending {
     PlateView view;
     double time_s = 0;
@@ -135,7 +126,6 @@ class TwinCameras : public FrameSource {
   };
   std::map<uint64_t, Pending> pending_;
   uint64_t next_trigger_ = 1;
-  int64_t incomplete_injected_ = 0;
 };
 
 // The noise seed of a twin frame (seed, trigger, camera; independent of the order of the calls).

@@ -63,6 +63,7 @@ struct StereoRig {
   Eigen::VectorXd parameter_vector() const;
   void set_parameter_vector(const Eigen::VectorXd& v);
   int camera_index(const std::string& name) const;  // -1 when there is none
+  std::vector<std::string> camera_names() const;     // in the rig's order
 
   // Empty when usable; else one sentence naming the camera and field ("camera 'right': fx_px must be positive").
   std::string check() const;
