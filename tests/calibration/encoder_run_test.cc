@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "common/refusal.hpp"
 #include "stiffscope/calibration/encoder_fit.hpp"
 #include "stiffscope/calibration/encoder_run.hpp"
 #include "stiffscope/calibration/encoder_sim.hpp"
@@ -17,20 +18,10 @@ const std::string kHeader = "role,c1,c2,c3,x_mm,y_mm,z_mm,cov_xx_mm2,cov_xy_mm2,
 const std::string kRow = "sweep,800,790,801,12.5,-3.25,540.1,4e-6,0,0,4e-6,0,1.6e-5\n";
 
 std::string refusal(const std::string& text) {
-  try {
-    parse_encoder_run(text, "run.csv");
-  } catch (const std::runtime_error& e) {
-    return e.what();
-  }
-  return "";
+  return test::refusal_of([&] { parse_encoder_run(text, "run.csv"); });
 }
 
-std::string replace(std::string s, const std::string& from, const std::string& to) {
-  const size_t at = s.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) s.replace(at, from.size(), to);
-  return s;
-}
+std::string replace(std::string s, const std::string& from, const std::string& to) { return test::replace_once(std::move(s), from, to); }
 
 }  // namespace
 

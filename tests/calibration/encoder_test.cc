@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/refusal.hpp"
 #include "stiffscope/calibration/encoder.hpp"
 #include "stiffscope/calibration/encoder_fit.hpp"
 
@@ -112,14 +113,7 @@ TEST(EncoderCalibration, CalibrationFileRoundTripAndRefusals) {
     EXPECT_NEAR(back.axes[i].s_minus_e_m, c.axes[i].s_minus_e_m, 1e-15);
   }
   EXPECT_TRUE(back.axes_in_device.isApprox(c.axes_in_device, 1e-15));
-  auto refusal = [](nlohmann::json bad) {
-    try {
-      encoder_calibration_from_json(bad, "cal.json");
-    } catch (const std::runtime_error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
+  auto refusal = [](const nlohmann::json& bad) { return test::refusal_of([&] { encoder_calibration_from_json(bad, "cal.json"); }); };
   nlohmann::json bad = j;
   bad["axes"][1].erase("crank_length_mm");
   bad["axes"][1]["crank_length_m"] = 0.065;

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/refusal.hpp"
 #include "stiffscope/calibration/targets.hpp"
 
 using namespace stiffscope::calibration;
@@ -11,12 +12,7 @@ namespace fs = std::filesystem;
 
 namespace {
 std::string refusal(const std::string& spec) {
-  try {
-    parse_target_spec(spec);
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "";
+  return stiffscope::test::refusal_of<std::invalid_argument>([&] { parse_target_spec(spec); });
 }
 
 fs::path write_temp(const std::string& name, const std::string& text) {

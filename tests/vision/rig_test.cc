@@ -6,6 +6,7 @@
 #include <random>
 #include <regex>
 
+#include "common/refusal.hpp"
 #include "stiffscope/vision/rig.hpp"
 #include "stiffscope/vision/target.hpp"
 
@@ -22,20 +23,10 @@ std::string sim_rig_text() {
 
 // The message parse_rig gives for a mutated rig file (empty if it is accepted).
 std::string refusal(const std::string& text) {
-  try {
-    parse_rig(text, "rig.yaml");
-  } catch (const std::runtime_error& e) {
-    return e.what();
-  }
-  return "";
+  return stiffscope::test::refusal_of([&] { parse_rig(text, "rig.yaml"); });
 }
 
-std::string replace(std::string s, const std::string& from, const std::string& to) {
-  const size_t at = s.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) s.replace(at, from.size(), to);
-  return s;
-}
+std::string replace(std::string s, const std::string& from, const std::string& to) { return stiffscope::test::replace_once(std::move(s), from, to); }
 
 Eigen::MatrixXd random_spd(int n, double scale, std::mt19937& g) {
   std::normal_distribution<double> N;
