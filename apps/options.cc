@@ -67,8 +67,11 @@ std::string in_quotes(const std::string& s) { return "'" + s + "'"; }
 
 // ---- numbers ---------------------------------------------------------------------------------------------------
 
-double parse_real(const std::string& text, const std::string& option, const RealRange& r) {
-  const std::string what = r.unit.empty() ? "a number" : "a number in " + r.unit;
+namespace {
+
+// `text` as a finite number (plain decimal notation only); throws naming `option` and `unit`.
+double parse_finite(const std::string& text, const std::string& option, const std::string& unit) {
+  const std::string what = unit.empty() ? "a number" : "a number in " + unit;
   // Only plain decimal notation: no "nan", "inf", hexadecimal or trailing text.
   const bool plain = !text.empty() && text.find_first_not_of("0123456789+-.eE") == std::string::npos;
   double v = 0;
@@ -80,11 +83,22 @@ double parse_real(const std::string& text, const std::string& option, const Real
     if (errno == ERANGE && std::abs(v) > 1) v = std::numeric_limits<double>::infinity();
   }
   if (!plain || std::isnan(v)) throw usage(option + " must be " + what + ", not " + in_quotes(text));
-  if (!std::isfinite(v)) throw usage(option + " must be a finite number in " + (r.unit.empty() ? "range" : r.unit) + ", not " + in_quotes(text));
+  if (!std::isfinite(v)) throw usage(option + " must be a finite number in " + (unit.empty() ? "range" : unit) + ", not " + in_quotes(text));
+  return v;
+}
+
+// `v` (read from `text`) inside `r`; throws naming `option` and the range otherwise.
+double check_range(double v, const std::string& text, const std::string& option, const RealRange& r) {
   const bool below = r.min_open ? !(v > r.min) : !(v >= r.min);
   const bool above = r.max_open ? !(v < r.max) : !(v <= r.max);
   if (below || above) throw usage(option + " must be " + range_words(r) + ", not " + text + (r.unit.empty() ? "" : " " + r.unit));
   return v;
+}
+
+}  // namespace
+
+double parse_real(const std::string& text, const std::string& option, const RealRange& r) {
+  return check_range(parse_finite(text, option, r.unit), text, option, r);
 }
 
 std::int64_t parse_integer(const std::string& text, const std::string& option, std::int64_t min, std::int64_t max) {
@@ -102,6 +116,11 @@ std::int64_t parse_integer(const std::string& text, const std::string& option, s
 }
 
 std::array<double, 3> parse_triple(const std::string& text, const std::string& option, const std::string& unit) {
+  return parse_triple(text, option, RealRange{-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(), false, false, unit});
+}
+
+std::array<double, 3> parse_triple(const std::string& text, const std::string& option, const RealRange& r) {
+  const std::string& unit = r.unit;
   std::array<double, 3> out{};
   std::vector<std::string> f;
   std::string item;
@@ -109,15 +128,15 @@ std::array<double, 3> parse_triple(const std::string& text, const std::string& o
   while (std::getline(in, item, ',')) f.push_back(item);
   if (f.size() != 3 || text.empty() || text.back() == ',')
     throw usage(option + " must be three numbers in " + unit + " separated by commas (e.g. 220,220,220), not " + in_quotes(text));
-  const RealRange any{-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(), false, false, unit};
   for (int k = 0; k < 3; ++k) {
     try {
-      out[k] = parse_real(f[k], option, any);
+      out[k] = parse_finite(f[k], option, unit);
     } catch (const CLI::ValidationError&) {
       throw usage(option + " must be three finite numbers in " + unit + " separated by commas (e.g. 220,220,220), not " +
                   in_quotes(text));
     }
   }
+  for (int k = 0; k < 3; ++k) check_range(out[k], f[k], option, r);  // each in range
   return out;
 }
 
@@ -127,12 +146,7 @@ CLI::Option* add_triple(CLI::App& app, const std::string& name, std::array<doubl
   return app
       .add_option_function<std::string>(
           name,
-          [&value, name, r](const std::string& s) {
-            parse_triple(s, name, r.unit);  // three finite numbers
-            std::istringstream in(s);
-            std::string item;
-            for (int k = 0; k < 3 && std::getline(in, item, ','); ++k) value[k] = parse_real(item, name, r);  // each in range
-          },
+          [&value, name, r](const std::string& s) { value = parse_triple(s, name, r); },
           with_note(help, range_help(r) + " each; default " + deflt))
       ->type_name("X,Y,Z");
 }

@@ -39,8 +39,9 @@ struct RealRange {
 double parse_real(const std::string& text, const std::string& option, const RealRange& r);
 // Parses `text` as a decimal integer in [min, max] (no sign unless min < 0, no fraction, no overflow).
 std::int64_t parse_integer(const std::string& text, const std::string& option, std::int64_t min, std::int64_t max);
-// Three comma-separated finite reals ("220,220,220").
+// Three comma-separated finite reals ("220,220,220"), any value / each inside `r`.
 std::array<double, 3> parse_triple(const std::string& text, const std::string& option, const std::string& unit);
+std::array<double, 3> parse_triple(const std::string& text, const std::string& option, const RealRange& r);
 
 // Adds a three-number option "A,B,C" (type X,Y,Z), each finite and inside `r`.
 CLI::Option* add_triple(CLI::App& app, const std::string& name, std::array<double, 3>& value, const RealRange& r,
