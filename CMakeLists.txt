@@ -17,6 +17,12 @@ option(STIFFSCOPE_NATIVE "Build for this machine's CPU (-march=native)" ON)
 if(STIFFSCOPE_NATIVE)
   add_compile_options(-march=native)
   add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+  # On a CPU with AVX-512, GCC 12's own avx512fintrin.h initialises its undefined vectors from themselves
+  # (`__m512d __Y = __Y;`), and -Wmaybe-uninitialized reports that, some 500 times a build, wherever Eigen's AVX-512
+  # product kernels are inlined; GCC 13's header no longer does it.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 
 # All dependencies are Debian 12 packages (see scripts/install-deps.sh); nothing is downloaded.
@@ -31,6 +37,12 @@ find_package(benchmark REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)  # the capture's live view
+
+# A precompiled header for the commands (apps/): CLI11 is header-only and takes 9 s to parse in each of their files.
+# Only there: in the libraries and tests a precompiled header gained under 5 % (their time is Eigen and Ceres
+# templates, which it cannot save), and with one GCC 12 warns about the SIMD intrinsics of Eigen's AVX-512 kernels
+# (avx512fintrin.h, -Wmaybe-uninitialized) in files that use them. Off: every file parses CLI11 itself.
+option(STIFFSCOPE_PCH "Precompile CLI11 and nlohmann-json for the commands" ON)
 
 set(STIFFSCOPE_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(STIFFSCOPE_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared CACHE PATH "shared/ data folder (real images, thesis tables)")

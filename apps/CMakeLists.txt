@@ -9,5 +9,8 @@ target_link_libraries(stiffscope_cli PUBLIC stiffscope_report stiffscope_acquisi
   stiffscope_analysis stiffscope_recordings CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(stiffscope_cli PRIVATE STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}"
   STIFFSCOPE_VERSION="${PROJECT_VERSION}")
+if(STIFFSCOPE_PCH)
+  target_precompile_headers(stiffscope_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
+endif()
 add_executable(stiffscope main.cc)
 target_link_libraries(stiffscope PRIVATE stiffscope_cli)
