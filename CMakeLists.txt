@@ -43,6 +43,14 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)  # the capture's
 # templates, which it cannot save), and with one GCC 12 warns about the SIMD intrinsics of Eigen's AVX-512 kernels
 # (avx512fintrin.h, -Wmaybe-uninitialized) in files that use them. Off: every file parses CLI11 itself.
 option(STIFFSCOPE_PCH "Precompile CLI11 and nlohmann-json for the commands" ON)
+# The tests and the command layer are compiled at -O1: their time is spent in the libraries (always -O3 in Release),
+# and -O1 compiles them 6-35 % faster (the build is most of the CI budget). Off: -O3 everywhere.
+option(STIFFSCOPE_LIGHT_OPT_CALLERS "Compile tests and apps/ at -O1 in Release builds" ON)
+function(stiffscope_light_opt target)
+  if(STIFFSCOPE_LIGHT_OPT_CALLERS AND CMAKE_BUILD_TYPE STREQUAL "Release")
+    target_compile_options(${target} PRIVATE -O1)
+  endif()
+endfunction()
 
 set(STIFFSCOPE_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(STIFFSCOPE_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared CACHE PATH "shared/ data folder (real images, thesis tables)")

@@ -12,5 +12,6 @@ target_compile_definitions(stiffscope_cli PRIVATE STIFFSCOPE_SOURCE_DIR="${STIFF
 if(STIFFSCOPE_PCH)
   target_precompile_headers(stiffscope_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 endif()
+stiffscope_light_opt(stiffscope_cli)
 add_executable(stiffscope main.cc)
 target_link_libraries(stiffscope PRIVATE stiffscope_cli)

@@ -7,6 +7,7 @@ function(stiffscope_module_test module)
   endif()
   add_executable(test_${module} ${SRC})
   target_link_libraries(test_${module} PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
+  stiffscope_light_opt(test_${module})
   target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # common/: helpers shared by modules
   target_compile_definitions(test_${module} PRIVATE
     STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}"
