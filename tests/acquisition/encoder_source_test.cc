@@ -2,6 +2,8 @@
 // of file, a closed pipe, a stalled writer, a dead simulated DAQ) gives one sentence within its timeout, never a hang.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+
+#include <limits>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -88,9 +90,12 @@ TEST(EncoderSource, FileGivesItsReadingsThenOneSentenceAtTheEnd) {
   const auto cal = example_calibration();
   const WristReading w = to_wrist(a, cal);
   for (int i = 0; i < 3; ++i) {
-    const double theta = cal.axes[i].gain_rad_per_count * a.counts[i] + cal.axes[i].offset_rad;
-    EXPECT_DOUBLE_EQ(w.angles_rad[i], theta);
-    EXPECT_DOUBLE_EQ(w.wrist_m[i], 0.220 + 0.065 * std::sin(theta));
+    const double gc = cal.axes[i].gain_rad_per_count * a.counts[i], theta = gc + cal.axes[i].offset_rad;
+    // The same sum, rounded once or twice (a fused multiply-add in one build and not in another): within a few
+    // rounding errors of its terms, which the cancellation between gain x counts and the offset makes many of theta's.
+    const double tol = 4 * std::numeric_limits<double>::epsilon() * (std::abs(gc) + std::abs(cal.axes[i].offset_rad));
+    EXPECT_NEAR(w.angles_rad[i], theta, tol);
+    EXPECT_NEAR(w.wrist_m[i], 0.220 + 0.065 * std::sin(theta), 4 * std::numeric_limits<double>::epsilon() * 0.220 + 0.065 * tol);
   }
   std::filesystem::remove(path);
 }
