@@ -80,11 +80,16 @@ TEST(SimDotGrid, OtherMarkerPlacesGiveTheSameFrame) {
 }
 
 // The projected-circle model against the ellipse centre taken as the dot centre, on the same simulated views: the
-// latter's perspective bias shows in the calibrated camera's projection error against the truth.
-TEST(SimCalibration, ProjectedCirclesRemoveThePerspectiveBiasOfEllipseCentres) {
-  // 10 mm dots (12-20 px across) at up to 50 deg. NOT yet shown: with larger dots (12 mm: 15-24 px) the projected-circle
-  // fit is further from the truth than the ellipse centres (0.094 vs 0.036 px; calibration/README.md, open).
-  const TargetSpec spec = sim_target();
+// latter's perspective bias shows in the calibrated camera's projection error against the truth. Dots of 10, 12 and
+// 16 mm on the 20 mm pitch (12-20, 15-24 and 19-32 px across, gaps down to a third of a dot at 50 deg): until the
+// dot fit kept its neighbours out of its window (vision::RefineOptions::neighbours), the larger dots' projected-circle
+// fits were further from the truth than the ellipse centres (12 mm: 0.094 vs 0.036 px).
+class SimCalibrationDots : public ::testing::TestWithParam<double> {};
+
+TEST_P(SimCalibrationDots, ProjectedCirclesRemoveThePerspectiveBiasOfEllipseCentres) {
+  TargetSpec spec = sim_target();
+  spec.dot_diameter_m = GetParam() * 1e-3;
+  spec.hole_diameter_m = spec.dot_diameter_m / 2;
   std::mt19937 g(8);
   const vision::StereoRig truth = random_rig(g);
   const SimSet set = simulate(truth, 10, g, 50 * kDeg, spec);
@@ -101,13 +106,17 @@ TEST(SimCalibration, ProjectedCirclesRemoveThePerspectiveBiasOfEllipseCentres) {
   const double eb = compare_projections(b.rig.cameras[0].model, truth.cameras[0].model, 32, seen).rms_px;
   const Eigen::VectorXd za = (a.rig.parameter_vector() - truth.parameter_vector()).cwiseQuotient(a.stddev);
   const Eigen::VectorXd zb = (b.rig.parameter_vector() - truth.parameter_vector()).cwiseQuotient(b.stddev);
-  std::printf("projected circles: RMS %.4f px, camera 0 off the truth by %.4f px, worst |error|/sigma %.2f; ellipse centres: RMS "
-              "%.4f px, off by %.4f px, worst %.2f\n", a.rms_px, ea, za.cwiseAbs().maxCoeff(), b.rms_px, eb, zb.cwiseAbs().maxCoeff());
+  std::printf("%.0f mm dots: projected circles: RMS %.4f px, camera 0 off the truth by %.4f px, worst |error|/sigma %.2f; "
+              "ellipse centres: RMS %.4f px, off by %.4f px, worst %.2f\n",
+              GetParam(), a.rms_px, ea, za.cwiseAbs().maxCoeff(), b.rms_px, eb, zb.cwiseAbs().maxCoeff());
   EXPECT_LT(a.rms_px, b.rms_px);
   EXPECT_LT(ea, 0.5 * eb);
   EXPECT_LT(za.cwiseAbs().maxCoeff(), 4.0);
   EXPECT_GT(zb.cwiseAbs().maxCoeff(), 4.0);
 }
+
+INSTANTIATE_TEST_SUITE_P(DotDiameters, SimCalibrationDots, ::testing::Values(10.0, 12.0, 16.0),
+                         [](const ::testing::TestParamInfo<double>& i) { return std::to_string(static_cast<int>(i.param)) + "mm"; });
 
 // Honest uncertainty over random rigs (each parameter inside its 2 sigma interval in 90-98 % of trials, the
 // cross-validation figure within 1.5x of the halves' true difference) is run by the benchmark

@@ -137,6 +137,50 @@ TEST(DotRefine, BackgroundRingPinsTheIlluminationGradient) {
   EXPECT_LT(chi2_ring, 1.6);
 }
 
+// A grid's neighbours within the background ring: a dot 6.4 px across its minor axis (a 9 mm dot at 45 deg), its
+// neighbours along that axis at 13 and 15.5 px (the pitch foreshortened unequally on the two sides, as perspective
+// does). Drawn by the independent renderer above, noise-free. The neighbours' edges inside the window pull the
+// centre towards the nearer one; kept out (RefineOptions::neighbours, as the dot-grid detector passes them), the
+// centre is as good as for a dot alone.
+TEST(DotRefine, NeighboursKeptOutOfTheWindowLeaveTheCentreUnbiased) {
+  const int size = 80, f = 16, S = size * f;
+  struct Dot {
+    Eigen::Vector2d c;
+    double a, b;
+  };
+  const double ang = 0.3, ca = std::cos(ang), sa = std::sin(ang);
+  const Eigen::Vector2d c(40.31, 39.77), minor(-sa, ca);
+  const std::vector<Dot> dots = {{c, 4.6, 3.2}, {c + 13.0 * minor, 4.6, 3.1}, {c - 15.5 * minor, 4.6, 3.3}};
+  auto draw = [&](size_t n) {  // the first n dots
+    cv::Mat big(S, S, CV_32F, cv::Scalar(220));
+    for (int y = 0; y < S; ++y)
+      for (int x = 0; x < S; ++x)
+        for (size_t k = 0; k < n; ++k) {
+          const double px = (x + 0.5) / f - 0.5 - dots[k].c.x(), py = (y + 0.5) / f - 0.5 - dots[k].c.y();
+          const double u = ca * px + sa * py, v = -sa * px + ca * py;
+          if (u * u / (dots[k].a * dots[k].a) + v * v / (dots[k].b * dots[k].b) <= 1) big.at<float>(y, x) = 30;
+        }
+    cv::GaussianBlur(big, big, cv::Size(0, 0), 0.8 * f);
+    cv::Mat small, out;
+    cv::resize(big, small, cv::Size(size, size), 0, 0, cv::INTER_AREA);
+    small.convertTo(out, CV_8U);
+    return out;
+  };
+  Ellipse seed;
+  seed.center_px = c + Eigen::Vector2d(0.3, -0.2);
+  seed.a_px = 4.4, seed.b_px = 3.3, seed.angle_rad = ang;
+  RefineOptions kept;
+  for (size_t k = 1; k < dots.size(); ++k) kept.neighbours.push_back({dots[k].c, dots[k].a, dots[k].b, ang});
+  const DotFit alone = refine_dot(draw(1), seed), among = refine_dot(draw(3), seed), kept_out = refine_dot(draw(3), seed, kept);
+  ASSERT_TRUE(alone.ok && among.ok && kept_out.ok) << alone.error << among.error << kept_out.error;
+  const double e_alone = (alone.ellipse.center_px - c).norm(), e_among = (among.ellipse.center_px - c).norm(),
+               e_kept = (kept_out.ellipse.center_px - c).norm();
+  std::printf("centre error: alone %.4f px, among neighbours %.4f px, neighbours kept out %.4f px\n", e_alone, e_among, e_kept);
+  EXPECT_GT(e_among, 0.006);              // the effect exists at this geometry
+  EXPECT_LT(e_kept, e_alone + 0.002);     // and is gone
+  EXPECT_LT(e_kept, 0.25 * e_among);
+}
+
 TEST(DotRefine, RefusesDotAtTheBorderAndFlatPatches) {
   const cv::Mat img = draw_ellipse(60, {8, 30}, 12, 12, 0, 1, 0, 1);
   Ellipse seed;

@@ -130,6 +130,26 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
   const double ring = std::max({0.0, opt.background_ring_min_px, opt.background_ring_radii * std::sqrt(seed.a_px * seed.b_px)});
   const int X_lo = std::max(0, static_cast<int>(std::floor(x_lo - ring))), X_hi = std::min(grey.cols - 1, static_cast<int>(std::ceil(x_hi + ring)));
   const int Y_lo = std::max(0, static_cast<int>(std::floor(y_lo - ring))), Y_hi = std::min(grey.rows - 1, static_cast<int>(std::ceil(y_hi + ring)));
+  // Neighbours' ellipses grown by the band's width, as (centre, unit major axis, 1/a^2, 1/b^2) (see RefineOptions).
+  struct Keepout {
+    Eigen::Vector2d c, u;
+    double ia2, ib2;
+  };
+  std::vector<Keepout> keepout;
+  for (const Ellipse& n : opt.neighbours) {
+    const double a = n.a_px + band0, b = n.b_px + band0;
+    const Eigen::Vector2d d = n.center_px - seed.center_px;
+    if (d.norm() > reach + ring + a) continue;  // cannot reach the window
+    keepout.push_back({n.center_px, {std::cos(n.angle_rad), std::sin(n.angle_rad)}, 1 / (a * a), 1 / (b * b)});
+  }
+  auto kept_out = [&](double x, double y) {
+    for (const Keepout& k : keepout) {
+      const Eigen::Vector2d d(x - k.c.x(), y - k.c.y());
+      const double along = d.dot(k.u), across = k.u.x() * d.y() - k.u.y() * d.x();
+      if (along * along * k.ia2 + across * across * k.ib2 <= 1) return true;
+    }
+    return false;
+  };
   // Window pixels.
   std::vector<Pixel> win;
   win.reserve(static_cast<size_t>(X_hi - X_lo + 1) * (Y_hi - Y_lo + 1));
@@ -141,6 +161,7 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
         ++inner_count;
         if (v >= opt.full_scale - 0.5) ++clipped;
       }
+      if (!keepout.empty() && kept_out(x, y)) continue;
       win.push_back({static_cast<double>(x), static_cast<double>(y), v, (x - seed.center_px.x()) * kGradScale,
                      (y - seed.center_px.y()) * kGradScale});
     }

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 namespace stiffscope::vision {
 
@@ -32,6 +33,11 @@ struct RefineOptions {
   // Weight the pixels by a noise model that grows with intensity, var(I) = a + b I (read noise + shot noise: b is
   // 1 / gain in DN per electron), estimated from the unweighted fit's residuals. Off: ordinary least squares.
   bool weight_by_noise = true;
+  // Other dark shapes near this dot (the neighbours of a dot grid). The window's pixels inside a neighbour's ellipse
+  // grown by the edge band's width are left out, so that no neighbour's edge enters the band or the background ring:
+  // on a grid whose gaps are narrower than the ring, the neighbours pulled each centre towards the nearer side
+  // (0.016 px at a 6 px wide dot, a bias that follows the target's tilt and that a calibration absorbs).
+  std::vector<Ellipse> neighbours;
 };
 
 struct DotFit {
