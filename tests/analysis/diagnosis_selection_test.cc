@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "fixtures.hpp"
+#include "stiffscope/analysis/blindtest.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 
@@ -62,6 +64,87 @@ TEST(Selection, LookAheadFindsTwoJointErrorsThatGreedyMistakesForAScale) {
     EXPECT_NEAR(d.final_fit().params[k], truth, 4 * d.final_fit().sigma[k]) << d.verdict.text;
   }
   EXPECT_LT(d.final_fit().chi2, g.final_fit().chi2);
+}
+
+namespace {
+// A campaign of the extended plan whose truth is `set` with `params` (the candidates' own parameters, predicted by the
+// campaign model on the nominal plan) plus 10 um of noise.
+Campaign campaign_of(const std::vector<std::string>& set, const std::vector<double>& params, uint64_t seed) {
+  Effects none;
+  none.noise_sigma_m = 10e-6;
+  const Campaign base = sim(none, "extended", 0);
+  const CampaignModel model(ctx(base));
+  std::vector<int> cands;
+  for (const auto& n : set) cands.push_back(find_candidate(n));
+  std::mt19937_64 rng(seed);
+  return noisy_campaign(base, model.predict(cands, params.data()), 10e-6, rng);
+}
+bool has(const std::vector<std::string>& v, const std::string& n) { return std::find(v.begin(), v.end(), n) != v.end(); }
+}  // namespace
+
+// Two effects of ~3.8 sigma each, a whole-device compliance change and j5 ry on every leg: the best single choice is
+// j5 rx+ry, the pair's first member comes tenth of twelve full fits. With the look-ahead over the best three only
+// (the setting before), the selection locked in the base rotation and a link's bending and left the campaign
+// unexplained (blind test seed 7, trial 120); every fully fitted first choice is a head now.
+TEST(DiagnosisSelection, LookAheadOverEveryFullyFittedFirstChoiceFindsAScaleAndOneJointAxis) {
+  const Campaign c = campaign_of({"compliance_scale", "j5_ry_all"}, {0.0193, 0.0752}, 120);
+  const Diagnosis d = diagnose(ctx(c));
+  const auto n = names(d.final_fit());
+  ASSERT_EQ(n.size(), 2u) << d.verdict.text;
+  EXPECT_TRUE(has(n, "j5_ry_all")) << d.verdict.text;
+  EXPECT_TRUE(has(n, "compliance_scale") || has(n, "camera_scale")) << d.verdict.text;  // exact equivalents on every plan
+  EXPECT_TRUE(d.explained()) << d.verdict.text;
+}
+
+// The look-ahead's pick is refused by a held-out test while the best single choice passes them: the selection goes on
+// with the best single choice instead of stopping with nothing (blind test seed 7, trials 14 and 32, where the
+// larger look-ahead had picked a head that the leave-one-out tests refused).
+TEST(DiagnosisSelection, AHeadTheHeldOutTestsRefuseDoesNotEndTheSelection) {
+  struct Case {
+    std::vector<std::string> set;
+    std::vector<double> params;
+    uint64_t seed;
+  };
+  const std::vector<Case> cases = {{{"j1_rz_slope_all", "clearance"}, {-0.223, 1.788, 1.726, 1.950}, 14},
+                                   {{"j6_tilt_all", "j6_tilt_slope_leg2"}, {0.0344, -0.191}, 32}};
+  for (const Case& k : cases) {
+    const Diagnosis d = diagnose(ctx(campaign_of(k.set, k.params, k.seed)));
+    std::vector<std::string> truth = k.set;
+    std::sort(truth.begin(), truth.end());
+    EXPECT_EQ(names(d.final_fit()), truth) << d.verdict.text;
+    EXPECT_TRUE(d.explained()) << d.verdict.text;
+  }
+}
+
+// The look-elsewhere correction of the threshold (SelectionOptions::threshold_pool): 2 ln(pool / 31) on top of the
+// threshold for pools over 31 candidates, none below; and what it is for: over N noise-only candidates the largest
+// chi2 drop grows like 2 ln N, so the same threshold on a 3x larger pool accepts noise about 3x as often.
+TEST(DiagnosisSelection, TheThresholdGrowsWithThePoolAsTheLargestNoiseDropDoes) {
+  SelectionOptions o;
+  EXPECT_DOUBLE_EQ(bic_threshold_for_pool(o, 10), 10);
+  EXPECT_DOUBLE_EQ(bic_threshold_for_pool(o, 31), 10);
+  EXPECT_NEAR(bic_threshold_for_pool(o, 93), 10 + 2 * std::log(3.0), 1e-12);
+  o.threshold_pool = 0;
+  EXPECT_DOUBLE_EQ(bic_threshold_for_pool(o, 93), 10);
+  // The tail it compensates: P(max of N chi2_1 draws > 16.9 + 2 ln(N / 31)) stays near N x P(chi2_1 > x) for
+  // N = 31 and 93, counted over Monte Carlo draws.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01(0, 1);
+  auto rate = [&](int N, double x) {
+    int hits = 0;
+    const int trials = 40000;
+    for (int t = 0; t < trials; ++t) {
+      double mx = 0;
+      for (int k = 0; k < N; ++k) mx = std::max(mx, std::pow(n01(rng), 2));
+      hits += mx > x;
+    }
+    return static_cast<double>(hits) / trials;
+  };
+  const double x31 = 9.0, x93 = 9.0 + 2 * std::log(3.0);
+  const double r31 = rate(31, x31), r93_same = rate(93, x31), r93 = rate(93, x93);
+  std::printf("P(max chi2 drop > threshold): 31 candidates %.4f; 93 candidates, same threshold %.4f, raised %.4f\n", r31, r93_same, r93);
+  EXPECT_GT(r93_same, 2.2 * r31);         // a 3x larger pool, the same threshold: about 3x the false acceptances
+  EXPECT_NEAR(r93, r31, 0.35 * r31);     // raised by 2 ln 3: about the same again
 }
 
 TEST(DiagnosisSelection, LeaveOnePlaneOutRejectsWhatOnlyOnePlaneShows) {

@@ -92,6 +92,11 @@ bool parameters_identifiable(const CampaignModel& model, const FitResult& f) {
 
 }  // namespace
 
+double bic_threshold_for_pool(const SelectionOptions& opt, size_t pool) {
+  if (opt.threshold_pool <= 0 || pool <= static_cast<size_t>(opt.threshold_pool)) return opt.bic_threshold;
+  return opt.bic_threshold + 2 * std::log(static_cast<double>(pool) / opt.threshold_pool);
+}
+
 double held_out_rms(const CampaignModel& model, const FitResult& fit, const std::vector<int>& group, int n_groups, bool exact) {
   return (exact ? held_out_refit(model, fit, group, n_groups) : held_out_linear(model, fit, group, n_groups)).whitened_rms;
 }
@@ -102,6 +107,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
   Selection sel;
   for (int c : pool_in)
     if (model.applicable(c) && !audit.is_insensitive(table[c].name)) sel.pool.push_back(c);
+  const double threshold = sel.bic_threshold = bic_threshold_for_pool(opt, sel.pool.size());
   int n_nodes = 0, n_planes = 0;
   const std::vector<int> by_node = node_groups(model, &n_nodes), by_plane = plane_groups(model, &n_planes);
   std::set<int> planes_present(by_plane.begin(), by_plane.end());
@@ -129,10 +135,11 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
     // picked first where two joint stiffnesses are the truth). Among the best few distinct first choices, take the
     // one whose best continuation by one more effect has the lowest BIC - only while the best single choice leaves
     // much unexplained (reduced chi2 above lookahead_chi2), where greedy goes wrong.
+    size_t greedy = 0;  // where the best single choice is after the look-ahead's reordering
     if (opt.lookahead > 1 && step + 1 < opt.max_effects && trials[0].reduced_chi2() > opt.lookahead_chi2) {
       std::vector<size_t> heads;
       for (size_t t = 0; t < trials.size() && static_cast<int>(heads.size()) < opt.lookahead; ++t) {
-        if (trials[t].bic > cur.bic - opt.bic_threshold) break;
+        if (trials[t].bic > cur.bic - threshold) break;
         bool twin = false;
         for (size_t h : heads) twin = twin || twins(trials[t].candidates.back(), trials[h].candidates.back());
         if (!twin) heads.push_back(t);
@@ -151,20 +158,28 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
         }
         if (score < best_score) best_score = score, pick = h;
       }
-      if (pick != 0) std::swap(trials[0], trials[pick]);
+      if (pick != 0) std::swap(trials[0], trials[pick]), greedy = pick;
     }
-    const FitResult& best = trials[0];
-    if (best.bic > cur.bic - opt.bic_threshold) break;
+    // The look-ahead's pick, then the best single choice: a pick that the threshold or the held-out tests refuse
+    // does not end the selection while the best single choice passes them.
     double cv = cur_cv, cv_plane = cur_cv_plane;
-    if (opt.cross_validate) {
-      cv = held_out_rms(model, best, by_node, n_nodes, opt.exact_held_out);
-      if (cv >= cur_cv) break;
+    auto accepted = [&](const FitResult& f) {
+      if (f.bic > cur.bic - threshold) return false;
+      if (!opt.cross_validate) return true;
+      cv = held_out_rms(model, f, by_node, n_nodes, opt.exact_held_out);
+      if (cv >= cur_cv) return false;
       cv_plane = cv;
       if (planes) {
-        cv_plane = held_out_rms(model, best, by_plane, n_planes, opt.exact_held_out);
-        if (cv_plane >= cur_cv_plane) break;
+        cv_plane = held_out_rms(model, f, by_plane, n_planes, opt.exact_held_out);
+        if (cv_plane >= cur_cv_plane) return false;
       }
+      return true;
+    };
+    if (!accepted(trials[0])) {
+      if (greedy == 0 || !accepted(trials[greedy])) break;
+      std::swap(trials[0], trials[greedy]);
     }
+    const FitResult& best = trials[0];
     std::vector<std::pair<int, double>> close;
     for (size_t t = 1; t < trials.size(); ++t)
       if (trials[t].bic <= best.bic + 2) close.push_back({trials[t].candidates.back(), trials[t].bic - best.bic});
@@ -178,7 +193,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
   // (it absorbed what a later effect explains, or a slightly better converged refit).
   for (bool changed = true; changed && cur.candidates.size() > 1;) {
     changed = false;
-    double best_loss = opt.bic_threshold;
+    double best_loss = threshold;
     FitResult best_without;
     int drop = -1;
     for (size_t k = 0; k < cur.candidates.size(); ++k) {

@@ -30,12 +30,13 @@ namespace stiffscope::analysis {
 struct DiagnoseOptions {
   std::vector<int> library;   // the candidates offered (table indices); empty = the table's selection pool
   int max_effects = 3;
-  double bic_threshold = 10;  // minimum BIC drop to accept an effect
+  double bic_threshold = 10;  // minimum BIC drop to accept an effect (pools over 31 candidates raise it: SelectionOptions)
   bool cross_validate = true;   // leave-one-node-out (and leave-one-plane-out) must fall to accept an effect
   bool hold_out_planes = true;  // with cross_validate: also require the leave-one-plane-out whitened rms to fall
-  int lookahead = 3;            // distinct choices whose best one-effect continuation is compared (1 = greedy)
+  int lookahead = 12;           // distinct first choices whose best one-effect continuation is compared (1 = greedy);
+                                //   12 = every full fit (3 missed a pair whose first member fitted tenth alone)
   double lookahead_chi2 = 2;    // ... when the best single choice leaves a reduced chi2 above this
-  int full_fits = 6;            // candidates fitted in full per selection step (the best of the linear screen)
+  int full_fits = 12;           // candidates fitted in full per selection step (the best of the linear screen; was 6)
   bool exact_held_out = false;  // refit per held-out group instead of one Gauss-Newton step (slower, the reference)
   double whiteness_alpha = 0.01;  // family-wise false-alarm level of the residual whiteness tests
   bool design = false;            // also run the design help on the campaign's plan

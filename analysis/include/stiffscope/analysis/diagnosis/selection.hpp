@@ -13,12 +13,17 @@ namespace stiffscope::analysis {
 
 struct SelectionOptions {
   int max_effects = 3;
-  double bic_threshold = 10;    // minimum BIC drop to accept an effect
+  double bic_threshold = 10;    // minimum BIC drop to accept an effect, for a pool of threshold_pool candidates
+  // The look-elsewhere effect: each step accepts the best of the pool, and the largest of N noise-only chi2 drops
+  // grows like 2 ln N (a chi2 tail falls as exp(-x/2)). So that a larger library does not accept more noise, the
+  // threshold grows by 2 ln(pool / threshold_pool) for a pool larger than threshold_pool (the first edition's 31
+  // candidates, on which the blind test's null trials set bic_threshold). 0: no correction.
+  int threshold_pool = 31;
   bool cross_validate = true;   // leave-one-node-out (and leave-one-plane-out) must fall to accept an effect
   bool hold_out_planes = true;  // with cross_validate: also the leave-one-plane-out whitened rms (when >= 2 planes)
-  int lookahead = 3;            // distinct first choices whose best continuation is compared (1 = greedy)
+  int lookahead = 12;           // distinct first choices whose best continuation is compared (1 = greedy)
   double lookahead_chi2 = 2;    // ... when the best single choice leaves a reduced chi2 above this
-  int full_fits = 6;            // candidates fitted in full per step, the best of the linear screen
+  int full_fits = 12;           // candidates fitted in full per step, the best of the linear screen
   bool exact_held_out = false;  // refit per held-out group (the literal reference) instead of one Gauss-Newton step
 };
 
@@ -31,6 +36,7 @@ struct SelectionStep {
 
 struct Selection {
   std::vector<int> pool;   // the candidates offered (applicable, seen by the plan)
+  double bic_threshold = 0;  // the threshold the selection used (SelectionOptions::bic_threshold for this pool)
   FitResult fit;           // of the chosen set (parameters only; sigmas come in the uncertainty stage)
   std::vector<SelectionStep> steps;
   // Per accepted effect: the other candidates whose full fit in that step came within 2 of its BIC.
@@ -38,6 +44,9 @@ struct Selection {
 };
 Selection select_effects(const CampaignModel& model, const Identifiability& audit, const std::vector<int>& pool,
                          const SelectionOptions& opt);
+
+// SelectionOptions::bic_threshold for a pool of `pool` candidates (the look-elsewhere correction, threshold_pool).
+double bic_threshold_for_pool(const SelectionOptions& opt, size_t pool);
 
 // The whitened held-out rms of a fit (leave one group out, linearised or refitted as opt says).
 double held_out_rms(const CampaignModel& model, const FitResult& fit, const std::vector<int>& group, int n_groups,
