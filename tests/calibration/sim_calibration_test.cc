@@ -120,4 +120,5 @@ INSTANTIATE_TEST_SUITE_P(DotDiameters, SimCalibrationDots, ::testing::Values(10.
 
 // Honest uncertainty over random rigs (each parameter inside its 2 sigma interval in 90-98 % of trials, the
 // cross-validation figure within 1.5x of the halves' true difference) is run by the benchmark
-// BM_CalibrationUncertainty (bench/bench_camera_calibration.cc): it is NOT met yet (calibration/README.md).
+// BM_CalibrationUncertainty (bench/bench_camera_calibration.cc; 100 calibrations take ~6 min, too long for a test):
+// 96.0 % inside 2 sigma, cross-validation ratio median 1.09 (calibration/README.md).

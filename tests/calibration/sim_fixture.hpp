@@ -1,8 +1,8 @@
 // Simulated stereo calibrations with the renderer's ground truth: random rigs (two 640 x 480 cameras with random
 // intrinsics and lens distortion, random baseline and convergence), a donut-marked dot grid in random poses (tilted
 // up to 50 degrees, turned in its plane, partly out of view), rendered by acquisition::render_calibration_target and
-// searched by the calibration's own detector. Shared by the tests and the uncertainty benchmark. The lenses' distortion
-// is moderate (k1 -0.08..0.02): with k1 down to -0.25 the calibrated cameras were 0.02-0.2 px off the truth.
+// searched by the calibration's own detector. Shared by the tests and the uncertainty benchmark. The lenses' radial
+// distortion k1 is drawn from -0.25..0.02 (strong barrel to mild pincushion).
 #pragma once
 #include <Eigen/Geometry>
 #include <cmath>
@@ -38,7 +38,7 @@ inline vision::CameraModel random_camera(std::mt19937& g, int w = 640, int h = 4
   auto u = [&](double a, double b) { return a + (b - a) * U(g); };
   vision::CameraModel c = vision::CameraModel::pinhole(w, h, 1, w / 2.0, h / 2.0);
   const double f = u(560, 680);
-  c.params = {f, f * (1 + u(-0.003, 0.003)), w / 2.0 + u(-12, 12), h / 2.0 + u(-12, 12), u(-0.08, 0.02), u(-0.02, 0.05),
+  c.params = {f, f * (1 + u(-0.003, 0.003)), w / 2.0 + u(-12, 12), h / 2.0 + u(-12, 12), u(-0.25, 0.02), u(-0.02, 0.05),
               u(-1e-3, 1e-3), u(-1e-3, 1e-3), 0.0};
   return c;
 }
