@@ -1,5 +1,11 @@
 # Tests for module X live in tests/X/ and build one GoogleTest executable test_X.
 include(GoogleTest)
+# Every test's temporary folder (TMPDIR, so std::filesystem::temp_directory_path() and the programs the tests start)
+# is inside the build tree, and is emptied once at the start of each ctest run (the fixture test below): the tests'
+# scratch folders no longer pile up in /tmp, and the last run's stay for a look until the next run.
+set(STIFFSCOPE_TEST_TMP ${CMAKE_BINARY_DIR}/test-tmp)
+add_test(NAME scratch.clear COMMAND ${CMAKE_COMMAND} -DDIR=${STIFFSCOPE_TEST_TMP} -P ${CMAKE_CURRENT_SOURCE_DIR}/clear_scratch.cmake)
+set_tests_properties(scratch.clear PROPERTIES FIXTURES_SETUP scratch)
 function(stiffscope_module_test module)
   file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cc)
   if(NOT SRC)
@@ -13,7 +19,8 @@ function(stiffscope_module_test module)
     STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}"
     STIFFSCOPE_SHARED_DIR="${STIFFSCOPE_SHARED_DIR}"
     STIFFSCOPE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-  gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
+  gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module} FIXTURES_REQUIRED scratch
+                       ENVIRONMENT "TMPDIR=${STIFFSCOPE_TEST_TMP}")
 endfunction()
 stiffscope_module_test(recordings stiffscope_recordings)
 # The session writer that session_crash_test.cc kills at random moments.
