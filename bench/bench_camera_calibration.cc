@@ -29,7 +29,8 @@ BENCHMARK(BM_DiceStereoCalibration)->Arg(1)->Arg(2)->Iterations(3)->Unit(benchma
 
 // state.range(0) simulated stereo calibrations (random rigs, 8 views each): the share of parameter errors inside their
 // 2 sigma interval (goal 90-98 %), the RMS of error/sigma (goal ~1), and the cross-validation figure over the halves'
-// true projection difference (goal within a factor 1.5).
+// true projection difference (goal within a factor 1.5). With state.range(1) = 1 the detections are replaced by the
+// renderer's true centres plus noise at the detector's covariance: what an unbiased detector would give.
 void BM_CalibrationUncertainty(benchmark::State& state) {
   for (auto _ : state) {
     cal::CalibrationOptions opt;
@@ -37,7 +38,7 @@ void BM_CalibrationUncertainty(benchmark::State& state) {
     double z2 = 0;
     std::vector<double> ratio;
     for (uint32_t trial = 0; trial < state.range(0); ++trial) {
-      const simcal::Trial t = simcal::run_trial(1000 + trial, 8, opt);
+      const simcal::Trial t = simcal::run_trial(1000 + trial, 8, opt, simcal::sim_target(), state.range(1) == 1);
       if (!t.error.empty()) {
         ++failed;
         continue;
@@ -57,5 +58,5 @@ void BM_CalibrationUncertainty(benchmark::State& state) {
     state.counters["failed_trials"] = failed;
   }
 }
-BENCHMARK(BM_CalibrationUncertainty)->Arg(10)->Arg(100)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_CalibrationUncertainty)->Args({10, 0})->Args({100, 0})->Args({30, 1})->Args({100, 1})->Iterations(1)->Unit(benchmark::kSecond);
 }  // namespace

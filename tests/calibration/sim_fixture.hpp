@@ -4,7 +4,9 @@
 // searched by the calibration's own detector. Shared by the tests and the uncertainty benchmark. The lenses' radial
 // distortion k1 is drawn from -0.25..0.02 (strong barrel to mild pincushion).
 #pragma once
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -105,8 +107,10 @@ struct SimSet {
 };
 
 // Renders `n_views` placements of the target for both cameras of `truth` and detects the target in each image.
+// With `true_centres`, each detected dot is moved to the renderer's true centre plus Gaussian noise drawn from the
+// detector's own covariance (what the calibration would see from an unbiased detector).
 inline SimSet simulate(const vision::StereoRig& truth, int n_views, std::mt19937& g, double max_tilt_rad = 50 * kDeg,
-                       const calibration::TargetSpec& spec = sim_target()) {
+                       const calibration::TargetSpec& spec = sim_target(), bool true_centres = false) {
   SimSet s;
   s.truth = truth;
   const auto target = calibration::make_target(spec);
@@ -119,6 +123,15 @@ inline SimSet simulate(const vision::StereoRig& truth, int n_views, std::mt19937
       const auto& cam = truth.cameras[c];
       const auto r = acquisition::render_calibration_target(spec, cam.cam_from_rig * pose, cam.model, sim_optics(g()));
       calibration::TargetDetection d = target->detect(r.image);
+      if (true_centres) {
+        std::normal_distribution<double> n01(0, 1);
+        for (auto& p : d.points) {
+          const auto it = std::find(r.ids.begin(), r.ids.end(), p.id);
+          const Eigen::LLT<Eigen::Matrix2d> L(p.cov_px2);
+          const Eigen::Vector2d z(n01(g), n01(g));
+          p.uv_px = r.truth[it - r.ids.begin()].ellipse_center_px + Eigen::Matrix2d(L.matrixL()) * z;
+        }
+      }
       view.cameras.push_back(d.found ? d.points : std::vector<calibration::PointObservation>{});
       dets.push_back(std::move(d));
     }
@@ -150,10 +163,10 @@ struct Trial {
 };
 
 inline Trial run_trial(uint32_t seed, int n_views, const calibration::CalibrationOptions& opt,
-                       const calibration::TargetSpec& spec = sim_target()) {
+                       const calibration::TargetSpec& spec = sim_target(), bool true_centres = false) {
   std::mt19937 g(seed);
   const vision::StereoRig truth = random_rig(g);
-  const SimSet set = simulate(truth, n_views, g, 50 * kDeg, spec);
+  const SimSet set = simulate(truth, n_views, g, 50 * kDeg, spec, true_centres);
   const auto target = calibration::make_target(spec);
   Trial t;
   try {
