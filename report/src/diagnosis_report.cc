@@ -93,7 +93,8 @@ std::vector<std::string> diagnosis_summary(const CampaignModel& model, const Dia
     for (size_t k = 0; k < v.effects.size(); ++k) head += (k ? ", " : "") + v.effects[k].name;
     if (v.state != VerdictState::Explained) head += ")";
   }
-  head += " - chi2/dof " + fmt(u.reduced_chi2, 3) + ", residual " + whiteness_state_name(d.whiteness.state);
+  head += " - chi2/dof " + fmt(u.reduced_chi2, 3) + ", residual " + whiteness_state_name(d.whiteness.state) + ", load dependence " +
+          linearity_state_name(d.linearity.state);
   s.push_back(head);
   for (const NamedEffect& e : v.effects) s.push_back("  " + e.name + ": " + statements_text(e));
   auto axes = [](const Vec3& x) {
@@ -134,7 +135,8 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
       for (size_t k = 0; k < v.effects.size(); ++k) headline += (k ? "; " : "") + compact(v.effects[k]);
     }
     if (v.state == VerdictState::NotExplained && !v.next_measurements.empty()) headline += ". Measure next: " + v.next_measurements.front();
-    headline += ". Residual " + std::string(whiteness_state_name(d.whiteness.state)) + ", chi2/dof " + fmt(u.reduced_chi2, 3) + ".";
+    headline += ". Residual " + std::string(whiteness_state_name(d.whiteness.state)) + ", chi2/dof " + fmt(u.reduced_chi2, 3) +
+                ", load dependence " + linearity_state_name(d.linearity.state) + ".";
     s.items.push_back(Paragraph{headline, "verdict"});
     if (!v.effects.empty()) {
       Table t;
@@ -402,6 +404,21 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
       for (const auto& x : d.whiteness.tests)
         t.rows.push_back({x.test, x.where, std::to_string(x.n), fmt(x.statistic, 4), fmt(x.expected, 4),
                           x.durbin_watson >= 0 ? fmt(x.durbin_watson, 4) : "", fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
+      w.items.push_back(t);
+    }
+    const LoadLinearity& l = d.linearity;
+    w.items.push_back(Paragraph{std::string("Load dependence ") + linearity_state_name(l.state) + ": " + l.explanation +
+                                    (l.failed() ? "; so the verdict is 'not explained', however small the residual" : "") +
+                                    " (family-wise false-alarm level " + fmt(l.alpha_family, 3) + ").",
+                                l.state == LinearityState::AsModelled ? "note" : "warning"});
+    if (!l.tests.empty()) {
+      Table t;
+      t.title = "Load-linearity tests (per series: residual along the load = beta f + gamma f (f / f_top)^2; pooled: "
+                "inverse-variance mean of gamma, um/N; chi2: of gamma / sigma)";
+      t.header = {"test", "series", "statistic", "expected if as modelled", "z", "p", "passed"};
+      for (const auto& x : l.tests)
+        t.rows.push_back({x.test, std::to_string(x.n), x.test == "pooled_curvature" ? fmt(x.statistic * 1e6, 4) : fmt(x.statistic, 4),
+                          fmt(x.expected, 4), fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
       w.items.push_back(t);
     }
     r.sections.push_back(w);

@@ -11,6 +11,7 @@ void DiagnoseOptions::check() const {
   if (lookahead < 1) throw std::invalid_argument("lookahead must be >= 1 (1 = greedy)");
   if (full_fits < 1) throw std::invalid_argument("full_fits must be >= 1");
   if (!(whiteness_alpha > 0 && whiteness_alpha < 1)) throw std::invalid_argument("whiteness_alpha must lie strictly between 0 and 1");
+  if (!(linearity_alpha > 0 && linearity_alpha < 1)) throw std::invalid_argument("linearity_alpha must lie strictly between 0 and 1");
 }
 
 SelectionOptions DiagnoseOptions::selection() const {
@@ -36,8 +37,10 @@ Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt) {
   d.audit = audit_identifiability(model, pool);                   // 3 what this plan can tell apart
   d.selection = select_effects(model, d.audit, pool, opt.selection());  // 4 which effects
   d.result = quantify(model, d.selection, d.noise, d.where, opt.cross_validate, opt.exact_held_out);  // 5 how sure, how far
-  d.whiteness = residual_whiteness(model, model.predict(d.result.fit.candidates, d.result.fit.params.data()),
-                                   static_cast<int>(d.result.fit.params.size()), opt.whiteness_alpha);  // 6 what is left
+  const std::vector<Vec3> fitted = model.predict(d.result.fit.candidates, d.result.fit.params.data());
+  d.whiteness = residual_whiteness(model, fitted, static_cast<int>(d.result.fit.params.size()), opt.whiteness_alpha);  // 6 what is left
+  d.linearity = load_linearity(model, fitted, opt.linearity_alpha);  // 6b the load dependence that is left
+  d.result.explained = d.result.chi2_consistent && !d.linearity.failed();
   d.elements = element_projections(model, d.where.residual_nominal);  // 7 which elements could carry it
   if (opt.design) {                                                   // 8 what the plan needs
     d.design = design_for_campaign(model, d.audit, d.noise.sigma_m);

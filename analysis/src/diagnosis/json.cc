@@ -57,6 +57,7 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
   for (const auto& [n, db] : v.equally_good) vj["equally_good"].push_back({{"name", n}, {"bic_difference", db}});
   j["verdict"] = vj;
   j["explained"] = d.result.explained;
+  j["chi2_consistent"] = d.result.chi2_consistent;
   j["reduced_chi2"] = d.result.reduced_chi2;
 
   // 1 noise floor
@@ -133,6 +134,20 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
       wj["tests"].push_back(e);
     }
     j["residual_whiteness"] = wj;
+  }
+  // 6b load linearity
+  {
+    const LoadLinearity& l = d.linearity;
+    json lj{{"state", linearity_state_name(l.state)}, {"explanation", l.explanation}, {"series", l.series},
+            {"alpha_family", l.alpha_family}, {"alpha_each", l.alpha_each},
+            {"model", "per node, direction, branch and repetition: final residual along the load = beta f + gamma f (f / f_top)^2; "
+                      "gamma > 0 softening, < 0 stiffening or a dead zone; a failed test makes the verdict 'not explained'"},
+            {"pooled_gamma_um_per_n", l.pooled_gamma_m_per_n * 1e6}, {"pooled_sigma_um_per_n", l.pooled_sigma_m_per_n * 1e6},
+            {"tests", json::array()}};
+    for (const auto& t : l.tests)
+      lj["tests"].push_back({{"test", t.test}, {"n", t.n}, {"statistic", t.statistic}, {"expected", t.expected}, {"z", t.z},
+                             {"p_value", t.p_value}, {"passed", t.passed}});
+    j["load_linearity"] = lj;
   }
   // 7 element projections
   {

@@ -160,6 +160,10 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
                                 : "measure three or more load levels on one side at several nodes";
     v.next_measurements.push_back("to see a response not linear in the load (this plan absorbs it as compliance and clearance): " + how);
   }
+  if (d.linearity.failed())
+    v.next_measurements.insert(v.next_measurements.begin(),
+                               "to tell what the load dependence is (a contact that stiffens, a softening, a dead zone): measure "
+                               "four or more load levels on each side at several nodes");
   if (v.state == VerdictState::NotExplained && v.next_measurements.empty())
     v.next_measurements.push_back("repeat the campaign with both load signs and three load levels at every node: the library's "
                                   "effects and this plan cannot account for the gap");
@@ -182,6 +186,9 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
   } else {
     t << "Not explained by any candidate: the residual (rms " << fmt(u.nominal_rmse_m * 1e3) << " mm against sigma "
       << fmt(d.noise.sigma_m * 1e3) << " mm) is not accounted for by the library";
+    if (d.linearity.failed())
+      t << (u.chi2_consistent ? ": what is left is small (chi2/dof " + fmt(u.reduced_chi2) + ") but" : ", and")
+        << " the response is not linear in the load the way the selected effects are (" << d.linearity.explanation.substr(d.linearity.explanation.find("(") + 1);
     if (!v.next_measurements.empty()) t << ". The data cannot decide; measure next: " << v.next_measurements[0];
     t << ".";
     if (named) {

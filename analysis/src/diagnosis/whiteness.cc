@@ -7,6 +7,7 @@
 #include <map>
 
 #include "stiffscope/analysis/diagnosis/fit.hpp"
+#include "stiffscope/analysis/statistics.hpp"
 
 namespace stiffscope::analysis {
 namespace {
@@ -128,8 +129,7 @@ Whiteness residual_whiteness(const CampaignModel& eng, const std::vector<Vec3>& 
       t.n = v.second;
       t.statistic = v.first;
       t.expected = std::max(1.0, v.second * keep);
-      const double nu = t.expected, c = 2.0 / (9.0 * nu);
-      t.z = (std::cbrt(v.first / nu) - (1 - c)) / std::sqrt(c);
+      t.z = chi2_upper_z(v.first, t.expected);
       t.p_value = 0.5 * std::erfc(t.z / std::sqrt(2.0));
       w.tests.push_back(t);
     }

@@ -2,7 +2,7 @@
 // as the stages of analysis/EFFECTS.md, each in its own header under diagnosis/:
 //   1 noise floor (noise_floor.hpp)            2 where: maps, planes, load dimension (where.hpp)
 //   3 identifiability audit (identifiability.hpp)   4 selection: BIC, held-out checks, look-ahead (selection.hpp)
-//   5 uncertainty and how far (uncertainty.hpp)     6 whiteness (whiteness.hpp)
+//   5 uncertainty and how far (uncertainty.hpp)     6 whiteness (whiteness.hpp), load linearity (linearity.hpp)
 //   7 element projections (elements.hpp)            8 design help (design.hpp)
 //   9 verdict (verdict.hpp)
 // The candidates are data (candidates.hpp); the per-campaign precomputation is diagnosis/model.hpp.
@@ -16,6 +16,7 @@
 #include "stiffscope/analysis/diagnosis/elements.hpp"
 #include "stiffscope/analysis/diagnosis/fit.hpp"
 #include "stiffscope/analysis/diagnosis/identifiability.hpp"
+#include "stiffscope/analysis/diagnosis/linearity.hpp"
 #include "stiffscope/analysis/diagnosis/model.hpp"
 #include "stiffscope/analysis/diagnosis/noise_floor.hpp"
 #include "stiffscope/analysis/diagnosis/selection.hpp"
@@ -39,6 +40,7 @@ struct DiagnoseOptions {
   int full_fits = 12;           // candidates fitted in full per selection step (the best of the linear screen; was 6)
   bool exact_held_out = false;  // refit per held-out group instead of one Gauss-Newton step (slower, the reference)
   double whiteness_alpha = 0.01;  // family-wise false-alarm level of the residual whiteness tests
+  double linearity_alpha = 0.001; // family-wise false-alarm level of the load-linearity tests (a failure: not explained)
   bool design = false;            // also run the design help on the campaign's plan
   // Throws std::invalid_argument naming the field when a value cannot be used.
   void check() const;
@@ -53,6 +55,7 @@ struct DiagnosisStages {
   Selection selection;
   Uncertainty result;
   Whiteness whiteness;
+  LoadLinearity linearity;
   ElementEvidence elements;
   bool has_design = false;
   DesignReport design;

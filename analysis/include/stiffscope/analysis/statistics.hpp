@@ -1,6 +1,7 @@
 // analysis/statistics.hpp - small order statistics shared by the modules (robust scales, noise floors, summaries).
 #pragma once
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace stiffscope::analysis {
@@ -14,6 +15,12 @@ inline double median(std::vector<double> v, double if_empty) {
   if (n % 2) return upper;
   const double lower = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h));
   return 0.5 * (lower + upper);
+}
+
+// The upper-tail z of chi2 with nu degrees of freedom (Wilson-Hilferty: (chi2 / nu)^(1/3) is nearly normal).
+inline double chi2_upper_z(double chi2, double nu) {
+  const double c = 2.0 / (9.0 * nu);
+  return (std::cbrt(chi2 / nu) - (1 - c)) / std::sqrt(c);
 }
 
 }  // namespace stiffscope::analysis

@@ -13,6 +13,7 @@ namespace stiffscope::analysis {
 
 struct WhitenessTest {
   std::string test;   // "lag1_capture_order", "runs_capture_order", "lag1_neighbouring_nodes", "chi2_plane_axis"
+                      // (stage 6b, linearity.hpp: "pooled_curvature", "chi2_curvature")
   std::string where;  // "capture order, u3", "neighbouring nodes, u1", "plane u2 = 220 mm, u2"
   int n = 0;          // residual components (chi2) or pairs (lag-1) or signs (runs)
   double statistic = 0;  // lag-1 autocorrelation, runs count, or chi2
