@@ -69,10 +69,11 @@ TEST(Selection, LookAheadFindsTwoJointErrorsThatGreedyMistakesForAScale) {
 namespace {
 // A campaign of the extended plan whose truth is `set` with `params` (the candidates' own parameters, predicted by the
 // campaign model on the nominal plan) plus 10 um of noise.
-Campaign campaign_of(const std::vector<std::string>& set, const std::vector<double>& params, uint64_t seed) {
+Campaign campaign_of(const std::vector<std::string>& set, const std::vector<double>& params, uint64_t seed,
+                     const std::string& plan_name = "extended") {
   Effects none;
   none.noise_sigma_m = 10e-6;
-  const Campaign base = sim(none, "extended", 0);
+  const Campaign base = sim(none, plan_name, 0);
   const CampaignModel model(ctx(base));
   std::vector<int> cands;
   for (const auto& n : set) cands.push_back(find_candidate(n));
@@ -116,6 +117,55 @@ TEST(DiagnosisSelection, AHeadTheHeldOutTestsRefuseDoesNotEndTheSelection) {
   }
 }
 
+// The best full fit is refused by leave-one-plane-out; the next one passes every test and is the truth: the selection
+// takes it instead of stopping (blind test seed 7, trial 159: a camera scale of 0.5 % and the dead zone of leg 2's
+// braked actuator, where after the wrist clearance the best next choice was leg 2's j1 stiffness, which only fits
+// two of the three u2 planes).
+TEST(DiagnosisSelection, AChoiceTheHeldOutTestsRefuseGivesWayToTheNextThatPasses) {
+  int found = 0, refused_then_found = 0;
+  const int draws = 12;
+  for (uint64_t seed = 13; seed < 13 + draws; ++seed) {
+    const Diagnosis d = diagnose(ctx(campaign_of({"camera_scale", "backlash_j1_leg2"}, {0.00512, 0.998}, seed)));
+    const auto n = names(d.final_fit());
+    const bool ok = n.size() == 2 && has(n, "backlash_j1_leg2") && (has(n, "camera_scale") || has(n, "compliance_scale")) &&
+                    d.explained();
+    found += ok;
+    std::string refusals;
+    for (const auto& s : d.selection.steps) {
+      for (const auto& r : s.refused) refusals += " " + r;
+      if (!s.refused.empty()) refusals += " refused, then " + s.added + ";";
+      refused_then_found += ok && !s.refused.empty();
+    }
+    std::printf("seed %2d: %s%s\n", static_cast<int>(seed), ok ? "found" : "missed", refusals.c_str());
+  }
+  std::printf("found in %d of %d noise draws\n", found, draws);
+  EXPECT_GE(found, draws - 2);       // a 1.05 sigma truth: the odd draw is missed (11 of 12 here, 10 before the rule)
+  EXPECT_GT(refused_then_found, 0);  // the case the rule is for occurred; before it, the selection stopped there
+}
+
+// A near twin (principal cosine 0.996 on the thesis plan) fits 4.5 better in BIC with a link's axial stiffness at 0.053
+// of its device-file value, which no aluminium link has (plausible: 0.8 to 1.25); the truth, the base bracket's
+// bending stiffness at 0.42 (plausible 0.2 to 5: a clamp), is taken instead (blind test seed 7, thesis plan, trial 5).
+TEST(DiagnosisSelection, APlausibleAccountWithinTenInBicGoesBeforeAnImplausibleOne) {
+  int data_prefer_the_twin = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    const Campaign c = campaign_of({"Wb1_EIy_all"}, {1.3906}, seed, "thesis");
+    const CampaignModel model(ctx(c));
+    const FitResult twin = fit_candidates(model, {find_candidate("l11_EA_all")}, {}, {}, false);
+    const FitResult truth = fit_candidates(model, {find_candidate("Wb1_EIy_all")}, {}, {}, false);
+    EXPECT_GT(twin.params[0], 1);  // stiffness x 1/(1+p) < 0.5: far outside its plausible range
+    if (!(twin.bic < truth.bic)) continue;  // the data themselves prefer the truth: nothing to show
+    ++data_prefer_the_twin;
+    std::printf("seed %d: BIC l11_EA_all %.2f (p = %.2f) against Wb1_EIy_all %.2f (p = %.3f)\n", static_cast<int>(seed), twin.bic,
+                twin.params[0], truth.bic, truth.params[0]);
+    ASSERT_LT(truth.bic - twin.bic, 10);
+    const Diagnosis d = diagnose(model);
+    EXPECT_EQ(names(d.final_fit()), (std::vector<std::string>{"Wb1_EIy_all"})) << d.verdict.text;
+    EXPECT_TRUE(d.explained()) << d.verdict.text;
+  }
+  EXPECT_GT(data_prefer_the_twin, 0);  // the case the rule is for occurred
+}
+
 // The look-elsewhere correction of the threshold (SelectionOptions::threshold_pool): 2 ln(pool / 31) on top of the
 // threshold for pools over 31 candidates, none below; and what it is for: over N noise-only candidates the largest
 // chi2 drop grows like 2 ln N, so the same threshold on a 3x larger pool accepts noise about 3x as often.
@@ -126,6 +176,16 @@ TEST(DiagnosisSelection, TheThresholdGrowsWithThePoolAsTheLargestNoiseDropDoes) 
   EXPECT_NEAR(bic_threshold_for_pool(o, 93), 10 + 2 * std::log(3.0), 1e-12);
   o.threshold_pool = 0;
   EXPECT_DOUBLE_EQ(bic_threshold_for_pool(o, 93), 10);
+  {  // the diagnosis JSON states the pool the selection used, not a number of its own
+    Effects e;
+    e.noise_sigma_m = 10e-6;
+    const Campaign c = sim(e, "thesis", 3);
+    Diagnosis d = diagnose(ctx(c));
+    EXPECT_EQ(d.selection.threshold_pool, SelectionOptions{}.threshold_pool);
+    d.selection.threshold_pool = 50;
+    const std::string j = diagnosis_to_json(ctx(c), d);
+    EXPECT_NE(j.find("2 ln(pool / 50) for a pool of more than 50 candidates"), std::string::npos);
+  }
   // The tail it compensates: P(max of N chi2_1 draws > 16.9 + 2 ln(N / 31)) stays near N x P(chi2_1 > x) for
   // N = 31 and 93, counted over Monte Carlo draws.
   std::mt19937_64 rng(5);

@@ -102,11 +102,16 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
   // 4 selection
   j["selection"] = json::array();
   for (const auto& s : d.selection.steps)
-    j["selection"].push_back({{"added", s.added}, {"bic", s.bic}, {"lono_whitened_rms", s.cv_rms}, {"lopo_whitened_rms", s.cv_plane_rms}});
+    j["selection"].push_back({{"added", s.added}, {"bic", s.bic}, {"lono_whitened_rms", s.cv_rms}, {"lopo_whitened_rms", s.cv_plane_rms},
+                              {"refused_by_held_out_tests", s.refused}});
+  const std::string pool = std::to_string(d.selection.threshold_pool);
   j["selection_rule"] = "screen every candidate by its bounded Gauss-Newton step on the current fit, fit the best few in full, "
-                        "accept the best by BIC if BIC drops by more than the threshold (bic_threshold, raised by 2 ln(pool / 31) "
-                        "for a pool of more than 31 candidates: the look-elsewhere effect) and both the leave-one-node-out and the "
-                        "leave-one-plane-out (u2 planes, when there are two or more) whitened rms fall";
+                        "accept the best by BIC if BIC drops by more than the threshold (bic_threshold, raised by 2 ln(pool / " +
+                        pool + ") for a pool of more than " + pool +
+                        " candidates: the look-elsewhere effect) and both the leave-one-node-out and the leave-one-plane-out "
+                        "(u2 planes, when there are two or more) whitened rms fall; an implausible best gives way to a "
+                        "plausible fit within 10 in BIC, and a choice the held-out tests refuse to the next plausible one "
+                        "that passes them";
   j["bic_threshold"] = d.selection.bic_threshold;
   j["candidate_pool"] = d.selection.pool.size();
   // 5 uncertainty and how far

@@ -70,8 +70,12 @@ int preference(const CandidateTable& table, const FitResult& f) {
   return (plausible ? 0 : 2) + (k.role == CandidateRole::Element ? 1 : 0);
 }
 
-// Among the full fits within 2 of the best BIC that the plan cannot tell from it, the most plausible first.
-void prefer_plausible_twin(const CandidateTable& table, const Identifiability& audit, std::vector<FitResult>& fits) {
+// Among the full fits within 2 of the best BIC that the plan cannot tell from it, the most plausible first. Then, if
+// the best still needs a value outside its candidate's plausible range (a link's axial stiffness 19 times too low),
+// the best plausible fit within kPlausibleMargin of it goes first: the table says no device has that value, and only
+// very strong evidence (a BIC difference above 10) should override it.
+constexpr double kPlausibleMargin = 10;
+void prefer_plausible(const CandidateTable& table, const Identifiability& audit, std::vector<FitResult>& fits) {
   size_t pick = 0;
   for (size_t t = 1; t < fits.size(); ++t) {
     if (fits[t].bic > fits[0].bic + 2) break;
@@ -79,6 +83,12 @@ void prefer_plausible_twin(const CandidateTable& table, const Identifiability& a
     if (preference(table, fits[t]) < preference(table, fits[pick])) pick = t;
   }
   if (pick) std::swap(fits[0], fits[pick]);
+  if (preference(table, fits[0]) < 2) return;  // plausible
+  for (size_t t = 1; t < fits.size(); ++t)
+    if (fits[t].bic <= fits[0].bic + kPlausibleMargin && preference(table, fits[t]) < 2) {
+      std::rotate(fits.begin(), fits.begin() + static_cast<std::ptrdiff_t>(t), fits.begin() + static_cast<std::ptrdiff_t>(t) + 1);
+      return;
+    }
 }
 
 // The fitted parameters are determined by the data: the whitened Jacobian at the fit has full column rank.
@@ -108,6 +118,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
   for (int c : pool_in)
     if (model.applicable(c) && !audit.is_insensitive(table[c].name)) sel.pool.push_back(c);
   const double threshold = sel.bic_threshold = bic_threshold_for_pool(opt, sel.pool.size());
+  sel.threshold_pool = opt.threshold_pool;
   int n_nodes = 0, n_planes = 0;
   const std::vector<int> by_node = node_groups(model, &n_nodes), by_plane = plane_groups(model, &n_planes);
   std::set<int> planes_present(by_plane.begin(), by_plane.end());
@@ -115,7 +126,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
 
   FitResult cur = fit_candidates(model, {}, {}, {}, false);
   double cur_cv = std::sqrt(cur.chi2 / std::max(1, model.known_components())), cur_cv_plane = cur_cv;
-  sel.steps.push_back({"(nominal model)", cur.bic, cur_cv, cur_cv_plane});
+  sel.steps.push_back({"(nominal model)", cur.bic, cur_cv, cur_cv_plane, {}});
   auto twins = [&](int a, int b) { return audit.cos(a, b) > kNotSeparableCos; };
   for (int step = 0; step < opt.max_effects; ++step) {
     std::vector<int> remaining;
@@ -130,7 +141,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
                                 [&](const FitResult& f) { return !parameters_identifiable(model, f); }),
                  trials.end());
     if (trials.empty()) break;
-    prefer_plausible_twin(table, audit, trials);
+    prefer_plausible(table, audit, trials);
     // One step of look-ahead: greedy selection can lock in an effect that mimics a combination (a global scale
     // picked first where two joint stiffnesses are the truth). Among the best few distinct first choices, take the
     // one whose best continuation by one more effect has the lowest BIC - only while the best single choice leaves
@@ -160,34 +171,44 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
       }
       if (pick != 0) std::swap(trials[0], trials[pick]), greedy = pick;
     }
-    // The look-ahead's pick, then the best single choice: a pick that the threshold or the held-out tests refuse
-    // does not end the selection while the best single choice passes them.
+    // The look-ahead's pick, then the best single choice, then the other plausible full fits in BIC order: a choice
+    // that the threshold or the held-out tests refuse does not end the selection while another one passes them (a
+    // joint stiffness that fits best but fails leave-one-plane-out, where the dead zone just behind it is the truth).
+    std::vector<size_t> order{0};
+    if (greedy != 0) order.push_back(greedy);
+    for (size_t t = 1; t < trials.size(); ++t)
+      if (t != greedy) order.push_back(t);
     double cv = cur_cv, cv_plane = cur_cv_plane;
-    auto accepted = [&](const FitResult& f) {
-      if (f.bic > cur.bic - threshold) return false;
-      if (!opt.cross_validate) return true;
-      cv = held_out_rms(model, f, by_node, n_nodes, opt.exact_held_out);
-      if (cv >= cur_cv) return false;
-      cv_plane = cv;
-      if (planes) {
-        cv_plane = held_out_rms(model, f, by_plane, n_planes, opt.exact_held_out);
-        if (cv_plane >= cur_cv_plane) return false;
+    size_t chosen = trials.size();
+    std::set<int> refused;  // refused choices are no runners-up of the one taken
+    for (size_t t : order) {
+      if (trials[t].bic > cur.bic - threshold) continue;
+      // past the look-ahead's pick and the best single choice, only a plausible account: not the least bad fit
+      if (t != 0 && t != greedy && preference(table, trials[t]) >= 2) continue;
+      refused.insert(trials[t].candidates.back());
+      if (opt.cross_validate) {
+        cv = held_out_rms(model, trials[t], by_node, n_nodes, opt.exact_held_out);
+        if (cv >= cur_cv) continue;
+        cv_plane = planes ? held_out_rms(model, trials[t], by_plane, n_planes, opt.exact_held_out) : cv;
+        if (cv_plane >= cur_cv_plane) continue;
       }
-      return true;
-    };
-    if (!accepted(trials[0])) {
-      if (greedy == 0 || !accepted(trials[greedy])) break;
-      std::swap(trials[0], trials[greedy]);
+      chosen = t;
+      refused.erase(trials[t].candidates.back());
+      break;
     }
+    if (chosen == trials.size()) break;
+    std::swap(trials[0], trials[chosen]);
     const FitResult& best = trials[0];
     std::vector<std::pair<int, double>> close;
     for (size_t t = 1; t < trials.size(); ++t)
-      if (trials[t].bic <= best.bic + 2) close.push_back({trials[t].candidates.back(), trials[t].bic - best.bic});
+      if (trials[t].bic <= best.bic + 2 && !refused.count(trials[t].candidates.back())) close.push_back({trials[t].candidates.back(), trials[t].bic - best.bic});
     sel.runners_up.push_back(close);
     cur = best;
     cur_cv = cv;
     cur_cv_plane = cv_plane;
-    sel.steps.push_back({table[cur.candidates.back()].name, cur.bic, cur_cv, cur_cv_plane});
+    SelectionStep taken{table[cur.candidates.back()].name, cur.bic, cur_cv, cur_cv_plane, {}};
+    for (int c : refused) taken.refused.push_back(table[c].name);
+    sel.steps.push_back(taken);
   }
   // Backward elimination: an effect whose removal costs less than the threshold in BIC was only riding along
   // (it absorbed what a later effect explains, or a slightly better converged refit).
@@ -213,7 +234,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
       if (loss < best_loss) best_loss = loss, best_without = f, drop = static_cast<int>(k);
     }
     if (drop >= 0) {
-      sel.steps.push_back({"(removed " + table[cur.candidates[drop]].name + ")", best_without.bic, cur_cv, cur_cv_plane});
+      sel.steps.push_back({"(removed " + table[cur.candidates[drop]].name + ")", best_without.bic, cur_cv, cur_cv_plane, {}});
       sel.runners_up.erase(sel.runners_up.begin() + std::min<size_t>(drop, sel.runners_up.size() - 1));
       cur = best_without;
       changed = true;

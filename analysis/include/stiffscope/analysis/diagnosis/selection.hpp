@@ -32,11 +32,13 @@ struct SelectionStep {
   double bic = 0;
   double cv_rms = 0;        // whitened leave-one-node-out rms
   double cv_plane_rms = 0;  // whitened leave-one-plane-out rms (= cv_rms when the campaign has one plane)
+  std::vector<std::string> refused;  // better-BIC choices passed over because a held-out test refused them
 };
 
 struct Selection {
   std::vector<int> pool;   // the candidates offered (applicable, seen by the plan)
   double bic_threshold = 0;  // the threshold the selection used (SelectionOptions::bic_threshold for this pool)
+  int threshold_pool = 0;    // the pool size above which that threshold grows (SelectionOptions::threshold_pool)
   FitResult fit;           // of the chosen set (parameters only; sigmas come in the uncertainty stage)
   std::vector<SelectionStep> steps;
   // Per accepted effect: the other candidates whose full fit in that step came within 2 of its BIC.
