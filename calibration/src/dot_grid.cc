@@ -259,14 +259,15 @@ class DotGridTarget final : public CalibrationTarget {
     vision::RefineOptions ro;
     ro.full_scale = fs;
     ro.max_iterations = 10;
-    // Every dark blob, in the refinement image's pixels: the neighbours each dot's fit keeps out of its window.
-    std::vector<vision::Ellipse> dark;
-    for (const Blob& d : blobs) {
-      vision::Ellipse e = d.ellipse;
+    // An ellipse in the refinement image's pixels (pixel centres at integers in both images).
+    auto to_work = [f](vision::Ellipse e) {
       e.center_px = (e.center_px + Eigen::Vector2d(0.5, 0.5)) / f - Eigen::Vector2d(0.5, 0.5);
       e.a_px /= f, e.b_px /= f;
-      dark.push_back(e);
-    }
+      return e;
+    };
+    // Every dark blob there: the neighbours each dot's fit keeps out of its window.
+    std::vector<vision::Ellipse> dark;
+    for (const Blob& d : blobs) dark.push_back(to_work(d.ellipse));
     std::vector<double> diam, ratio, blurs;
     for (const auto& [ij, n] : lab) {
       const Blob& b = cand[n.blob];
@@ -280,14 +281,10 @@ class DotGridTarget final : public CalibrationTarget {
         ++out.dropped_at_border;
         continue;
       }
-      vision::Ellipse seed = b.ellipse;
-      seed.center_px = (seed.center_px + Eigen::Vector2d(0.5, 0.5)) / f - Eigen::Vector2d(0.5, 0.5);
-      seed.a_px /= f, seed.b_px /= f;
+      const vision::Ellipse seed = to_work(b.ellipse);
       ro.neighbours.clear();
-      for (const vision::Ellipse& e : dark) {  // refine_dot drops those beyond its window; this only saves it the look
-        const double d = (e.center_px - seed.center_px).norm();
-        if (d > 1e-9 && d < 2 * (seed.a_px + e.a_px) + ro.background_ring_min_px + 10) ro.neighbours.push_back(e);
-      }
+      for (const vision::Ellipse& e : dark)  // every other blob: refine_dot keeps those that reach its window
+        if ((e.center_px - seed.center_px).norm() > 1e-9) ro.neighbours.push_back(e);
       if (blurs.size() >= 5) ro.initial_blur_px = analysis::median(blurs, 0);  // later dots start at the blur of the first ones
       vision::DotFit fit = vision::refine_dot(work, seed, ro);
       if (!fit.ok) {
