@@ -6,12 +6,21 @@ include(GoogleTest)
 set(STIFFSCOPE_TEST_TMP ${CMAKE_BINARY_DIR}/test-tmp)
 add_test(NAME scratch.clear COMMAND ${CMAKE_COMMAND} -DDIR=${STIFFSCOPE_TEST_TMP} -P ${CMAKE_CURRENT_SOURCE_DIR}/clear_scratch.cmake)
 set_tests_properties(scratch.clear PROPERTIES FIXTURES_SETUP scratch)
+# The test files of a module are compiled a few at a time in one translation unit (CMake's unity build): each of
+# them spends most of its compile time parsing the same Eigen, Ceres and GoogleTest headers (tests/vision: 51 s of
+# compile time as single files, 25 s in batches). So names at file scope (anonymous namespaces included) must differ
+# between the files of a module. Off: one file each.
+option(STIFFSCOPE_UNITY_TESTS "Compile the test files in batches (unity build)" ON)
+set(STIFFSCOPE_UNITY_BATCH 6 CACHE STRING "Test files per unity batch")
 function(stiffscope_module_test module)
   file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cc)
   if(NOT SRC)
     return()
   endif()
   add_executable(test_${module} ${SRC})
+  if(STIFFSCOPE_UNITY_TESTS AND NOT module STREQUAL "apps")  # the CLI tests' per-file run()/p()/kDir helpers
+    set_target_properties(test_${module} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${STIFFSCOPE_UNITY_BATCH})
+  endif()
   target_link_libraries(test_${module} PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
   stiffscope_light_opt(test_${module})
   target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # common/: helpers shared by modules

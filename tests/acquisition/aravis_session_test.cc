@@ -22,7 +22,7 @@ using WallClock = std::chrono::steady_clock;
 
 namespace {
 
-const std::string kSrc = STIFFSCOPE_SOURCE_DIR;
+const std::string kSessionSrc = STIFFSCOPE_SOURCE_DIR;
 
 struct Bench {
   analysis::DeviceModel device = analysis::load_device(analysis::default_device_path());
@@ -30,7 +30,7 @@ struct Bench {
   vision::Target target = vision::hiphad_four_circle_target();
   std::string plan_file;
   std::vector<recordings::CaptureState> steps;
-  explicit Bench(const std::string& plan) : plan_file(kSrc + "/tests/acquisition/data/" + plan) {
+  explicit Bench(const std::string& plan) : plan_file(kSessionSrc + "/tests/acquisition/data/" + plan) {
     analysis::Plan p = analysis::load_plan(plan_file, device);
     analysis::number_captures(p);
     steps = capture_steps(p);

@@ -17,11 +17,11 @@
 
 using namespace stiffscope;
 using namespace stiffscope::acquisition;
-using Clock = std::chrono::steady_clock;
+using SourceClock = std::chrono::steady_clock;
 
 namespace {
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since_start(SourceClock::time_point t) { return std::chrono::duration<double>(SourceClock::now() - t).count(); }
 
 // A test pattern that tells the frame: pixel (x, y) = (x + 3 y + 11 n + 50 camera) mod 251, and the first row's first
 // four pixels hold the frame's index n (base 256; Mono16: in the low bytes... stored as values).
@@ -226,7 +226,7 @@ TEST(AravisSource, ACameraThatDoesNotAnswerOrIsAnotherOne) {
   ASSERT_TRUE(ns.ok()) << ns.error();
   auto l = fake(ns, 0);  // no camera in ns[1]
   auto cams = specs(ns, 320, 240);
-  const auto t0 = Clock::now();
+  const auto t0 = SourceClock::now();
   try {
     AravisSource src(cams);
     FAIL() << "opened a camera that is not there";
@@ -234,7 +234,7 @@ TEST(AravisSource, ACameraThatDoesNotAnswerOrIsAnotherOne) {
     EXPECT_EQ(e.camera(), 1);
     EXPECT_NE(std::string(e.what()).find("camera 'right' (127.0.0.1, serial FAKE-R) does not answer at 127.0.0.1"), std::string::npos) << e.what();
   }
-  EXPECT_LT(since(t0), 6.0);
+  EXPECT_LT(since_start(t0), 6.0);
   cams.resize(1);
   cams[0].serial = "SOMEONE-ELSE";
   try {
@@ -291,38 +291,38 @@ TEST(AravisSource, ACameraThatDiesIsLostAndNothingBlocks) {
   src.configure_all(c);
   ASSERT_EQ(grab_set(src)[1].status, FrameStatus::ok);
   r.reset();  // the right camera is gone (its control and stream sockets close)
-  const auto t0 = Clock::now();
+  const auto t0 = SourceClock::now();
   GrabOptions g;
   g.timeout_s = 1.0;
   g.max_dropped = 100;
   try {
     for (;;) {
       grab_set(src, g);
-      ASSERT_LT(since(t0), 15.0) << "the dead camera was never reported";
+      ASSERT_LT(since_start(t0), 15.0) << "the dead camera was never reported";
     }
   } catch (const AcquisitionError& e) {
     EXPECT_EQ(e.kind(), AcquisitionError::Kind::lost) << e.what();
     EXPECT_EQ(e.camera(), 1);
     EXPECT_NE(std::string(e.what()).find("camera 'right' (127.0.0.1, serial FAKE-R) is lost"), std::string::npos) << e.what();
   }
-  const double detect_s = since(t0);
+  const double detect_s = since_start(t0);
   EXPECT_LT(detect_s, 10.0);
   // Once lost, nothing waits: a grab returns at once.
-  const auto t1 = Clock::now();
+  const auto t1 = SourceClock::now();
   const uint64_t id = src.trigger();
   EXPECT_EQ(src.grab(1, id, 5.0).status, FrameStatus::lost);
-  EXPECT_LT(since(t1), 0.5);
+  EXPECT_LT(since_start(t1), 0.5);
   // Closing the source does not wait for the dead camera's last commands to time out: they run in the background
   // (about 10 s), and opening cameras again waits until they are done.
-  const auto t2 = Clock::now();
+  const auto t2 = SourceClock::now();
   owned.reset();
-  const double close_s = since(t2);
+  const double close_s = since_start(t2);
   EXPECT_LT(close_s, 1.0);
   EXPECT_EQ(aravis_releases_pending(), 1) << "the dead camera's release runs in the background";
   r = fake(ns, 1);  // the camera is back
-  const auto t3 = Clock::now();
+  const auto t3 = SourceClock::now();
   AravisSource again(specs(ns, 320, 240));
-  const double reopen_s = since(t3);
+  const double reopen_s = since_start(t3);
   EXPECT_EQ(aravis_releases_pending(), 0) << "a new source waits for the old release";
   again.configure_all(c);
   EXPECT_EQ(grab_set(again)[1].status, FrameStatus::ok);

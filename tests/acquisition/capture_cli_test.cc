@@ -19,7 +19,7 @@
 
 using namespace stiffscope;
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using CliClock = std::chrono::steady_clock;
 
 namespace {
 
@@ -27,7 +27,7 @@ const std::string kSrc = STIFFSCOPE_SOURCE_DIR;
 const std::string kBin = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope";
 const std::string kPlan = kSrc + "/tests/acquisition/data/plan_kill.yaml";
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double cli_since(CliClock::time_point t) { return std::chrono::duration<double>(CliClock::now() - t).count(); }
 
 struct Scratch {
   fs::path dir;
@@ -94,14 +94,14 @@ TEST(CaptureCli, KillNineAtRandomMomentsNeverLosesOrDuplicatesACapture) {
   const std::vector<std::string> args = {"--plan", kPlan, "--yes", "--averaging", "1", "--pixel-format", "Mono8"};
   // How long an uninterrupted session takes: the kills are spread over it.
   const fs::path full = s.dir / "full";
-  auto t0 = Clock::now();
+  auto t0 = CliClock::now();
   {
     auto a = args;
     a.insert(a.end(), {"--session", full.string()});
     test::Child c = capture(s, "full", a);
     ASSERT_EQ(c.wait(120), 0) << c.err();
   }
-  const double full_s = since(t0);
+  const double full_s = cli_since(t0);
   expect_complete(full, steps);
   std::mt19937 rng(12345);
   int killed = 0, incomplete_seen = 0, no_session_seen = 0;
@@ -157,9 +157,9 @@ TEST(CaptureCli, ACameraProcessKilledMidSessionStopsCaptureAndResumeCompletesIt)
   ASSERT_TRUE(c.wait_for_output("capture 2/4 (loaded", 90)) << c.out() << c.err();
   // The right camera dies.
   right.kill(SIGKILL);
-  const auto t0 = Clock::now();
+  const auto t0 = CliClock::now();
   const int code = c.wait(30);
-  const double stop_s = since(t0);
+  const double stop_s = cli_since(t0);
   EXPECT_EQ(code, 1) << c.out();
   // Issue 12: within 10 s. (One trigger command that times out is 5 tries of 0.5 s; the dead camera's release, which
   // waits out more such commands, runs in the background and no longer holds up the exit.)
@@ -212,10 +212,10 @@ TEST(CaptureCli, BadInputAndFaultsEachOneSentence) {
   // A camera IP that does not answer (nothing listens on this namespace's 127.0.0.1): within a few seconds, naming it.
   {
     const fs::path rig = gige_rig(s, "NOBODY-L", "NOBODY-R", "127.0.0.1");
-    const auto t0 = Clock::now();
+    const auto t0 = CliClock::now();
     test::Child c = capture(s, "noanswer", {"--plan", kPlan, "--rig", rig.string(), "--camera", "aravis", "--session", (s.dir / "n").string(), "--yes"});
     EXPECT_EQ(c.wait(60), 1);
-    EXPECT_LT(since(t0), 10.0);
+    EXPECT_LT(cli_since(t0), 10.0);
     EXPECT_NE(c.err().find("camera 'left' (127.0.0.1, serial NOBODY-L) does not answer at 127.0.0.1"), std::string::npos) << c.err();
     one_sentence(c.err());
     EXPECT_FALSE(fs::exists(s.dir / "n")) << "no session folder for cameras that are not there";

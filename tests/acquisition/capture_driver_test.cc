@@ -18,8 +18,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kSrc = STIFFSCOPE_SOURCE_DIR;
-const std::string kPlan = kSrc + "/tests/acquisition/data/plan_two_nodes.yaml";
+const std::string kDriverSrc = STIFFSCOPE_SOURCE_DIR;
+const std::string kTwoNodePlan = kDriverSrc + "/tests/acquisition/data/plan_two_nodes.yaml";
 
 struct Fixture {
   analysis::DeviceModel device = analysis::load_device(analysis::default_device_path());
@@ -28,7 +28,7 @@ struct Fixture {
   std::vector<recordings::CaptureState> steps;
   fs::path dir;
   Fixture() {
-    analysis::Plan p = analysis::load_plan(kPlan, device);
+    analysis::Plan p = analysis::load_plan(kTwoNodePlan, device);
     analysis::number_captures(p);
     steps = capture_steps(p);
     dir = fs::temp_directory_path() / ("stiffscope-driver-" + std::to_string(::getpid()) + "-" +
@@ -40,7 +40,7 @@ struct Fixture {
     recordings::SessionInfo i;
     i.device = analysis::default_device_path();
     i.rig = vision::default_sim_rig_path();
-    i.plan = kPlan;
+    i.plan = kTwoNodePlan;
     i.cameras = {"left", "right"};
     return i;
   }

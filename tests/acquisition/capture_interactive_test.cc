@@ -13,22 +13,22 @@
 #include "stiffscope/recordings/session.hpp"
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using LiveClock = std::chrono::steady_clock;
 using stiffscope::test::Child;
 
 namespace {
 
-const std::string kSrc = STIFFSCOPE_SOURCE_DIR;
-const std::string kBin = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope";
-const std::string kPlan = kSrc + "/tests/acquisition/data/plan_kill.yaml";
+const std::string kLiveSrc = STIFFSCOPE_SOURCE_DIR;
+const std::string kLiveBin = std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope";
+const std::string kLivePlan = kLiveSrc + "/tests/acquisition/data/plan_kill.yaml";
 
-struct Scratch {
+struct LiveScratch {
   fs::path dir;
-  explicit Scratch(const std::string& name) : dir(fs::temp_directory_path() / ("stiffscope-ui-" + name + "-" + std::to_string(::getpid()))) {
+  explicit LiveScratch(const std::string& name) : dir(fs::temp_directory_path() / ("stiffscope-ui-" + name + "-" + std::to_string(::getpid()))) {
     fs::remove_all(dir);
     fs::create_directories(dir);
   }
-  ~Scratch() { fs::remove_all(dir); }
+  ~LiveScratch() { fs::remove_all(dir); }
 };
 
 std::string run(const std::string& cmd) {
@@ -54,9 +54,9 @@ class Tmux {
   void enter() const { run("tmux -L " + sock_ + " send-keys -t cap Enter"); }
   // Polls the screen until `pattern` shows, collecting every line seen on the way (transient lines are overwritten).
   bool wait_for(const std::string& pattern, double timeout_s, std::set<std::string>* seen) const {
-    const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto end = LiveClock::now() + std::chrono::duration<double>(timeout_s);
     const std::regex re(pattern);
-    while (Clock::now() < end) {
+    while (LiveClock::now() < end) {
       const std::string s = screen();
       std::stringstream ss(s);
       for (std::string line; std::getline(ss, line);)
@@ -82,11 +82,11 @@ bool any_line(const std::set<std::string>& lines, const std::string& pattern) {
 
 TEST(CaptureInteractive, GuidancePromptSettleAndDisplacementInATerminal) {
   ASSERT_EQ(std::system("tmux -V >/dev/null 2>&1"), 0) << "tmux is needed for this test (scripts/install-deps.sh installs it)";
-  Scratch s("tmux");
+  LiveScratch s("tmux");
   const fs::path dir = s.dir / "session";
   // Slow simulated frames (real time is not involved: the twin runs on its simulated clock) so that the transient
   // lines stay on the screen long enough to be read: 2 frames per state, Mono8.
-  Tmux t(kBin + " capture --plan " + kPlan + " --session " + dir.string() + " --averaging 2 --pixel-format Mono8");
+  Tmux t(kLiveBin + " capture --plan " + kLivePlan + " --session " + dir.string() + " --averaging 2 --pixel-format Mono8");
   std::set<std::string> seen;
   // Guidance to the first node, then the first load prompt.
   ASSERT_TRUE(t.wait_for("hang 700 g on the -u3 pulley, then press Enter", 120, &seen)) << t.screen();
@@ -111,9 +111,9 @@ TEST(CaptureInteractive, GuidancePromptSettleAndDisplacementInATerminal) {
 TEST(CaptureInteractive, TheLiveViewInAHeadlessBrowser) {
   ASSERT_TRUE(fs::exists("/usr/bin/chromium")) << "chromium is needed for this test (scripts/install-deps.sh installs it)";
   std::signal(SIGPIPE, SIG_IGN);  // a child that exits early must fail the test, not kill it
-  Scratch s("view");
+  LiveScratch s("view");
   const fs::path dir = s.dir / "session";
-  Child c({kBin, "capture", "--plan", kPlan, "--session", dir.string(), "--view", "0", "--averaging", "1", "--pixel-format", "Mono8"},
+  Child c({kLiveBin, "capture", "--plan", kLivePlan, "--session", dir.string(), "--view", "0", "--averaging", "1", "--pixel-format", "Mono8"},
           s.dir / "c.out", s.dir / "c.err", {}, true);
   ASSERT_TRUE(c.wait_for_output("live view: http://127.0.0.1:", 60)) << c.err();
   std::smatch m;

@@ -10,9 +10,9 @@ using namespace stiffscope;
 using namespace stiffscope::acquisition;
 
 namespace {
-constexpr double kDeg = M_PI / 180;
+constexpr double kRadPerDeg = M_PI / 180;
 const vision::Target kTarget = vision::hiphad_four_circle_target();
-const Pose kPose = make_pose(kTarget, 0.35, 6 * kDeg, -4 * kDeg, 0.3);
+const Pose kPose = make_pose(kTarget, 0.35, 6 * kRadPerDeg, -4 * kRadPerDeg, 0.3);
 
 Rendered render_with(RenderOptions o, const vision::Target& scene = kTarget, const Pose& pose = kPose) {
   return render(scene, pose, vision::genie_c1600_16mm(), o);
@@ -92,7 +92,7 @@ TEST(DetectorBadInput, CircleCutByTheBorder) {
   // shift the plate so that the 4 mm circle is half outside the image
   const auto truth = project_truth(kTarget, kPose, vision::genie_c1600_16mm());
   const double shift_px = 1599 - truth[3].ellipse_center_px.x();
-  const Pose p = make_pose(kTarget, 0.35, 6 * kDeg, -4 * kDeg, 0.3, shift_px * 0.35 / vision::genie_c1600_16mm().fx(), 0);
+  const Pose p = make_pose(kTarget, 0.35, 6 * kRadPerDeg, -4 * kRadPerDeg, 0.3, shift_px * 0.35 / vision::genie_c1600_16mm().fx(), 0);
   expect_error(render_with({}, kTarget, p).image, "cut by the image border");
 }
 

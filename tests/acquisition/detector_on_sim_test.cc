@@ -14,12 +14,12 @@ using namespace stiffscope;
 using namespace stiffscope::acquisition;
 
 namespace {
-constexpr double kDeg = M_PI / 180;
+constexpr double kDegOnSim = M_PI / 180;
 
 // A random pose of the plate: 300-400 mm away, tilted by up to 20 deg, any in-plane rotation, anywhere in view.
 Pose random_pose(const vision::Target& t, std::mt19937& g) {
   std::uniform_real_distribution<double> U(0, 1);
-  const double tilt = 20 * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
+  const double tilt = 20 * kDegOnSim * std::sqrt(U(g)), az = 2 * M_PI * U(g);
   return make_pose(t, 0.30 + 0.10 * U(g), tilt * std::cos(az), tilt * std::sin(az), M_PI * (2 * U(g) - 1),
                    0.035 * (2 * U(g) - 1), 0.022 * (2 * U(g) - 1));
 }
@@ -162,7 +162,7 @@ TEST(DetectorOnSim, ShotNoiseWeightedFitOverSixtyRandomPoses) {
 TEST(DetectorOnSim, DiameterRepeatabilityOverTwentyStaticFrames) {
   const auto tgt = vision::hiphad_four_circle_target();
   const CameraModel cam = vision::genie_c1600_16mm();
-  const Pose pose = make_pose(tgt, 0.35, 8 * kDeg, -5 * kDeg, 0.2, 0.01, 0.005);
+  const Pose pose = make_pose(tgt, 0.35, 8 * kDegOnSim, -5 * kDegOnSim, 0.2, 0.01, 0.005);
   std::vector<double> d0, d1;
   double truth0 = 0;
   for (int k = 0; k < 20; ++k) {
@@ -191,7 +191,7 @@ TEST(DetectorOnSim, DiameterRepeatabilityOverTwentyStaticFrames) {
 TEST(DetectorOnSim, TwelveAndSixteenBitImagesAndShotNoise) {
   const auto tgt = vision::hiphad_four_circle_target();
   const CameraModel cam = vision::genie_c1600_16mm();
-  const Pose pose = make_pose(tgt, 0.33, -12 * kDeg, 9 * kDeg, 1.0);
+  const Pose pose = make_pose(tgt, 0.33, -12 * kDegOnSim, 9 * kDegOnSim, 1.0);
   for (int bits : {12, 16}) {
     RenderOptions o = reference_options(7);
     o.bits = bits;

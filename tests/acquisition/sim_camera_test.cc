@@ -8,7 +8,7 @@ using namespace stiffscope;
 using namespace stiffscope::acquisition;
 
 namespace {
-constexpr double kDeg = M_PI / 180;
+constexpr double kDegSimCamera = M_PI / 180;
 RenderOptions clean() {
   RenderOptions o;
   o.noise = false;
@@ -22,7 +22,7 @@ TEST(SimCamera, EllipseCentreFromBoundaryFitEqualsClosedFormConic) {
   CameraModel cam = vision::genie_c1600_16mm_no_distortion();  // no distortion: the projected circle is exactly a conic
   const auto tgt = vision::hiphad_four_circle_target();
   for (double tilt : {0.0, 10.0, 20.0}) {
-    const Pose pose = make_pose(tgt, 0.32, tilt * kDeg, -0.5 * tilt * kDeg, 0.3, 0.02, -0.01);
+    const Pose pose = make_pose(tgt, 0.32, tilt * kDegSimCamera, -0.5 * tilt * kDegSimCamera, 0.3, 0.02, -0.01);
     const auto truth = project_truth(tgt, pose, cam);
     for (size_t i = 0; i < tgt.circles.size(); ++i) {
       EXPECT_LT((truth[i].ellipse_center_px - conic_center_px(tgt.circles[i], pose, cam)).norm(), 1e-7);

@@ -54,9 +54,9 @@ json good_v2() {
           {"cross_covariances", {{{"a", 0}, {"b", 1}, {"covariance_mm_mrad", cov36(5e-5, 2e-2)}}}}};
 }
 
-std::string error_of(const json& j) { return stiffscope_test::campaign_error(j.dump(), "bad.json"); }
+std::string v2_error_of(const json& j) { return stiffscope_test::campaign_error(j.dump(), "bad.json"); }
 void expect_error(const json& j, const std::string& words) {
-  const std::string e = error_of(j);
+  const std::string e = v2_error_of(j);
   EXPECT_NE(e.find(words), std::string::npos) << e;
   EXPECT_NE(e.find("bad.json"), std::string::npos) << e;
   EXPECT_EQ(e.find('\n'), std::string::npos) << e;

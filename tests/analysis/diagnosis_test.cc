@@ -24,7 +24,7 @@ int pos(const FitResult& f, const std::string& name) {
   }
   return -1;
 }
-bool has_pair(const Identifiability& a, const std::string& x, const std::string& y) {
+bool has_pair_d(const Identifiability& a, const std::string& x, const std::string& y) {
   for (const auto& p : a.not_separable)
     if ((p.a == x && p.b == y) || (p.a == y && p.b == x)) return true;
   return false;
@@ -66,7 +66,7 @@ TEST(Diagnosis, FindsJointStiffnessClearanceAndScaleOnTheExtendedPlan) {
   EXPECT_LT(d.result.heldout_rmse_after_m / 10e-6, 1.1);
   EXPECT_GT(d.result.gap_closed, 0.97);
   EXPECT_LT(d.result.heldout_plane_rmse_after_m / 10e-6, 1.2);  // a whole u2 plane held out
-  EXPECT_TRUE(has_pair(d.audit, "compliance_scale", "camera_scale"));
+  EXPECT_TRUE(has_pair_d(d.audit, "compliance_scale", "camera_scale"));
 }
 
 TEST(Diagnosis, OutOfLibraryPerturbationIsLeftUnexplained) {

@@ -54,7 +54,7 @@ std::string campaign_error(const json& ms) {
   }
   return "";
 }
-bool has_pair(const Identifiability& a, const std::string& x, const std::string& y) {
+bool has_pair_h(const Identifiability& a, const std::string& x, const std::string& y) {
   for (const auto& p : a.not_separable)
     if ((p.a == x && p.b == y) || (p.a == y && p.b == x)) return true;
   return false;
@@ -327,7 +327,7 @@ TEST(HysteresisDiagnosis, AuditCallsFrictionAScaleOnALoadingOnlyOneDirectionPlan
   const Campaign c = simulate(ModelKind::Vjm, dev(), dev().joint_set("thesis"), e, p, 2);
   const Identifiability a =
       audit_identifiability(ctx(c), {find_candidate("friction"), find_candidate("compliance_scale"), find_candidate("clearance")});
-  EXPECT_TRUE(has_pair(a, "friction", "compliance_scale"));
+  EXPECT_TRUE(has_pair_h(a, "friction", "compliance_scale"));
   EXPECT_TRUE(a.insensitive.empty());
   // on the hysteresis plan the loops separate friction from every other candidate
   const Campaign ch = simulate(ModelKind::Vjm, dev(), dev().joint_set("thesis"), e, plan("hysteresis"), 2);

@@ -11,7 +11,7 @@ using namespace stiffscope::analysis;
 
 namespace {
 
-const DeviceModel& model() {
+const DeviceModel& stiffness_model() {
   static const DeviceModel m = load_device(default_device_path());
   return m;
 }
@@ -51,26 +51,26 @@ class EveryNode : public ::testing::TestWithParam<std::tuple<int, std::string>> 
 
 TEST_P(EveryNode, FastSmaEqualsTheCondensedFullSystem) {
   const auto [node, set] = GetParam();
-  const Vec3 w = thesis_grid(model())[node];
-  const DevicePose p = inverse_kinematics(model(), w);
-  const Mat6 fast = sma_stiffness(model(), p, model().joint_set(set));
-  const DeviceStructure full = build_sma_structure(model(), p, model().joint_set(set));
+  const Vec3 w = thesis_grid(stiffness_model())[node];
+  const DevicePose p = inverse_kinematics(stiffness_model(), w);
+  const Mat6 fast = sma_stiffness(stiffness_model(), p, stiffness_model().joint_set(set));
+  const DeviceStructure full = build_sma_structure(stiffness_model(), p, stiffness_model().joint_set(set));
   EXPECT_LT(rel_norm(fast, condensed_stiffness(full.structure, full.wrist_node)), 1e-8);
   expect_same_slope(full, fast);
 }
 
 TEST_P(EveryNode, VjmEqualsItsSpringNetworkSolvedDirectly) {
   const auto [node, set] = GetParam();
-  const DevicePose p = inverse_kinematics(model(), thesis_grid(model())[node]);
-  const Mat6 k = vjm_stiffness(model(), p, model().joint_set(set));
-  expect_same_slope(build_vjm_network(model(), p, model().joint_set(set)), k);
+  const DevicePose p = inverse_kinematics(stiffness_model(), thesis_grid(stiffness_model())[node]);
+  const Mat6 k = vjm_stiffness(stiffness_model(), p, stiffness_model().joint_set(set));
+  expect_same_slope(build_vjm_network(stiffness_model(), p, stiffness_model().joint_set(set)), k);
 }
 
 TEST_P(EveryNode, BothModelsAreSymmetricPositiveDefiniteAndAgree) {
   const auto [node, set] = GetParam();
-  const DevicePose p = inverse_kinematics(model(), thesis_grid(model())[node]);
-  const Mat6 kv = vjm_stiffness(model(), p, model().joint_set(set));
-  const Mat6 ks = sma_stiffness(model(), p, model().joint_set(set));
+  const DevicePose p = inverse_kinematics(stiffness_model(), thesis_grid(stiffness_model())[node]);
+  const Mat6 kv = vjm_stiffness(stiffness_model(), p, stiffness_model().joint_set(set));
+  const Mat6 ks = sma_stiffness(stiffness_model(), p, stiffness_model().joint_set(set));
   for (const Mat6& k : {kv, ks}) {
     EXPECT_LT((k - k.transpose()).norm() / k.norm(), 1e-12);
     // translational block of the compliance (what a camera sees) and the whole matrix are PD
@@ -88,28 +88,28 @@ INSTANTIATE_TEST_SUITE_P(Grid27, EveryNode,
 TEST(SerialChain, RigidJointedLegSmaEqualsVjm) {
   // Every joint rigid: each leg is a rigid-jointed frame of 12 beams (with the parallelogram loop).
   for (const Vec3& w : {Vec3(0.16, 0.22, 0.28), Vec3(0.25, 0.19, 0.17)}) {
-    const DevicePose p = inverse_kinematics(model(), w);
-    const auto ks = leg_stiffness(ModelKind::Sma, model(), p, all_rigid());
-    const auto kv = leg_stiffness(ModelKind::Vjm, model(), p, all_rigid());
+    const DevicePose p = inverse_kinematics(stiffness_model(), w);
+    const auto ks = leg_stiffness(ModelKind::Sma, stiffness_model(), p, all_rigid());
+    const auto kv = leg_stiffness(ModelKind::Vjm, stiffness_model(), p, all_rigid());
     for (int leg = 0; leg < 3; ++leg) EXPECT_LT(rel_norm(kv[leg], ks[leg]), 1e-6) << leg;
   }
 }
 
 TEST(Gravity, CondensedGravityWrenchReproducesTheDirectSolution) {
-  const DevicePose p = inverse_kinematics(model(), Vec3(0.24, 0.18, 0.26));
-  const JointSet& j = model().joint_set("thesis");
-  const Vec6 x = compliant_displacement(sma_stiffness(model(), p, j), sma_gravity_wrench(model(), p, j));
-  const DeviceStructure full = build_sma_structure(model(), p, j);
+  const DevicePose p = inverse_kinematics(stiffness_model(), Vec3(0.24, 0.18, 0.26));
+  const JointSet& j = stiffness_model().joint_set("thesis");
+  const Vec6 x = compliant_displacement(sma_stiffness(stiffness_model(), p, j), sma_gravity_wrench(stiffness_model(), p, j));
+  const DeviceStructure full = build_sma_structure(stiffness_model(), p, j);
   const Vec6 x_direct = solve_static(full.structure, full.gravity).segment<6>(6 * full.wrist_node);
   EXPECT_LT((x - x_direct).norm() / x_direct.norm(), 1e-6);
   EXPECT_LT(x[2], 0);  // the device sags under its own weight
 }
 
 TEST(ThesisComparison, MagnitudeAndTrendUnderTheThesisLoad) {
-  const double f = model().default_force_n;
+  const double f = stiffness_model().default_force_n;
   auto disp = [&](const Vec3& w, const std::string& set, int axis, double sign) {
-    const DevicePose p = inverse_kinematics(model(), w);
-    return sign * compliant_displacement(sma_stiffness(model(), p, model().joint_set(set)), force(axis, sign * f))[axis];
+    const DevicePose p = inverse_kinematics(stiffness_model(), w);
+    return sign * compliant_displacement(sma_stiffness(stiffness_model(), p, stiffness_model().joint_set(set)), force(axis, sign * f))[axis];
   };
   const Vec3 folded(0.16, 0.16, 0.16), extended(0.28, 0.28, 0.28);
   const double sign[3] = {+1, +1, -1};
@@ -128,12 +128,12 @@ TEST(ThesisComparison, MagnitudeAndTrendUnderTheThesisLoad) {
 }
 
 TEST(ThesisReducedVjm, RunsAndDiffersFromTheFullModel) {
-  const DevicePose p = inverse_kinematics(model(), Vec3(0.22, 0.22, 0.22));
-  const Mat6 kt = vjm_thesis_stiffness(model(), p, model().joint_set("thesis"));
+  const DevicePose p = inverse_kinematics(stiffness_model(), Vec3(0.22, 0.22, 0.22));
+  const Mat6 kt = vjm_thesis_stiffness(stiffness_model(), p, stiffness_model().joint_set("thesis"));
   EXPECT_LT((kt - kt.transpose()).norm(), 1e-9 * kt.norm());
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat6>(kt).eigenvalues().minCoeff(), 0);
-  EXPECT_GT(rel_norm(kt, vjm_stiffness(model(), p, model().joint_set("thesis"))), 0.05);
-  EXPECT_THROW(vjm_thesis_stiffness(model(), p, model().joint_set("rigid")), std::runtime_error);
+  EXPECT_GT(rel_norm(kt, vjm_stiffness(stiffness_model(), p, stiffness_model().joint_set("thesis"))), 0.05);
+  EXPECT_THROW(vjm_thesis_stiffness(stiffness_model(), p, stiffness_model().joint_set("rigid")), std::runtime_error);
 }
 
 // The braked actuator alone (every other joint rigid, links made 10^4 times stiffer): the wrist moves along u_i by
@@ -141,12 +141,12 @@ TEST(ThesisReducedVjm, RunsAndDiffersFromTheFullModel) {
 // With the thesis's KQ4 = 11.0974 N m/rad this is 2.61 mm at the centre under 6.867 N - near the top of issue 2's
 // 0.3-3 mm band before any tilt compliance is added (MODEL.md, "Results and the thesis").
 TEST(ThesisComparison, BrakeAloneGivesTheCrankLeverClosedForm) {
-  const DeviceModel stiff_links = apply_modulus(model(), 1e4);
-  const double k_brake = model().joint_set("thesis")[0][5];
+  const DeviceModel stiff_links = apply_modulus(stiffness_model(), 1e4);
+  const double k_brake = stiffness_model().joint_set("thesis")[0][5];
   JointSet j = all_rigid();
-  for (int joint = 1; joint < kJointsPerLeg; ++joint) j[joint][5] = model().joint_set("rigid")[joint][5];  // passive axes
+  for (int joint = 1; joint < kJointsPerLeg; ++joint) j[joint][5] = stiffness_model().joint_set("rigid")[joint][5];  // passive axes
   j[0][5] = k_brake;
-  const double l = model().geometry.crank_length_m;
+  const double l = stiffness_model().geometry.crank_length_m;
   for (const Vec3& w : {Vec3(0.22, 0.22, 0.22), Vec3(0.16, 0.25, 0.28), Vec3(0.28, 0.19, 0.17)}) {
     const DevicePose p = inverse_kinematics(stiff_links, w);
     for (const ModelKind kind : {ModelKind::Vjm, ModelKind::Sma}) {
@@ -157,7 +157,7 @@ TEST(ThesisComparison, BrakeAloneGivesTheCrankLeverClosedForm) {
       }
     }
   }
-  const double centre_mm = 1e3 * model().default_force_n * l * l / k_brake;
+  const double centre_mm = 1e3 * stiffness_model().default_force_n * l * l / k_brake;
   EXPECT_GT(centre_mm, 2.6);
   EXPECT_LT(centre_mm, 2.62);
 }
@@ -167,7 +167,7 @@ TEST(ThesisComparison, BrakeAloneGivesTheCrankLeverClosedForm) {
 // along-load displacement under 6.867 N stays 2.1-6.7 mm, so issue 2's 0.3-3 mm band cannot be reached by a
 // geometry choice, only by other joint stiffness values (MODEL.md).
 TEST(ThesisComparison, UnstatedLengthsDoNotMoveTheThesisJointMap) {
-  const double f = model().default_force_n;
+  const double f = stiffness_model().default_force_n;
   const double sign[3] = {+1, +1, -1};
   auto map_range = [&](const DeviceModel& m) {
     double lo = 1e9, hi = 0;
@@ -183,7 +183,7 @@ TEST(ThesisComparison, UnstatedLengthsDoNotMoveTheThesisJointMap) {
   };
   for (const double e : {0.0, 0.025, 0.06})
     for (const double pp : {0.072, 0.079, 0.09}) {
-      DeviceModel m = model();
+      DeviceModel m = stiffness_model();
       m.geometry.platform_offset_e_m = e;
       m.geometry.s_m.fill(m.geometry.home_m + e);
       m.geometry.p_m.fill(pp);
@@ -193,7 +193,7 @@ TEST(ThesisComparison, UnstatedLengthsDoNotMoveTheThesisJointMap) {
       EXPECT_LT(hi, 6.7e-3) << "E " << e << " P " << pp;
     }
   for (const double pp : {0.065, 0.10}) {  // outside the window some grid node is out of reach
-    DeviceModel m = model();
+    DeviceModel m = stiffness_model();
     m.geometry.p_m.fill(pp);
     EXPECT_THROW(map_range(m), std::runtime_error) << "P " << pp;
   }

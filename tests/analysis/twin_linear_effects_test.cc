@@ -21,10 +21,10 @@ namespace {
 using stiffscope_test::dev;
 using stiffscope_test::thesis;
 const Vec3 kHome(0.22, 0.22, 0.22);
-const Vec3 kNode(0.16, 0.22, 0.28);
+const Vec3 kLinearNode(0.16, 0.22, 0.28);
 const Vec3 kLoad(2.0, -3.0, -6.867);
 
-Vec3 disp(ModelKind kind, const Effects& e, const Vec3& node = kNode, const Vec3& f = kLoad) {
+Vec3 disp(ModelKind kind, const Effects& e, const Vec3& node = kLinearNode, const Vec3& f = kLoad) {
   return twin_displacement(kind, dev(), thesis(), e, node, f, 0);
 }
 
@@ -96,7 +96,7 @@ TEST(TwinLinear, JointSlopeIsNominalAtHomeAndAHandScaledJointSetElsewhere) {
 
     // the edge pose: every crank at its workspace_max_m angle, the reference of s = 1
     const DevicePose edge = inverse_kinematics(dev(), Vec3::Constant(dev().geometry.workspace_max_m));
-    for (const Vec3& node : {kNode, Vec3(0.25, 0.19, 0.27)}) {
+    for (const Vec3& node : {kLinearNode, Vec3(0.25, 0.19, 0.27)}) {
       const DevicePose p = inverse_kinematics(dev(), node);
       std::array<JointSet, 3> hand{thesis(), thesis(), thesis()};
       double moved = 0;
@@ -114,13 +114,13 @@ TEST(TwinLinear, JointSlopeIsNominalAtHomeAndAHandScaledJointSetElsewhere) {
       EXPECT_GT((c.topLeftCorner<3, 3>() - c_nom).norm(), 1e-2 * c_nom.norm()) << model_name(kind);
     }
   }
-  EXPECT_THROW(device_compliance6(ModelKind::VjmThesis, dev(), thesis(), e, kNode), std::runtime_error);
+  EXPECT_THROW(device_compliance6(ModelKind::VjmThesis, dev(), thesis(), e, kLinearNode), std::runtime_error);
 }
 
 TEST(TwinLinear, LoadOffsetEqualsTheLiteralStructureLoadedAtTheOffsetPoint) {
   Effects e;
   e.load_offset_m = Vec3(0.010, -0.020, 0.015);
-  DeviceStructure d = literal(kNode);
+  DeviceStructure d = literal(kLinearNode);
   const int at = d.structure.add_node(d.structure.nodes[d.wrist_node] + e.load_offset_m);
   d.structure.rigid_links.push_back({at, d.wrist_node});
   const Vec3 direct = wrist_translation(d, {{at, force(kLoad)}});
@@ -131,10 +131,10 @@ TEST(TwinLinear, LoadOffsetEqualsTheLiteralStructureLoadedAtTheOffsetPoint) {
 }
 
 TEST(TwinLinear, BaseSpringEqualsTheLiteralStructureOnASpringToGround) {
-  const DevicePose pose = inverse_kinematics(dev(), kNode);
+  const DevicePose pose = inverse_kinematics(dev(), kLinearNode);
   Effects e;
   e.base_compliance = general_base_compliance();
-  DeviceStructure d = literal(kNode);
+  DeviceStructure d = literal(kLinearNode);
   add_base_spring(d, base_reference_point(dev()), e.base_compliance, pose);
   const Vec3 direct = wrist_translation(d, {{d.wrist_node, force(kLoad)}});
   EXPECT_LT((disp(ModelKind::Sma, e) - direct).norm(), 1e-6 * direct.norm());
@@ -153,7 +153,7 @@ TEST(TwinLinear, PureBaseRotationMovesTheWristByTheRotationTimesTheLever) {
   Effects e;
   const Vec3 cr(2e-5, 5e-5, 1e-5);
   e.base_compliance.diagonal().tail<3>() = cr;
-  for (const Vec3& node : {kNode, kHome, Vec3(0.28, 0.16, 0.22)}) {
+  for (const Vec3& node : {kLinearNode, kHome, Vec3(0.28, 0.16, 0.22)}) {
     const Vec3 a = node - base_reference_point(dev());
     const Vec3 rot = cr.cwiseProduct(a.cross(kLoad));
     const Vec3 expect = disp(ModelKind::Vjm, Effects{}, node) + rot.cross(a);
@@ -161,7 +161,7 @@ TEST(TwinLinear, PureBaseRotationMovesTheWristByTheRotationTimesTheLever) {
     EXPECT_GT(rot.cross(a).norm(), 1e-6);
   }
   // the reference point is the centroid of the six bracket clamps, which do not move with the pose
-  const DevicePose p = inverse_kinematics(dev(), kNode);
+  const DevicePose p = inverse_kinematics(dev(), kLinearNode);
   Vec3 c = Vec3::Zero();
   for (const LegPose& l : p.legs) c += (l.ground_wb1 + l.ground_wb2) / 6;
   EXPECT_LT((c - base_reference_point(dev())).norm(), 1e-12);

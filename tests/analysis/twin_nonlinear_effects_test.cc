@@ -18,19 +18,19 @@ namespace {
 using stiffscope_test::dev;
 using stiffscope_test::plan;
 using stiffscope_test::thesis;
-const Vec3 kNode(0.25, 0.19, 0.24);
+const Vec3 kGapNode(0.25, 0.19, 0.24);
 
-Vec3 twin(const Effects& e, const Vec3& f, const Vec3& node = kNode) {
+Vec3 twin(const Effects& e, const Vec3& f, const Vec3& node = kGapNode) {
   return twin_displacement(ModelKind::Sma, dev(), thesis(), e, node, f, 0);
 }
 // The linear model with the joint sets edited per leg (the fast SMA), for a wrist force.
-Vec3 linear(const std::array<JointSet, 3>& js, const Vec3& f, const Vec3& node = kNode) {
+Vec3 linear(const std::array<JointSet, 3>& js, const Vec3& f, const Vec3& node = kGapNode) {
   const Mat6 k = wrist_stiffness_per_leg(ModelKind::Sma, dev(), inverse_kinematics(dev(), node), js);
   Vec6 w = Vec6::Zero();
   w.head<3>() = f;
   return compliant_displacement(k, w).head<3>();
 }
-Vec3 linear(const Vec3& f, const Vec3& node = kNode) { return linear({thesis(), thesis(), thesis()}, f, node); }
+Vec3 linear(const Vec3& f, const Vec3& node = kGapNode) { return linear({thesis(), thesis(), thesis()}, f, node); }
 // The dead-zone law itself: tau(phi) = 0 in the gap, k (|phi| - c) sign(phi) beyond.
 double law(double phi, double k, double c) { return std::abs(phi) < c ? 0.0 : k * (std::abs(phi) - c) * (phi > 0 ? 1 : -1); }
 Effects with_gap(int joint, int dof, int leg, double c) {
@@ -74,13 +74,13 @@ TEST(JointGap, ConvergedStateSatisfiesTheLawInTheLiteralStructure) {
   };
   for (const Case& cs : cases) {
     const Effects e = with_gap(cs.joint, cs.dof, cs.leg, cs.c);
-    const JointGapResponse r = node_response(ModelKind::Sma, dev(), thesis(), e, kNode).gaps.at(0);
+    const JointGapResponse r = node_response(ModelKind::Sma, dev(), thesis(), e, kGapNode).gaps.at(0);
     const double k0 = thesis()[cs.joint][cs.dof];
     const double phi = joint_gap_rotation(r.load_rad(cs.f), r.beta, cs.c);
     EXPECT_EQ(std::abs(phi) > cs.c, cs.crosses) << cs.joint;
     const double pair = k0 * phi - law(phi, k0, cs.c);  // what the structure must carry besides the law
 
-    const DeviceStructure ds = build_sma_structure(dev(), inverse_kinematics(dev(), kNode), thesis());
+    const DeviceStructure ds = build_sma_structure(dev(), inverse_kinematics(dev(), kGapNode), thesis());
     const LiteralJoint lj = literal_joint(ds, cs.leg, cs.joint, cs.dof);
     ASSERT_GE(lj.a, 0);
     Vec6 w = Vec6::Zero();
@@ -102,8 +102,8 @@ TEST(JointGap, TwoBrakedActuatorGapsAreIndependentInTheLiteralStructure) {
   Effects e = with_gap(0, 5, 0, 0.7e-3);
   e.joint_gaps.push_back({0, 5, 2, 1.2e-3});
   const Vec3 f(-4.0, 1.5, 5.0);
-  const NodeResponse nr = node_response(ModelKind::Sma, dev(), thesis(), e, kNode);
-  const DeviceStructure ds = build_sma_structure(dev(), inverse_kinematics(dev(), kNode), thesis());
+  const NodeResponse nr = node_response(ModelKind::Sma, dev(), thesis(), e, kGapNode);
+  const DeviceStructure ds = build_sma_structure(dev(), inverse_kinematics(dev(), kGapNode), thesis());
   Vec6 w = Vec6::Zero();
   w.head<3>() = f;
   NodalWrenches loads{{ds.wrist_node, w}};
@@ -130,7 +130,7 @@ TEST(JointGap, TwoBrakedActuatorGapsAreIndependentInTheLiteralStructure) {
 // its sign; the other legs' loads leave it alone.
 TEST(JointGap, BrakedActuatorBacklashIsAForceIndependentStepAlongUi) {
   const double c = 0.8e-3, l = dev().geometry.crank_length_m;
-  for (const Vec3& node : {Vec3(0.22, 0.22, 0.22), kNode, Vec3(0.17, 0.27, 0.16)})
+  for (const Vec3& node : {Vec3(0.22, 0.22, 0.22), kGapNode, Vec3(0.17, 0.27, 0.16)})
     for (int leg = 0; leg < 3; ++leg) {
       const Effects e = with_gap(0, 5, leg, c);
       const double th = inverse_kinematics(dev(), node).legs[leg].theta1;
@@ -158,7 +158,7 @@ TEST(JointGap, SecantSpringAndCrankOffsetReproduceTheDisplacement) {
   for (const Case& cs : {Case{0, 5, 2, 1e-3, Vec3(0.5, 1.0, -6.867)}, Case{4, 4, 0, 3e-3, Vec3(-6.867, 1.0, 2.0)},
                          Case{5, 3, 1, 2e-3, Vec3(2.0, 6.867, -1.0)}}) {
     const Effects e = with_gap(cs.joint, cs.dof, cs.leg, cs.c);
-    const JointGapResponse r = node_response(ModelKind::Sma, dev(), thesis(), e, kNode).gaps.at(0);
+    const JointGapResponse r = node_response(ModelKind::Sma, dev(), thesis(), e, kGapNode).gaps.at(0);
     const double k0 = thesis()[cs.joint][cs.dof];
     const double phi = joint_gap_rotation(r.load_rad(cs.f), r.beta, cs.c);
     ASSERT_GT(std::abs(phi), cs.c) << "the case must cross the gap";
@@ -171,10 +171,10 @@ TEST(JointGap, SecantSpringAndCrankOffsetReproduceTheDisplacement) {
   for (int leg = 0; leg < 3; ++leg) {
     const Effects e = with_gap(0, 5, leg, c);
     const Vec3 load = 6.867 * Vec3::Unit(leg);
-    const DevicePose p = inverse_kinematics(dev(), kNode);
+    const DevicePose p = inverse_kinematics(dev(), kGapNode);
     std::array<double, 3> th{p.legs[0].theta1, p.legs[1].theta1, p.legs[2].theta1};
     th[leg] += c;
-    const Vec3 kinematic = wrist_from_actuators(dev(), th) - kNode;
+    const Vec3 kinematic = wrist_from_actuators(dev(), th) - kGapNode;
     // second order in c: l c^2 / 2 = 3e-8 m
     EXPECT_LT((twin(e, load) - linear(load) - kinematic).norm(), 5e-8) << leg;
     EXPECT_GT(kinematic.norm(), 3e-5);
@@ -189,21 +189,21 @@ TEST(GravityPreload, DecidesWhichLoadsCrossTheBrakedActuatorGap) {
   const double c = 0.5e-3, l = dev().geometry.crank_length_m;
   Effects e = with_gap(0, 5, 2, c);
   e.gravity_preload = true;
-  const JointGapResponse r = node_response(ModelKind::Sma, dev(), thesis(), e, kNode).gaps.at(0);
+  const JointGapResponse r = node_response(ModelKind::Sma, dev(), thesis(), e, kGapNode).gaps.at(0);
   const double f_star = -r.preload_rad / r.load_rad(Vec3::UnitZ());
 
   // Virtual work: Q = sum w_n . dP_n/dW3 with the other cranks fixed (the decoupled mechanism moves W along u3).
   const double h = 1e-6;
-  const DeviceStructure s0 = build_sma_structure(dev(), inverse_kinematics(dev(), kNode), thesis());
-  const DeviceStructure sp = build_sma_structure(dev(), inverse_kinematics(dev(), kNode + h * Vec3::UnitZ()), thesis());
-  const DeviceStructure sm = build_sma_structure(dev(), inverse_kinematics(dev(), kNode - h * Vec3::UnitZ()), thesis());
+  const DeviceStructure s0 = build_sma_structure(dev(), inverse_kinematics(dev(), kGapNode), thesis());
+  const DeviceStructure sp = build_sma_structure(dev(), inverse_kinematics(dev(), kGapNode + h * Vec3::UnitZ()), thesis());
+  const DeviceStructure sm = build_sma_structure(dev(), inverse_kinematics(dev(), kGapNode - h * Vec3::UnitZ()), thesis());
   double q = 0;
   for (const auto& [n, w] : s0.gravity) q += w.head<3>().dot(sp.structure.nodes[n] - sm.structure.nodes[n]) / (2 * h);
   EXPECT_NEAR(f_star, -q, 1e-7 * std::abs(q));
   EXPECT_GT(f_star, 1.47);  // more than the platform alone (0.15 kg), less than the test load
   EXPECT_LT(f_star, 6.867);
 
-  const double th = inverse_kinematics(dev(), kNode).legs[2].theta1;
+  const double th = inverse_kinematics(dev(), kGapNode).legs[2].theta1;
   auto step = [&](const Effects& ef, double fz) { return (twin(ef, Vec3(0, 0, fz)) - linear(Vec3(0, 0, fz))).z(); };
   for (double fz : {-0.981, -3.434, -6.867}) EXPECT_NEAR(step(e, fz), 0, 1e-12) << fz;
   EXPECT_NEAR(step(e, 0.98 * f_star), 0, 1e-12);
@@ -226,7 +226,7 @@ TEST(GravityPreload, LumpedClearanceIsMeasuredFromThePreloadedState) {
   Effects e;
   e.clearance_m = Vec3(0, 0, 20e-6);
   e.gravity_preload = true;
-  const double fg = node_response(ModelKind::Sma, dev(), thesis(), e, kNode).gravity_force_n.z();
+  const double fg = node_response(ModelKind::Sma, dev(), thesis(), e, kGapNode).gravity_force_n.z();
   EXPECT_LT(fg, -1.5);  // at least the platform's weight
   auto step = [&](double fz) { return (twin(e, Vec3(0, 0, fz)) - linear(Vec3(0, 0, fz))).z(); };
   EXPECT_NEAR(step(-6.867), 0, 1e-15);
@@ -269,7 +269,7 @@ TEST(JointGap, EffectsFileAndRefusals) {
   std::filesystem::remove_all(dir);
   // A dead zone needs a finite contact spring: j1 rz of the links-only (rigid) set has none.
   try {
-    node_response(ModelKind::Sma, dev(), dev().joint_set("rigid"), with_gap(0, 5, 0, 1e-3), kNode);
+    node_response(ModelKind::Sma, dev(), dev().joint_set("rigid"), with_gap(0, 5, 0, 1e-3), kGapNode);
     ADD_FAILURE() << "a gap in a rigid direction was accepted";
   } catch (const std::runtime_error& ex) {
     EXPECT_NE(std::string(ex.what()).find("no finite spring"), std::string::npos) << ex.what();

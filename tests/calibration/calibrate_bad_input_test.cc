@@ -11,7 +11,7 @@ using namespace stiffscope::calibration;
 namespace fs = std::filesystem;
 
 namespace {
-const fs::path kDir = fs::path(STIFFSCOPE_SHARED_DIR) / "data/real/opencv-stereo-chessboard";
+const fs::path kBoardDir = fs::path(STIFFSCOPE_SHARED_DIR) / "data/real/opencv-stereo-chessboard";
 
 std::vector<vision::RigCamera> cameras(int n) {
   std::vector<vision::RigCamera> c(n);
@@ -24,7 +24,7 @@ std::vector<fs::path> images(const std::string& side, std::vector<int> numbers) 
   for (int k : numbers) {
     char name[32];
     std::snprintf(name, sizeof name, "%s%02d.jpg", side.c_str(), k);
-    out.push_back(kDir / name);
+    out.push_back(kBoardDir / name);
   }
   return out;
 }
@@ -42,7 +42,7 @@ std::string error_of(const TargetSpec& spec, int n, const std::vector<std::vecto
 }  // namespace
 
 TEST(CalibrateBadInput, EachIsOneSentenceNamingWhatIsWrong) {
-  if (!fs::exists(kDir)) GTEST_FAIL() << "missing real images in " << kDir;
+  if (!fs::exists(kBoardDir)) GTEST_FAIL() << "missing real images in " << kBoardDir;
   const TargetSpec board = parse_target_spec("chessboard:9x6:25mm");
   const fs::path tmp = fs::temp_directory_path() / "stiffscope_calibrate_bad_input";
   fs::create_directories(tmp);

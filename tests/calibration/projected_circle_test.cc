@@ -12,7 +12,7 @@
 using namespace stiffscope;
 
 namespace {
-constexpr double kDeg = M_PI / 180;
+constexpr double kRadPerDeg = M_PI / 180;
 
 Eigen::Vector2d model_centre(const vision::CameraModel& cam, const vision::Rigid3& pose, const Eigen::Vector2d& c, double r) {
   double R[9];
@@ -38,7 +38,7 @@ TEST(ProjectedCircle, EqualsTheClosedFormConicCentreWithoutDistortion) {
   const vision::Target t = dots_target();
   double max_bias = 0;
   for (double tilt : {0.0, 25.0, 50.0}) {
-    const acquisition::Pose pose = acquisition::make_pose(t, 0.45, tilt * kDeg, 0.4 * tilt * kDeg, 0.7);
+    const acquisition::Pose pose = acquisition::make_pose(t, 0.45, tilt * kRadPerDeg, 0.4 * tilt * kRadPerDeg, 0.7);
     for (const auto& c : t.circles) {
       const Eigen::Vector2d ours = model_centre(cam, pose, c.center_m, c.diameter_m / 2);
       EXPECT_LT((ours - acquisition::conic_center_px(c, pose, cam)).norm(), 1e-8);
@@ -57,7 +57,7 @@ TEST(ProjectedCircle, FollowsTheDistortedEllipseCentreOfTheRendererTo1e5Px) {
   const vision::Target t = dots_target();
   double worst = 0, worst_point = 0, worst_undistorted = 0;
   for (double tilt : {0.0, 30.0, 50.0}) {
-    const acquisition::Pose pose = acquisition::make_pose(t, 0.35, tilt * kDeg, -0.3 * tilt * kDeg, 0.4, 0.03, -0.02);
+    const acquisition::Pose pose = acquisition::make_pose(t, 0.35, tilt * kRadPerDeg, -0.3 * tilt * kRadPerDeg, 0.4, 0.03, -0.02);
     const auto truth = acquisition::project_truth(t, pose, cam);
     for (size_t k = 0; k < t.circles.size(); ++k) {
       const auto& c = t.circles[k];

@@ -14,7 +14,7 @@ using namespace stiffscope::calibration;
 namespace fs = std::filesystem;
 
 namespace {
-const fs::path kDir = fs::path(STIFFSCOPE_SHARED_DIR) / "data/real/dice-calb-sys2";
+const fs::path kDiceDir = fs::path(STIFFSCOPE_SHARED_DIR) / "data/real/dice-calb-sys2";
 
 std::vector<vision::RigCamera> two_cameras() {
   std::vector<vision::RigCamera> cams(2);
@@ -28,7 +28,7 @@ const ImageCalibration& dice() {
     ImageCalibrationOptions opt;
     opt.threads = 1;
     return calibrate_images(parse_target_spec("dots:10x8:3.5mm:donut"), two_cameras(),
-                            {files_matching((kDir / "*_0.jpeg").string()), files_matching((kDir / "*_1.jpeg").string())}, opt);
+                            {files_matching((kDiceDir / "*_0.jpeg").string()), files_matching((kDiceDir / "*_1.jpeg").string())}, opt);
   }();
   return c;
 }
@@ -52,7 +52,7 @@ double mean_finite(const std::vector<double>& x) {
 }  // namespace
 
 TEST(RealDice, StereoRmsBelowOpenCvBlobCentresWithEveryPairAccountedFor) {
-  if (!fs::exists(kDir)) GTEST_FAIL() << "missing real images in " << kDir;  // a missing data set is a failure, not a skip
+  if (!fs::exists(kDiceDir)) GTEST_FAIL() << "missing real images in " << kDiceDir;  // a missing data set is a failure, not a skip
   const ImageCalibration& c = dice();
   const CalibrationResult& r = c.result;
   ASSERT_EQ(r.views.size(), 14u);
@@ -119,7 +119,7 @@ TEST(RealDice, StereoRmsBelowOpenCvBlobCentresWithEveryPairAccountedFor) {
 // Each dot's position on the print estimated (gauge: no net translation, rotation or scale), from one half of the
 // pairs; judged on the other half, whose target poses are fitted with the cameras held fixed.
 TEST(RealDice, TargetPointRefinementLowersTheHeldOutRmsAndRepeatsAcrossHalves) {
-  if (!fs::exists(kDir)) GTEST_FAIL() << "missing real images in " << kDir;
+  if (!fs::exists(kDiceDir)) GTEST_FAIL() << "missing real images in " << kDiceDir;
   const ImageCalibration& c = dice();
   const auto target = make_target(c.target);
   CalibrationOptions nominal;
