@@ -40,7 +40,6 @@ Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt) {
   const std::vector<Vec3> fitted = model.predict(d.result.fit.candidates, d.result.fit.params.data());
   d.whiteness = residual_whiteness(model, fitted, static_cast<int>(d.result.fit.params.size()), opt.whiteness_alpha);  // 6 what is left
   d.linearity = load_linearity(model, fitted, opt.linearity_alpha);  // 6b the load dependence that is left
-  d.result.explained = d.result.chi2_consistent && !d.linearity.failed();
   d.elements = element_projections(model, d.where.residual_nominal);  // 7 which elements could carry it
   if (opt.design) {                                                   // 8 what the plan needs
     d.design = design_for_campaign(model, d.audit, d.noise.sigma_m);

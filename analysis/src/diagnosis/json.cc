@@ -56,7 +56,7 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
   vj["equally_good"] = json::array();
   for (const auto& [n, db] : v.equally_good) vj["equally_good"].push_back({{"name", n}, {"bic_difference", db}});
   j["verdict"] = vj;
-  j["explained"] = d.result.explained;
+  j["explained"] = d.explained();
   j["chi2_consistent"] = d.result.chi2_consistent;
   j["reduced_chi2"] = d.result.reduced_chi2;
 

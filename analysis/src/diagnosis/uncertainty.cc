@@ -49,7 +49,7 @@ Uncertainty quantify(const CampaignModel& model, const Selection& selection, con
   for (bool b : u.fit.at_bound) u.any_at_bound = u.any_at_bound || b;
   const int dof = u.fit.dof();
   u.reduced_chi2 = u.fit.reduced_chi2();
-  u.explained = u.chi2_consistent = u.reduced_chi2 < 1 + 4 * std::sqrt(2.0 / std::max(1, dof));
+  u.chi2_consistent = u.reduced_chi2 < 1 + 4 * std::sqrt(2.0 / std::max(1, dof));
   u.nominal_rmse_m = where.rmse_nominal_m;
   u.nominal_rmse_axis_m = where.rmse_axis_nominal;
   const std::vector<Vec3> fitted = model.predict(u.fit.candidates, u.fit.params.data());

@@ -63,8 +63,8 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
   Verdict v;
   v.effects = u.effects;
   const bool named = !v.effects.empty();
-  v.state = !named ? (u.explained ? VerdictState::NoEffect : VerdictState::NotExplained)
-                   : (u.explained ? VerdictState::Explained : VerdictState::NotExplained);
+  v.state = !named ? (d.explained() ? VerdictState::NoEffect : VerdictState::NotExplained)
+                   : (d.explained() ? VerdictState::Explained : VerdictState::NotExplained);
 
   // Every candidate the plan cannot tell from a named effect, whatever the BIC said; with nothing named and the gap
   // unexplained, every confounded pair of the plan (they bound what any account can say).

@@ -59,11 +59,13 @@ struct DiagnosisStages {
   ElementEvidence elements;
   bool has_design = false;
   DesignReport design;
+  // The final fit accounts for the campaign: its chi2 is consistent with the noise and the load dependence it leaves
+  // is too (stage 6b).
+  bool explained() const { return result.chi2_consistent && !linearity.failed(); }
 };
 struct Diagnosis : DiagnosisStages {
   Verdict verdict;
   const FitResult& final_fit() const { return result.fit; }
-  bool explained() const { return result.explained; }
 };
 
 Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt = {});

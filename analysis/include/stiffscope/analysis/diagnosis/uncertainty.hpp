@@ -25,8 +25,7 @@ struct Uncertainty {
   std::vector<NamedEffect> effects;   // in selection order
   bool any_at_bound = false;
   double reduced_chi2 = 0;
-  bool chi2_consistent = false;       // reduced chi2 < 1 + 4 sqrt(2 / dof)
-  bool explained = false;             // chi2_consistent here; diagnose() also requires the load-linearity test (stage 6b)
+  bool chi2_consistent = false;       // reduced chi2 < 1 + 4 sqrt(2 / dof); "explained" also needs stage 6b (DiagnosisStages)
   double nominal_rmse_m = 0;          // the nominal model (fits nothing)
   Vec3 nominal_rmse_axis_m = Vec3::Zero();
   double insample_rmse_after_m = 0;   // the corrected model on the data it was fitted to
