@@ -88,14 +88,13 @@ LoadLinearity load_linearity(const CampaignModel& model, const std::vector<Vec3>
   bool ok = true;
   for (auto& t : out.tests) ok = ok && (t.passed = t.p_value >= out.alpha_each);
   out.state = ok ? LinearityState::AsModelled : LinearityState::NotAsModelled;
-  const std::string kind = out.pooled_gamma_m_per_n > 0 ? "softening: the larger load gives proportionally more displacement"
-                                                         : "stiffening, or a dead zone: the larger load gives proportionally less";
-  out.explanation = ok ? std::to_string(out.series) + " series at two or more load levels: the load dependence left is "
-                                                      "consistent with the noise (pooled curvature z = " +
-                             fmt2(pooled.z) + ")"
-                       : std::to_string(out.series) + " series at two or more load levels: the selected effects leave a load "
-                                                      "dependence along the load (pooled curvature z = " +
-                             fmt2(pooled.z) + ", " + kind + ")";
+  out.finding = "pooled curvature z = " + fmt2(pooled.z);
+  if (!ok)
+    out.finding += out.pooled_gamma_m_per_n > 0 ? ", softening: the larger load gives proportionally more displacement"
+                                                : ", stiffening, or a dead zone: the larger load gives proportionally less";
+  out.explanation = std::to_string(out.series) + " series at two or more load levels: " +
+                    (ok ? "the load dependence left is consistent with the noise (" : "the selected effects leave a load dependence along the load (") +
+                    out.finding + ")";
   return out;
 }
 

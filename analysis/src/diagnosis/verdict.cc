@@ -188,7 +188,7 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
       << fmt(d.noise.sigma_m * 1e3) << " mm) is not accounted for by the library";
     if (d.linearity.failed())
       t << (u.chi2_consistent ? ": what is left is small (chi2/dof " + fmt(u.reduced_chi2) + ") but" : ", and")
-        << " the response is not linear in the load the way the selected effects are (" << d.linearity.explanation.substr(d.linearity.explanation.find("(") + 1);
+        << " the response is not linear in the load the way the selected effects are (" << d.linearity.finding << ")";
     if (!v.next_measurements.empty()) t << ". The data cannot decide; measure next: " << v.next_measurements[0];
     t << ".";
     if (named) {

@@ -27,7 +27,8 @@ struct LoadLinearity {
   std::vector<WhitenessTest> tests;  // test "pooled_curvature" (statistic: gamma, m/N) | "chi2_curvature" (chi2)
   LinearityState state = LinearityState::NotTested;
   bool failed() const { return state == LinearityState::NotAsModelled; }
-  std::string explanation;  // one sentence
+  std::string finding;      // "pooled curvature z = 6.86, softening: ..." (empty when not tested)
+  std::string explanation;  // one sentence, ending in the finding in brackets
 };
 LoadLinearity load_linearity(const CampaignModel& model, const std::vector<Vec3>& prediction, double alpha_family = 0.001);
 
