@@ -414,11 +414,10 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     if (!l.tests.empty()) {
       Table t;
       t.title = "Load-linearity tests (per series: residual along the load = beta f + gamma f (f / f_top)^2; pooled: "
-                "inverse-variance mean of gamma, um/N; chi2: of gamma / sigma)";
+                "inverse-variance mean of gamma, m/N; chi2: of gamma / sigma)";
       t.header = {"test", "series", "statistic", "expected if as modelled", "z", "p", "passed"};
       for (const auto& x : l.tests)
-        t.rows.push_back({x.test, std::to_string(x.n), x.test == "pooled_curvature" ? fmt(x.statistic * 1e6, 4) : fmt(x.statistic, 4),
-                          fmt(x.expected, 4), fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
+        t.rows.push_back({x.test, std::to_string(x.n), fmt(x.statistic, 4), fmt(x.expected, 4), fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
       w.items.push_back(t);
     }
     r.sections.push_back(w);

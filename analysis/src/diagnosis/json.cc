@@ -29,6 +29,13 @@ json table_json(const std::vector<PlaneAxisRmse>& t) {
   return a;
 }
 
+// A residual test (stage 6 whiteness, stage 6b load linearity).
+json test_json(const WhitenessTest& t) {
+  json e{{"test", t.test}, {"where", t.where}, {"n", t.n}, {"statistic", t.statistic}, {"expected", t.expected},
+         {"z", t.z}, {"p_value", t.p_value}, {"passed", t.passed}};
+  if (t.durbin_watson >= 0) e["durbin_watson"] = t.durbin_watson;
+  return e;
+}
 }  // namespace
 
 std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
@@ -132,12 +139,7 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
   {
     json wj{{"state", whiteness_state_name(d.whiteness.state)}, {"explanation", d.whiteness.explanation},
             {"alpha_family", d.whiteness.alpha_family}, {"alpha_each", d.whiteness.alpha_each}, {"tests", json::array()}};
-    for (const auto& t : d.whiteness.tests) {
-      json e{{"test", t.test}, {"where", t.where}, {"n", t.n}, {"statistic", t.statistic}, {"expected", t.expected},
-             {"z", t.z}, {"p_value", t.p_value}, {"passed", t.passed}};
-      if (t.durbin_watson >= 0) e["durbin_watson"] = t.durbin_watson;
-      wj["tests"].push_back(e);
-    }
+    for (const auto& t : d.whiteness.tests) wj["tests"].push_back(test_json(t));
     j["residual_whiteness"] = wj;
   }
   // 6b load linearity
@@ -149,9 +151,7 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
                       "gamma > 0 softening, < 0 stiffening or a dead zone; a failed test makes the verdict 'not explained'"},
             {"pooled_gamma_um_per_n", l.pooled_gamma_m_per_n * 1e6}, {"pooled_sigma_um_per_n", l.pooled_sigma_m_per_n * 1e6},
             {"tests", json::array()}};
-    for (const auto& t : l.tests)
-      lj["tests"].push_back({{"test", t.test}, {"n", t.n}, {"statistic", t.statistic}, {"expected", t.expected}, {"z", t.z},
-                             {"p_value", t.p_value}, {"passed", t.passed}});
+    for (const auto& t : l.tests) lj["tests"].push_back(test_json(t));
     j["load_linearity"] = lj;
   }
   // 7 element projections
