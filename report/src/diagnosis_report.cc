@@ -94,7 +94,7 @@ std::vector<std::string> diagnosis_summary(const CampaignModel& model, const Dia
     if (v.state != VerdictState::Explained) head += ")";
   }
   head += " - chi2/dof " + fmt(u.reduced_chi2, 3) + ", residual " + whiteness_state_name(d.whiteness.state) + ", load dependence " +
-          linearity_state_name(d.linearity.state);
+          linearity_state_name(d.linearity.state) + ", workspace trend " + trend_state_name(d.trend.state);
   s.push_back(head);
   for (const NamedEffect& e : v.effects) s.push_back("  " + e.name + ": " + statements_text(e));
   auto axes = [](const Vec3& x) {
@@ -136,7 +136,7 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     }
     if (v.state == VerdictState::NotExplained && !v.next_measurements.empty()) headline += ". Measure next: " + v.next_measurements.front();
     headline += ". Residual " + std::string(whiteness_state_name(d.whiteness.state)) + ", chi2/dof " + fmt(u.reduced_chi2, 3) +
-                ", load dependence " + linearity_state_name(d.linearity.state) + ".";
+                ", load dependence " + linearity_state_name(d.linearity.state) + ", workspace trend " + trend_state_name(d.trend.state) + ".";
     s.items.push_back(Paragraph{headline, "verdict"});
     if (!v.effects.empty()) {
       Table t;
@@ -420,6 +420,11 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
         t.rows.push_back({x.test, std::to_string(x.n), fmt(x.statistic, 4), fmt(x.expected, 4), fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
       w.items.push_back(t);
     }
+    const WorkspaceTrend& tr = d.trend;
+    w.items.push_back(Paragraph{std::string("Workspace trend: ") + trend_state_name(tr.state) + ": " + tr.explanation +
+                                    (tr.failed() ? "; so the verdict is 'not explained', however small the residual" : "") +
+                                    (tr.state == TrendState::NotTested ? "" : " (false-alarm level " + fmt(tr.alpha, 3) + ")") + ".",
+                                tr.state == TrendState::NoTrend ? "note" : "warning"});
     r.sections.push_back(w);
   }
 

@@ -174,15 +174,16 @@ TEST(DiagnosisLinearity, ACubicResponseTheLibraryAbsorbsIsNotExplained) {
   EXPECT_TRUE(d.explained()) << d.verdict.text;
 }
 
-// Why the thesis plan leaves fewer out-of-library truths unexplained than the first edition did (0.833 against 0.900,
-// blind test seed 7): at one load level a displacement growing with the cube of the load is a linear compliance that
-// varies across the workspace, and the second edition's library, which has joint stiffness slopes per leg (issue 11),
-// holds an account of it. Noise-free, at 2 sigma rms, base compliance + leg 1's j6 stiffness slope leave a
-// non-centrality lambda (the chi2 the shape adds) inside the verdict's chi2 margin 4 sqrt(2 dof), so most noisy
-// campaigns are "explained" by them; base compliance alone, or with a j6 slope shared by the legs, leaves lambda
-// above it. The plan's one load series sees the curvature at z = 1.2 whatever is fitted. On the extended plan the
-// same shape's curvature is z > 10.
-TEST(DiagnosisLinearity, TheThesisPlanCannotTellACubicResponseFromAPerLegStiffnessSlope) {
+// Why chi2 and the load curvature alone leave many out-of-library truths of the thesis plan "explained" (0.833 against
+// the first edition's 0.900, blind test seed 7, before stage 6c): at one load level a displacement growing with the
+// cube of the load is a linear compliance that varies across the workspace, and the second edition's library, which
+// has joint stiffness slopes per leg (issue 11), holds an account of it. Noise-free, at 2 sigma rms, base compliance
+// + leg 1's j6 stiffness slope leave a non-centrality lambda (the chi2 the shape adds) inside the verdict's chi2
+// margin 4 sqrt(2 dof), so most noisy campaigns pass the chi2; base compliance alone, or with a j6 slope shared by
+// the legs, leaves lambda above it. The plan's one load series sees the curvature at z = 1.2 whatever is fitted. On
+// the extended plan the same shape's curvature is z > 10. What tells the account apart on the thesis plan is where
+// that lambda lies, a trend across the workspace (stage 6c, DiagnosisTrend.ACubicResponseThesisPlanAccountsAbsorbLeavesATrend).
+TEST(DiagnosisLinearity, OnTheThesisPlanChi2AndCurvatureCannotTellACubicResponseFromAPerLegSlope) {
   for (const std::string plan_name : {"thesis", "extended"}) {
     const Campaign base = nominal_campaign(plan_name);
     const std::vector<Vec3> shape = out_of_library_shape(2, 0, base, nullptr);

@@ -12,6 +12,7 @@ void DiagnoseOptions::check() const {
   if (full_fits < 1) throw std::invalid_argument("full_fits must be >= 1");
   if (!(whiteness_alpha > 0 && whiteness_alpha < 1)) throw std::invalid_argument("whiteness_alpha must lie strictly between 0 and 1");
   if (!(linearity_alpha > 0 && linearity_alpha < 1)) throw std::invalid_argument("linearity_alpha must lie strictly between 0 and 1");
+  if (!(trend_alpha > 0 && trend_alpha < 1)) throw std::invalid_argument("trend_alpha must lie strictly between 0 and 1");
 }
 
 SelectionOptions DiagnoseOptions::selection() const {
@@ -40,6 +41,7 @@ Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt) {
   const std::vector<Vec3> fitted = model.predict(d.result.fit.candidates, d.result.fit.params.data());
   d.whiteness = residual_whiteness(model, fitted, static_cast<int>(d.result.fit.params.size()), opt.whiteness_alpha);  // 6 what is left
   d.linearity = load_linearity(model, fitted, opt.linearity_alpha);  // 6b the load dependence that is left
+  d.trend = workspace_trend(model, d.result.fit.candidates, d.result.fit.params, opt.trend_alpha);  // 6c the trend that is left
   d.elements = element_projections(model, d.where.residual_nominal);  // 7 which elements could carry it
   if (opt.design) {                                                   // 8 what the plan needs
     d.design = design_for_campaign(model, d.audit, d.noise.sigma_m);

@@ -29,7 +29,7 @@ json table_json(const std::vector<PlaneAxisRmse>& t) {
   return a;
 }
 
-// A residual test (stage 6 whiteness, stage 6b load linearity).
+// A residual test (stage 6 whiteness, stage 6b load linearity, stage 6c workspace trend).
 json test_json(const WhitenessTest& t) {
   json e{{"test", t.test}, {"where", t.where}, {"n", t.n}, {"statistic", t.statistic}, {"expected", t.expected},
          {"z", t.z}, {"p_value", t.p_value}, {"passed", t.passed}};
@@ -153,6 +153,20 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
             {"tests", json::array()}};
     for (const auto& t : l.tests) lj["tests"].push_back(test_json(t));
     j["load_linearity"] = lj;
+  }
+  // 6c workspace trend
+  {
+    const WorkspaceTrend& t = d.trend;
+    json tj{{"state", trend_state_name(t.state)}, {"explanation", t.explanation}, {"classes", t.classes}, {"alpha", t.alpha},
+            {"model", "per load direction, level, branch and repetition at " + std::to_string(kTrendMinNodes) +
+                          " or more nodes and per axis: offset + linear trend in the node coordinates, the fitted "
+                          "parameters' directions taken out; chi2 of the whitened residual on what is left; a failed "
+                          "test makes the verdict 'not explained'"}};
+    if (t.state != TrendState::NotTested) {
+      tj["test"] = test_json(t.test);
+      tj["largest"] = {{"where", t.largest.where}, {"nodes", t.largest.nodes}, {"chi2", t.largest.chi2}, {"span_um", t.largest.span_m * 1e6}};
+    }
+    j["workspace_trend"] = tj;
   }
   // 7 element projections
   {

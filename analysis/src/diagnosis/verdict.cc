@@ -189,6 +189,9 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
     if (d.linearity.failed())
       t << (u.chi2_consistent ? ": what is left is small (chi2/dof " + fmt(u.reduced_chi2) + ") but" : ", and")
         << " the response is not linear in the load the way the selected effects are (" << d.linearity.finding << ")";
+    if (d.trend.failed())
+      t << (d.linearity.failed() ? "; and" : u.chi2_consistent ? ": what is left is small (chi2/dof " + fmt(u.reduced_chi2) + ") but" : ", and")
+        << " it still changes across the workspace the way an effect outside the library would (" << d.trend.finding << ")";
     if (!v.next_measurements.empty()) t << ". The data cannot decide; measure next: " << v.next_measurements[0];
     t << ".";
     if (named) {

@@ -2,7 +2,8 @@
 // as the stages of analysis/EFFECTS.md, each in its own header under diagnosis/:
 //   1 noise floor (noise_floor.hpp)            2 where: maps, planes, load dimension (where.hpp)
 //   3 identifiability audit (identifiability.hpp)   4 selection: BIC, held-out checks, look-ahead (selection.hpp)
-//   5 uncertainty and how far (uncertainty.hpp)     6 whiteness (whiteness.hpp), load linearity (linearity.hpp)
+//   5 uncertainty and how far (uncertainty.hpp)     6 whiteness (whiteness.hpp), load linearity (linearity.hpp),
+//                                                     workspace trend (trend.hpp)
 //   7 element projections (elements.hpp)            8 design help (design.hpp)
 //   9 verdict (verdict.hpp)
 // The candidates are data (candidates.hpp); the per-campaign precomputation is diagnosis/model.hpp.
@@ -20,6 +21,7 @@
 #include "stiffscope/analysis/diagnosis/model.hpp"
 #include "stiffscope/analysis/diagnosis/noise_floor.hpp"
 #include "stiffscope/analysis/diagnosis/selection.hpp"
+#include "stiffscope/analysis/diagnosis/trend.hpp"
 #include "stiffscope/analysis/diagnosis/uncertainty.hpp"
 #include "stiffscope/analysis/diagnosis/verdict.hpp"
 #include "stiffscope/analysis/diagnosis/where.hpp"
@@ -41,6 +43,7 @@ struct DiagnoseOptions {
   bool exact_held_out = false;  // refit per held-out group instead of one Gauss-Newton step (slower, the reference)
   double whiteness_alpha = 0.01;  // family-wise false-alarm level of the residual whiteness tests
   double linearity_alpha = 0.001; // family-wise false-alarm level of the load-linearity tests (a failure: not explained)
+  double trend_alpha = 0.001;     // false-alarm level of the workspace-trend test (a failure: not explained)
   bool design = false;            // also run the design help on the campaign's plan
   // Throws std::invalid_argument naming the field when a value cannot be used.
   void check() const;
@@ -56,12 +59,13 @@ struct DiagnosisStages {
   Uncertainty result;
   Whiteness whiteness;
   LoadLinearity linearity;
+  WorkspaceTrend trend;
   ElementEvidence elements;
   bool has_design = false;
   DesignReport design;
-  // The final fit accounts for the campaign: its chi2 is consistent with the noise and the load dependence it leaves
-  // is too (stage 6b).
-  bool explained() const { return result.chi2_consistent && !linearity.failed(); }
+  // The final fit accounts for the campaign: its chi2 is consistent with the noise, and so are the load dependence
+  // (stage 6b) and the trend across the workspace (stage 6c) it leaves.
+  bool explained() const { return result.chi2_consistent && !linearity.failed() && !trend.failed(); }
 };
 struct Diagnosis : DiagnosisStages {
   Verdict verdict;
