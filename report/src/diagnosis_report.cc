@@ -94,7 +94,7 @@ std::vector<std::string> diagnosis_summary(const CampaignModel& model, const Dia
     if (v.state != VerdictState::Explained) head += ")";
   }
   head += " - chi2/dof " + fmt(u.reduced_chi2, 3) + ", residual " + whiteness_state_name(d.whiteness.state) + ", load dependence " +
-          linearity_state_name(d.linearity.state) + ", workspace trend " + trend_state_name(d.trend.state);
+          linearity_state_name(d.linearity.state) + ", across the workspace: " + trend_state_name(d.trend.state);
   s.push_back(head);
   for (const NamedEffect& e : v.effects) s.push_back("  " + e.name + ": " + statements_text(e));
   auto axes = [](const Vec3& x) {
@@ -136,7 +136,7 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     }
     if (v.state == VerdictState::NotExplained && !v.next_measurements.empty()) headline += ". Measure next: " + v.next_measurements.front();
     headline += ". Residual " + std::string(whiteness_state_name(d.whiteness.state)) + ", chi2/dof " + fmt(u.reduced_chi2, 3) +
-                ", load dependence " + linearity_state_name(d.linearity.state) + ", workspace trend " + trend_state_name(d.trend.state) + ".";
+                ", load dependence " + linearity_state_name(d.linearity.state) + ", across the workspace: " + trend_state_name(d.trend.state) + ".";
     s.items.push_back(Paragraph{headline, "verdict"});
     if (!v.effects.empty()) {
       Table t;

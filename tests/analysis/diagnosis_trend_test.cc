@@ -135,7 +135,8 @@ TEST(DiagnosisTrend, FewerThanEightNodesPerClassIsNotTested) {
 // load, 1.5-2.3 sigma rms, that base compliance + leg 1's j6 stiffness slope absorb with chi2/dof 1.03-1.32, inside
 // the chi2 margin, and whose curvature the plan's one load series sees at z ~ 1. Noise-free at 2 sigma, what that
 // account leaves lies wholly in the trend basis (34 dof), so the trend test sees it with a power near 1, while the
-// chi2 over 248 dof mostly does not. Diagnosed on 4 noise draws: not explained, by the trend, with the verdict saying so.
+// chi2 over 248 dof mostly does not. Diagnosed on 4 noise draws: not explained, by the trend, with the verdict saying so
+// and, with the design help, asking first for more load levels.
 TEST(DiagnosisTrend, ACubicResponseThesisPlanAccountsAbsorbLeavesATrend) {
   const Campaign base = trend_nominal_campaign("thesis");
   const CampaignModel model0(ctx(base));
@@ -171,4 +172,16 @@ TEST(DiagnosisTrend, ACubicResponseThesisPlanAccountsAbsorbLeavesATrend) {
     EXPECT_EQ(j.at("explained"), false);
   }
   EXPECT_GE(chi2_alone_explained, 2);  // without this stage, most of them would have been "explained"
+  // With the design help, the first thing to measure is what would tell a load non-linearity from an effect varying
+  // across the workspace: more load levels (this plan cannot see a curvature).
+  std::vector<Vec3> clean = model0.nominal();
+  for (size_t i = 0; i < clean.size(); ++i) clean[i] += 2.0 * 10e-6 * shape[i];
+  std::mt19937_64 rng(39);
+  const Campaign c = noisy_campaign(base, clean, 10e-6, rng);
+  DiagnoseOptions opt;
+  opt.design = true;
+  const Diagnosis d = diagnose(ctx(c), opt);
+  ASSERT_TRUE(d.trend.failed());
+  ASSERT_FALSE(d.verdict.next_measurements.empty());
+  EXPECT_NE(d.verdict.next_measurements[0].find("not linear in the load"), std::string::npos) << d.verdict.next_measurements[0];
 }

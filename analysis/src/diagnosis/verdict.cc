@@ -158,7 +158,10 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
     const std::string how = d.design.curvature_cheapest >= 0
                                 ? "add " + d.design.additions[d.design.curvature_cheapest].description
                                 : "measure three or more load levels on one side at several nodes";
-    v.next_measurements.push_back("to see a response not linear in the load (this plan absorbs it as compliance and clearance): " + how);
+    const std::string m = "to see a response not linear in the load (this plan absorbs it as compliance and clearance): " + how;
+    // A trend left across the workspace at one load level per node is what such a response looks like: ask for that first.
+    if (d.trend.failed()) v.next_measurements.insert(v.next_measurements.begin(), m);
+    else v.next_measurements.push_back(m);
   }
   if (d.linearity.failed())
     v.next_measurements.insert(v.next_measurements.begin(),
