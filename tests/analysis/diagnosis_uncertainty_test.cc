@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <random>
 
 #include "fixtures.hpp"
+#include "stiffscope/analysis/blindtest.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 
 using namespace stiffscope::analysis;
@@ -41,4 +44,51 @@ TEST(DiagnosisUncertainty, HowFarPerAxisIsTheNominalAgainstTheHeldOutRmse) {
   EXPECT_NE(j.find("\"nominal_rmse_mm\""), std::string::npos);
   EXPECT_NE(j.find("\"heldout_rmse_after_per_axis_mm\""), std::string::npos);
   EXPECT_EQ(j.find("rmse_before_mm"), std::string::npos);
+}
+
+// The 90 % intervals are what they say: for linear candidates (a compliance scale, the base spring's three
+// compliances) and non-linear ones (an actuator dead zone, the wrist clearance's three half-widths), each at 2 sigma
+// rms on the extended plan, 400 noise draws of a campaign the candidate itself predicts give estimate +- 1.645 sigma
+// around the truth at 90 % within 3.3 binomial standard deviations, and the errors over sigma an RMS of 1 within 3.3
+// of its standard error. So the blind test's coverage (0.891 extended, 0.934 thesis, seed 7, about 200 parameters
+// each, sd 0.021) differs from 0.90 by its noise, not by the intervals.
+TEST(DiagnosisUncertainty, NinetyPercentIntervalsCoverTheTruthAtTheirLevel) {
+  Effects none;
+  none.noise_sigma_m = 0;
+  Campaign base = sim(none, "extended", 0);
+  for (auto& x : base.measurements) x.set_translation_covariance(Mat3::Identity() * 1e-10);
+  const CampaignModel model0(ctx(base));
+  std::mt19937_64 rng(5);
+  for (const char* name : {"compliance_scale", "base_compliance", "backlash_j1_leg2", "clearance"}) {
+    const int c = find_candidate(name);
+    ASSERT_GE(c, 0) << name;
+    const Candidate& cand = model0.table()[c];
+    std::vector<double> p(cand.params.size());
+    for (size_t q = 0; q < p.size(); ++q) p[q] = 1.0 + 0.3 * static_cast<double>(q);
+    for (int it = 0; it < 2; ++it) {  // to 2 sigma rms over the campaign
+      const std::vector<Vec3> pr = model0.predict({c}, p.data());
+      double ss = 0;
+      for (size_t i = 0; i < pr.size(); ++i) ss += (pr[i] - model0.nominal()[i]).squaredNorm();
+      for (double& x : p) x *= 2 * 10e-6 / std::sqrt(ss / (3.0 * static_cast<double>(pr.size())));
+    }
+    const std::vector<Vec3> clean = model0.predict({c}, p.data());
+    int inside = 0, n = 0;
+    double z2 = 0;
+    for (int t = 0; t < 400; ++t) {
+      const Campaign cn = noisy_campaign(base, clean, 10e-6, rng);
+      const CampaignModel m(ctx(cn));
+      const FitResult f = fit_candidates(m, {c}, {}, p, true);
+      for (size_t q = 0; q < p.size(); ++q) {
+        ASSERT_TRUE(std::isfinite(f.sigma[q])) << name;
+        const double z = (f.params[q] - p[q]) / f.sigma[q];
+        z2 += z * z;
+        inside += std::abs(z) <= 1.645;
+        ++n;
+      }
+    }
+    const double coverage = static_cast<double>(inside) / n, rms = std::sqrt(z2 / n);
+    std::printf("%s (%zu parameters): coverage %.3f of %d, RMS error/sigma %.3f\n", name, p.size(), coverage, n, rms);
+    EXPECT_NEAR(coverage, 0.90, 3.3 * std::sqrt(0.09 / n)) << name;
+    EXPECT_NEAR(rms, 1.0, 3.3 / std::sqrt(2.0 * n)) << name;
+  }
 }
