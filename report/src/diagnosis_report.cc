@@ -391,40 +391,41 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     r.sections.push_back(s);
   }
 
-  // ---- 7 evidence: whiteness ---------------------------------------------------------------------------------------
+  // ---- 7 evidence: what the corrected model leaves (whiteness, load linearity, workspace trend) ----------------------
   {
-    ReportSection w{"Evidence: is the corrected model's residual white?", {}, "whiteness"};
+    ReportSection w{"Evidence: is the corrected model's residual white, linear in the load as modelled, and flat across the workspace?",
+                    {}, "whiteness"};
     w.items.push_back(Paragraph{std::string("Residual ") + whiteness_state_name(d.whiteness.state) + ": " + d.whiteness.explanation +
                                     " (Bonferroni: a white residual is flagged at most at " + fmt(d.whiteness.alpha_family, 3) + ").",
                                 d.whiteness.state == WhitenessState::White ? "note" : "warning"});
-    if (!d.whiteness.tests.empty()) {
-      Table t;
-      t.title = "Whiteness tests (lag-1: autocorrelation, z = rho sqrt(pairs); runs: sign runs; chi2: per plane and axis)";
-      t.header = {"test", "where", "n", "statistic", "expected if white", "Durbin-Watson", "z", "p", "passed"};
-      for (const auto& x : d.whiteness.tests)
-        t.rows.push_back({x.test, x.where, std::to_string(x.n), fmt(x.statistic, 4), fmt(x.expected, 4),
-                          x.durbin_watson >= 0 ? fmt(x.durbin_watson, 4) : "", fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
-      w.items.push_back(t);
-    }
     const LoadLinearity& l = d.linearity;
     w.items.push_back(Paragraph{std::string("Load dependence ") + linearity_state_name(l.state) + ": " + l.explanation +
                                     (l.failed() ? "; so the verdict is 'not explained', however small the residual" : "") +
                                     " (family-wise false-alarm level " + fmt(l.alpha_family, 3) + ").",
                                 l.state == LinearityState::AsModelled ? "note" : "warning"});
-    if (!l.tests.empty()) {
-      Table t;
-      t.title = "Load-linearity tests (per series: residual along the load = beta f + gamma f (f / f_top)^2; pooled: "
-                "inverse-variance mean of gamma, m/N; chi2: of gamma / sigma)";
-      t.header = {"test", "series", "statistic", "expected if as modelled", "z", "p", "passed"};
-      for (const auto& x : l.tests)
-        t.rows.push_back({x.test, std::to_string(x.n), fmt(x.statistic, 4), fmt(x.expected, 4), fmt(x.z, 3), fmt(x.p_value, 3), x.passed ? "yes" : "NO"});
-      w.items.push_back(t);
-    }
     const WorkspaceTrend& tr = d.trend;
     w.items.push_back(Paragraph{std::string("Workspace trend: ") + trend_state_name(tr.state) + ": " + tr.explanation +
                                     (tr.failed() ? "; so the verdict is 'not explained', however small the residual" : "") +
                                     (tr.state == TrendState::NotTested ? "" : " (false-alarm level " + fmt(tr.alpha, 3) + ")") + ".",
                                 tr.state == TrendState::NoTrend ? "note" : "warning"});
+    // One table of every test of the final residual, each at its own level (whiteness and linearity: Bonferroni
+    // shares of their family-wise levels). Whiteness failures are reported; linearity and trend failures make the
+    // verdict "not explained".
+    Table t;
+    t.title = "Tests of the final residual (lag-1: autocorrelation, z = rho sqrt(pairs); runs: sign runs; chi2: per plane "
+              "and axis; curvature: residual along the load = beta f + gamma f (f / f_top)^2, pooled gamma in m/N and chi2 "
+              "of gamma / sigma; trend: chi2 of the offset + linear trend per load class and axis, the fitted directions "
+              "taken out)";
+    t.header = {"stage", "test", "where", "n", "statistic", "expected if as modelled", "Durbin-Watson", "z", "p", "level", "passed"};
+    auto row = [&](const char* stage, const WhitenessTest& x, double level) {
+      t.rows.push_back({stage, x.test, x.where, std::to_string(x.n), fmt(x.statistic, 4), fmt(x.expected, 4),
+                        x.durbin_watson >= 0 ? fmt(x.durbin_watson, 4) : "", fmt(x.z, 3), fmt(x.p_value, 3), fmt(level, 3),
+                        x.passed ? "yes" : "NO"});
+    };
+    for (const auto& x : d.whiteness.tests) row("whiteness", x, d.whiteness.alpha_each);
+    for (const auto& x : l.tests) row("load linearity", x, l.alpha_each);
+    if (tr.state != TrendState::NotTested) row("workspace trend", tr.test, tr.alpha);
+    if (!t.rows.empty()) w.items.push_back(t);
     r.sections.push_back(w);
   }
 

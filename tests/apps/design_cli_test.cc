@@ -68,7 +68,8 @@ TEST(DesignCli, DiagnoseJsonAndReportCarryWhitenessElementsAndDesign) {
   EXPECT_NE(pair_of(d["design"]["confounded"], "clearance", "base_compliance"), nullptr);
   for (const auto& s : d["selection"]) EXPECT_TRUE(s.contains("lopo_whitened_rms"));
   const std::string html = stiffscope_test::slurp(p("r.html"));
-  EXPECT_NE(html.find("is the corrected model's residual white?"), std::string::npos);
+  EXPECT_NE(html.find("is the corrected model's residual white"), std::string::npos);
+  EXPECT_NE(html.find("workspace_trend"), std::string::npos);  // one table holds every test of the final residual
   EXPECT_NE(html.find("j1_rz_leg2"), std::string::npos);
   EXPECT_NE(html.find("Design help"), std::string::npos);
   // every figure also as CSV: the element heatmap is among them
