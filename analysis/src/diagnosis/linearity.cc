@@ -71,7 +71,7 @@ LoadLinearity load_linearity(const CampaignModel& model, const std::vector<Vec3>
   pooled.n = out.series;
   pooled.statistic = out.pooled_gamma_m_per_n;
   pooled.z = out.pooled_gamma_m_per_n / out.pooled_sigma_m_per_n;
-  pooled.p_value = std::erfc(std::abs(pooled.z) / std::sqrt(2.0));
+  pooled.p_value = normal_two_sided_p(pooled.z);
   out.tests.push_back(pooled);
   if (out.series >= 3) {
     WhitenessTest c;
@@ -81,7 +81,7 @@ LoadLinearity load_linearity(const CampaignModel& model, const std::vector<Vec3>
     c.statistic = chi2;
     c.expected = out.series;
     c.z = chi2_upper_z(chi2, out.series);
-    c.p_value = 0.5 * std::erfc(c.z / std::sqrt(2.0));
+    c.p_value = normal_upper_p(c.z);
     out.tests.push_back(c);
   }
   out.alpha_each = alpha / static_cast<double>(out.tests.size());

@@ -111,7 +111,7 @@ WorkspaceTrend workspace_trend(const CampaignModel& model, const std::vector<int
   out.test.expected = dof;
   out.test.statistic = (u.transpose() * w).squaredNorm();
   out.test.z = chi2_upper_z(out.test.statistic, dof);
-  out.test.p_value = 0.5 * std::erfc(out.test.z / std::sqrt(2.0));
+  out.test.p_value = normal_upper_p(out.test.z);
   out.test.passed = out.test.p_value >= alpha;
   out.state = out.test.passed ? TrendState::NoTrend : TrendState::TrendLeft;
   // Where it is largest: each block's own trend (its four whitened columns), and the change of its fitted plane

@@ -10,9 +10,6 @@
 #include "stiffscope/analysis/statistics.hpp"
 
 namespace stiffscope::analysis {
-namespace {
-double p_two_sided(double z) { return std::erfc(std::abs(z) / std::sqrt(2.0)); }
-}  // namespace
 
 const char* whiteness_state_name(WhitenessState s) {
   return s == WhitenessState::White ? "white" : s == WhitenessState::NotWhite ? "not white" : "not tested";
@@ -57,7 +54,7 @@ Whiteness residual_whiteness(const CampaignModel& eng, const std::vector<Vec3>& 
     lt.statistic = ss > 0 ? (lag / (m - 1)) / (ss / m) : 0;
     lt.durbin_watson = ss > 0 ? dd / ss : 2;
     lt.z = lt.statistic * std::sqrt(m - 1.0);
-    lt.p_value = p_two_sided(lt.z);
+    lt.p_value = normal_two_sided_p(lt.z);
     w.tests.push_back(lt);
     const double np = pos, nn = m - pos;
     if (np > 0 && nn > 0) {
@@ -69,7 +66,7 @@ Whiteness residual_whiteness(const CampaignModel& eng, const std::vector<Vec3>& 
       rt.expected = 2 * np * nn / m + 1;
       const double var = (rt.expected - 1) * (rt.expected - 2) / (m - 1);
       rt.z = var > 0 ? (runs - rt.expected) / std::sqrt(var) : 0;
-      rt.p_value = p_two_sided(rt.z);
+      rt.p_value = normal_two_sided_p(rt.z);
       w.tests.push_back(rt);
     }
   }
@@ -105,7 +102,7 @@ Whiteness residual_whiteness(const CampaignModel& eng, const std::vector<Vec3>& 
       t.n = pairs;
       t.statistic = ss > 0 ? (lag / pairs) / (ss / cnt) : 0;
       t.z = t.statistic * std::sqrt(static_cast<double>(pairs));  // distinct pairs of iid terms: var(sum) = pairs
-      t.p_value = p_two_sided(t.z);
+      t.p_value = normal_two_sided_p(t.z);
       w.tests.push_back(t);
     }
   }
@@ -130,7 +127,7 @@ Whiteness residual_whiteness(const CampaignModel& eng, const std::vector<Vec3>& 
       t.statistic = v.first;
       t.expected = std::max(1.0, v.second * keep);
       t.z = chi2_upper_z(v.first, t.expected);
-      t.p_value = 0.5 * std::erfc(t.z / std::sqrt(2.0));
+      t.p_value = normal_upper_p(t.z);
       w.tests.push_back(t);
     }
   }

@@ -22,5 +22,9 @@ inline double chi2_upper_z(double chi2, double nu) {
   const double c = 2.0 / (9.0 * nu);
   return (std::cbrt(chi2 / nu) - (1 - c)) / std::sqrt(c);
 }
+// The standard normal's upper-tail p-value P(Z >= z) (of chi2_upper_z: the chi2's upper tail).
+inline double normal_upper_p(double z) { return 0.5 * std::erfc(z / std::sqrt(2.0)); }
+// ... and its two-sided one, P(|Z| >= |z|).
+inline double normal_two_sided_p(double z) { return std::erfc(std::abs(z) / std::sqrt(2.0)); }
 
 }  // namespace stiffscope::analysis
