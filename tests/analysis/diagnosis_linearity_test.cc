@@ -21,23 +21,16 @@ using namespace stiffscope::analysis;
 namespace {
 using stiffscope_test::ctx;
 using stiffscope_test::sim;
-// Noise-free displacements with the covariance of 10 um noise (the twin gives a noise-free campaign no covariance).
-Campaign with_sigma(Campaign c) {
-  for (auto& x : c.measurements) x.set_translation_covariance(Mat3::Identity() * 1e-10);
-  return c;
-}
-Campaign nominal_campaign(const std::string& plan_name) {
-  Effects none;
-  none.noise_sigma_m = 0;
-  return with_sigma(sim(none, plan_name, 0));
-}
+using stiffscope_test::candidate_indices;
+using stiffscope_test::noise_free_campaign;
+using stiffscope_test::with_sigma_10um;
 }  // namespace
 
 // On the extended plan every node and direction has the levels 3.434 and 6.867 N (+u1, +u2, -u3 a second 6.867 N
 // capture, the centre's -u3 four more levels). A residual of exactly gamma_true f (f / f_top)^2 along the load gives gamma_true; its sigma equals
 // the closed form built here from the two-level contrast, series by series, without the stage's least squares.
 TEST(DiagnosisLinearity, TheCurvatureOfAKnownResidualAndItsSigmaMatchTheClosedForm) {
-  const Campaign base = nominal_campaign("extended");
+  const Campaign base = noise_free_campaign("extended");
   const double gamma_true = 2.5e-6;  // m/N
   Campaign c = base;
   for (auto& x : c.measurements) {
@@ -84,7 +77,7 @@ TEST(DiagnosisLinearity, ALinearComplianceChangeLeavesNoCurvature) {
   e.joint_scales.push_back({5, 3, -1, 0.7});
   e.base_compliance.diagonal().head<3>() = Vec3(3e-6, 1e-6, 2e-6);
   e.camera_scale = 1.004;
-  const Campaign c = with_sigma(sim(e, "extended", 0));
+  const Campaign c = with_sigma_10um(sim(e, "extended", 0));
   const CampaignModel model(ctx(c));
   const LoadLinearity l = load_linearity(model, model.nominal(), 0.001);
   EXPECT_EQ(l.state, LinearityState::AsModelled) << l.explanation;
@@ -94,7 +87,7 @@ TEST(DiagnosisLinearity, ALinearComplianceChangeLeavesNoCurvature) {
 // Noise alone: the pooled z is standard normal and the chi2 test's statistic has its dof as mean, over 300 noise
 // draws (no fit needed: the residual against the nominal model of a null campaign is the noise).
 TEST(DiagnosisLinearity, OnNoiseAloneTheTestsAreAtTheirLevel) {
-  const Campaign base = nominal_campaign("extended");
+  const Campaign base = noise_free_campaign("extended");
   const CampaignModel model0(ctx(base));
   std::mt19937_64 rng(11);
   double z2 = 0, chi2_over_dof = 0;
@@ -119,7 +112,7 @@ TEST(DiagnosisLinearity, OnNoiseAloneTheTestsAreAtTheirLevel) {
 
 // One load level per node and direction (the thesis plan without its centre series): nothing to test.
 TEST(DiagnosisLinearity, OneLevelPerSeriesIsNotTested) {
-  Campaign c = nominal_campaign("thesis");
+  Campaign c = noise_free_campaign("thesis");
   std::erase_if(c.measurements, [](const Measurement& x) { return std::abs(x.load_level_n - 6.867) > 1e-6; });
   const CampaignModel model(ctx(c));
   const LoadLinearity l = load_linearity(model, model.nominal(), 0.001);
@@ -133,7 +126,7 @@ TEST(DiagnosisLinearity, OneLevelPerSeriesIsNotTested) {
 // The load dependence left gives it away, so the verdict is "not explained" and says what is wrong and what to
 // measure; a library effect that is not linear in the load (a clearance), fitted, leaves nothing.
 TEST(DiagnosisLinearity, ACubicResponseTheLibraryAbsorbsIsNotExplained) {
-  const Campaign base = nominal_campaign("extended");
+  const Campaign base = noise_free_campaign("extended");
   const CampaignModel model0(ctx(base));
   int chi2_alone_explained = 0;
   for (const double mag : {1.1, 0.7})
@@ -185,7 +178,7 @@ TEST(DiagnosisLinearity, ACubicResponseTheLibraryAbsorbsIsNotExplained) {
 // that lambda lies, a trend across the workspace (stage 6c, DiagnosisTrend.ACubicResponseThesisPlanAccountsAbsorbLeavesATrend).
 TEST(DiagnosisLinearity, OnTheThesisPlanChi2AndCurvatureCannotTellACubicResponseFromAPerLegSlope) {
   for (const std::string plan_name : {"thesis", "extended"}) {
-    const Campaign base = nominal_campaign(plan_name);
+    const Campaign base = noise_free_campaign(plan_name);
     const std::vector<Vec3> shape = out_of_library_shape(2, 0, base, nullptr);
     Campaign c = base;
     for (size_t i = 0; i < c.measurements.size(); ++i) c.measurements[i].displacement_m += 2.0 * 10e-6 * shape[i];
@@ -196,9 +189,7 @@ TEST(DiagnosisLinearity, OnTheThesisPlanChi2AndCurvatureCannotTellACubicResponse
       double lambda, z, p_explained;
     };
     auto account = [&](const std::vector<std::string>& set) {
-      std::vector<int> s;
-      for (const auto& n : set) s.push_back(find_candidate(n));
-      const FitResult f = fit_candidates(model, s, {}, {}, false);
+      const FitResult f = fit_candidates(model, candidate_indices(set), {}, {}, false);
       const LoadLinearity l = load_linearity(model, model.predict(f.candidates, f.params.data()), 0.001);
       // P(chi2 < dof + margin) for a non-central chi2 (mean dof + lambda, variance 2 (dof + 2 lambda)), normal approximation
       const double p = 0.5 * std::erfc(-(margin - f.chi2) / std::sqrt(2 * (dof + 2 * f.chi2)) / std::sqrt(2.0));

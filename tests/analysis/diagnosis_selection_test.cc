@@ -75,10 +75,8 @@ Campaign campaign_of(const std::vector<std::string>& set, const std::vector<doub
   none.noise_sigma_m = 10e-6;
   const Campaign base = sim(none, plan_name, 0);
   const CampaignModel model(ctx(base));
-  std::vector<int> cands;
-  for (const auto& n : set) cands.push_back(find_candidate(n));
   std::mt19937_64 rng(seed);
-  return noisy_campaign(base, model.predict(cands, params.data()), 10e-6, rng);
+  return noisy_campaign(base, model.predict(stiffscope_test::candidate_indices(set), params.data()), 10e-6, rng);
 }
 bool has(const std::vector<std::string>& v, const std::string& n) { return std::find(v.begin(), v.end(), n) != v.end(); }
 }  // namespace

@@ -21,27 +21,16 @@ using namespace stiffscope::analysis;
 namespace {
 using stiffscope_test::ctx;
 using stiffscope_test::sim;
-Campaign trend_with_sigma(Campaign c) {
-  for (auto& x : c.measurements) x.set_translation_covariance(Mat3::Identity() * 1e-10);
-  return c;
-}
-Campaign trend_nominal_campaign(const std::string& plan_name) {
-  Effects none;
-  none.noise_sigma_m = 0;
-  return trend_with_sigma(sim(none, plan_name, 0));
-}
-std::vector<int> trend_set(const std::vector<std::string>& names) {
-  std::vector<int> s;
-  for (const auto& n : names) s.push_back(find_candidate(n));
-  return s;
-}
+using stiffscope_test::candidate_indices;
+using stiffscope_test::noise_free_campaign;
+using stiffscope_test::with_sigma_10um;
 }  // namespace
 
 // The thesis plan's 27-node classes are +u1, +u2 and -u3 at 6.867 N (the centre's other levels are one node each).
 // A residual that is exactly an offset + gradient in one class and component, with nothing fitted, lies wholly in
 // the basis: T is its whole chi2, sum (r / sigma)^2, and the span is the gradient times the class's extent.
 TEST(DiagnosisTrend, AKnownTrendGivesItsChi2AndItsSpan) {
-  Campaign c = trend_nominal_campaign("thesis");
+  Campaign c = noise_free_campaign("thesis");
   const CampaignModel model0(ctx(c));
   const double g = 500e-6;  // m per m of u3: 60 um across the grid's 120 mm
   double chi2 = 0, lo = 1e9, hi = -1e9;
@@ -75,11 +64,11 @@ TEST(DiagnosisTrend, TheFittedDirectionsAreTakenOut) {
   e.noise_sigma_m = 0;
   e.base_compliance.diagonal().head<3>() = Vec3(3e-6, 1e-6, 2e-6);
   e.joint_scales.push_back({5, 0, -1, 0.8});  // j6 rx on every leg
-  const Campaign c = trend_with_sigma(sim(e, "thesis", 0));
+  const Campaign c = with_sigma_10um(sim(e, "thesis", 0));
   const CampaignModel model(ctx(c));
   const WorkspaceTrend before = workspace_trend(model, {}, {}, 0.001);
   EXPECT_EQ(before.state, TrendState::TrendLeft);
-  const std::vector<int> set = trend_set({"base_compliance", "j6_rx_all"});
+  const std::vector<int> set = candidate_indices({"base_compliance", "j6_rx_all"});
   const FitResult f = fit_candidates(model, set, {}, {}, false);
   ASSERT_LT(f.chi2, 1e-6);
   const WorkspaceTrend after = workspace_trend(model, f.candidates, f.params, 0.001);
@@ -94,13 +83,13 @@ TEST(DiagnosisTrend, TheFittedDirectionsAreTakenOut) {
 // and the test fails at its level, over 300 draws on the thesis plan and 100 on the extended one.
 TEST(DiagnosisTrend, OnNoiseAloneTheTestIsAtItsLevel) {
   for (const std::string plan_name : {"thesis", "extended"}) {
-    const Campaign base = trend_nominal_campaign(plan_name);
+    const Campaign base = noise_free_campaign(plan_name);
     const CampaignModel model0(ctx(base));
     const int draws = plan_name == "thesis" ? 300 : 100;
     std::mt19937_64 rng(23);
     double mean = 0;
     int failed = 0, dof = 0;
-    const std::vector<int> set = trend_set({"base_compliance"});
+    const std::vector<int> set = candidate_indices({"base_compliance"});
     for (int t = 0; t < draws; ++t) {
       const Campaign c = noisy_campaign(base, model0.nominal(), 10e-6, rng);
       const CampaignModel m(ctx(c));
@@ -121,7 +110,7 @@ TEST(DiagnosisTrend, OnNoiseAloneTheTestIsAtItsLevel) {
 // Fewer than eight nodes per load direction and level (the thesis's centre series alone): nothing to test, and a
 // diagnosis of such a campaign does not fail on it.
 TEST(DiagnosisTrend, FewerThanEightNodesPerClassIsNotTested) {
-  Campaign c = trend_nominal_campaign("thesis");
+  Campaign c = noise_free_campaign("thesis");
   std::erase_if(c.measurements, [](const Measurement& x) { return (x.node_m - Vec3(0.22, 0.22, 0.22)).norm() > 1e-9; });
   ASSERT_EQ(c.measurements.size(), 6u);
   const CampaignModel model(ctx(c));
@@ -138,14 +127,14 @@ TEST(DiagnosisTrend, FewerThanEightNodesPerClassIsNotTested) {
 // chi2 over 248 dof mostly does not. Diagnosed on 4 noise draws: not explained, by the trend, with the verdict saying so
 // and, with the design help, asking first for more load levels.
 TEST(DiagnosisTrend, ACubicResponseThesisPlanAccountsAbsorbLeavesATrend) {
-  const Campaign base = trend_nominal_campaign("thesis");
+  const Campaign base = noise_free_campaign("thesis");
   const CampaignModel model0(ctx(base));
   const std::vector<Vec3> shape = out_of_library_shape(2, 0, base, nullptr);
   {
     Campaign c = base;
     for (size_t i = 0; i < c.measurements.size(); ++i) c.measurements[i].displacement_m += 2.0 * 10e-6 * shape[i];
     const CampaignModel model(ctx(c));
-    const FitResult f = fit_candidates(model, trend_set({"base_compliance", "j6_tilt_slope_leg1"}), {}, {}, false);
+    const FitResult f = fit_candidates(model, candidate_indices({"base_compliance", "j6_tilt_slope_leg1"}), {}, {}, false);
     const WorkspaceTrend t = workspace_trend(model, f.candidates, f.params, 0.001);
     std::printf("noise-free cubic 2 sigma: chi2 %.1f of the fit, trend %.1f on %d dof\n", f.chi2, t.test.statistic, t.test.n);
     EXPECT_NEAR(t.test.statistic, f.chi2, 0.01 * f.chi2);  // all of it is a trend

@@ -53,10 +53,7 @@ TEST(DiagnosisUncertainty, HowFarPerAxisIsTheNominalAgainstTheHeldOutRmse) {
 // of its standard error. So the blind test's coverage (0.891 extended, 0.934 thesis, seed 7, about 200 parameters
 // each, sd 0.021) differs from 0.90 by its noise, not by the intervals.
 TEST(DiagnosisUncertainty, NinetyPercentIntervalsCoverTheTruthAtTheirLevel) {
-  Effects none;
-  none.noise_sigma_m = 0;
-  Campaign base = sim(none, "extended", 0);
-  for (auto& x : base.measurements) x.set_translation_covariance(Mat3::Identity() * 1e-10);
+  const Campaign base = stiffscope_test::noise_free_campaign("extended");
   const CampaignModel model0(ctx(base));
   std::mt19937_64 rng(5);
   for (const char* name : {"compliance_scale", "base_compliance", "backlash_j1_leg2", "clearance"}) {

@@ -4,6 +4,7 @@
 #pragma once
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
@@ -25,6 +26,24 @@ inline stiffscope::analysis::Campaign sim(const stiffscope::analysis::Effects& e
 }
 inline stiffscope::analysis::DiagnosisContext ctx(const stiffscope::analysis::Campaign& c) {
   return {stiffscope::analysis::ModelKind::Vjm, &dev(), thesis(), &c};
+}
+
+// Noise-free displacements with the covariance of 10 um noise (the twin gives a noise-free campaign no covariance).
+inline stiffscope::analysis::Campaign with_sigma_10um(stiffscope::analysis::Campaign c) {
+  for (auto& x : c.measurements) x.set_translation_covariance(stiffscope::analysis::Mat3::Identity() * 1e-10);
+  return c;
+}
+// The nominal model's campaign of a shipped plan, noise-free, with that covariance.
+inline stiffscope::analysis::Campaign noise_free_campaign(const std::string& plan_name) {
+  stiffscope::analysis::Effects none;
+  none.noise_sigma_m = 0;
+  return with_sigma_10um(sim(none, plan_name, 0));
+}
+// The candidate library's indices of `names` (-1 for an unknown name).
+inline std::vector<int> candidate_indices(const std::vector<std::string>& names) {
+  std::vector<int> s;
+  for (const auto& n : names) s.push_back(stiffscope::analysis::find_candidate(n));
+  return s;
 }
 
 // The loader's message for campaign text `text` named `source` ("" if it loads).
