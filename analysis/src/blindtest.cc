@@ -6,6 +6,8 @@
 #include <functional>
 #include <stdexcept>
 
+#include "stiffscope/analysis/statistics.hpp"
+
 namespace stiffscope::analysis {
 namespace {
 
@@ -244,6 +246,7 @@ json blindtest_definitions() {
           {"heldout_rmse_over_sigma", "median leave-one-node-out RMSE / sigma over correctly attributed library trials"},
           {"interval_coverage_90", "share of true parameters (in the found candidates' own parameters) inside estimate +- 1.645 sigma, correctly attributed trials"},
           {"out_of_library_unexplained_rate", "out-of-library trials whose verdict is 'not explained by any candidate'"},
+          {"bands_95", "per rate: the Wilson 95 % score interval of the rate behind its count over its trials (or parameters), i.e. how far a figure from this many trials is known; a target inside the band is not missed beyond sampling noise"},
           {"residual_not_white_rate", "per truth kind: trials whose final residual the whiteness tests call not white (family-wise level 0.01); not used by the other rates"},
           {"diagnosis_isolation", "each campaign is diagnosed by a separate `stiffscope diagnose` process that is given only the campaign file; the keys stay in the blind-test process and go to a separate file at the end"}};
 }
@@ -277,6 +280,11 @@ json blindtest_summary(const std::vector<json>& records) {
     }
   }
   auto rate = [](int k, int n) { return n ? json(static_cast<double>(k) / n) : json(nullptr); };
+  auto band = [](int k, int n) {
+    if (!n) return json(nullptr);
+    const auto [lo, hi] = wilson_interval(k, n, 1.959964);
+    return json::array({lo, hi});
+  };
   std::sort(heldout.begin(), heldout.end());
   return {{"attribution_rate_1sigma", rate(ok_1, n_1)},
           {"attribution_rate_2sigma", rate(ok_2, n_2)},
@@ -286,6 +294,12 @@ json blindtest_summary(const std::vector<json>& records) {
           {"interval_coverage_90", rate(cov_in, cov_n)},
           {"out_of_library_unexplained_rate", rate(out_ok, n_out)},
           {"residual_not_white_rate", {{"null", rate(nw_null, n_null)}, {"library", rate(nw_lib, n_lib)}, {"outside", rate(nw_out, n_out)}}},
+          {"bands_95", {{"attribution_rate_1sigma", band(ok_1, n_1)},
+                        {"attribution_rate_2sigma", band(ok_2, n_2)},
+                        {"false_alarm_rate", band(fa, n_null)},
+                        {"location_top1_rate", band(top1, n_lib)},
+                        {"interval_coverage_90", band(cov_in, cov_n)},
+                        {"out_of_library_unexplained_rate", band(out_ok, n_out)}}},
           {"counts", {{"library", n_lib}, {"library_ge_1sigma", n_1}, {"library_ge_2sigma", n_2}, {"null", n_null},
                       {"outside", n_out}, {"parameters", cov_n}}}};
 }

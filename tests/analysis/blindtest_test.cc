@@ -6,6 +6,7 @@
 
 #include "fixtures.hpp"
 #include "stiffscope/analysis/blindtest.hpp"
+#include "stiffscope/analysis/statistics.hpp"
 
 using namespace stiffscope::analysis;
 using nlohmann::json;
@@ -165,4 +166,22 @@ TEST(BlindScore, SummaryRatesCountWhatTheRecordsSay) {
   EXPECT_DOUBLE_EQ(s["out_of_library_unexplained_rate"].get<double>(), 1.0);
   EXPECT_DOUBLE_EQ(s["interval_coverage_90"].get<double>(), 1.0 / 3);
   EXPECT_DOUBLE_EQ(s["heldout_rmse_over_sigma"].get<double>(), 1.1);  // median of the attributed (0.9, 1.1)
+  // Each rate's 95 % band is the Wilson interval of the same count over the same trials (statistics_test checks the
+  // interval itself): 1 of 2 null trials, 2 of 3 library trials, 1 of 3 parameters, 1 of 1 outside.
+  const auto band_is = [&](const char* name, int k, int n) {
+    const auto [lo, hi] = stiffscope::analysis::wilson_interval(k, n, 1.959964);
+    ASSERT_TRUE(s["bands_95"][name].is_array()) << name;
+    EXPECT_DOUBLE_EQ(s["bands_95"][name][0].get<double>(), lo) << name;
+    EXPECT_DOUBLE_EQ(s["bands_95"][name][1].get<double>(), hi) << name;
+    EXPECT_LE(lo, s[name].get<double>());
+    EXPECT_GE(hi, s[name].get<double>());
+  };
+  band_is("false_alarm_rate", 1, 2);
+  band_is("location_top1_rate", 2, 3);
+  band_is("interval_coverage_90", 1, 3);
+  band_is("out_of_library_unexplained_rate", 1, 1);
+  // No trials of a kind: no rate and no band.
+  const json only_null = blindtest_summary({rec("null", 0, false, false, false, false, false, 1)});
+  EXPECT_TRUE(only_null["interval_coverage_90"].is_null());
+  EXPECT_TRUE(only_null["bands_95"]["interval_coverage_90"].is_null());
 }

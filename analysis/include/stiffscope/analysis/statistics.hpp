@@ -2,6 +2,7 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 namespace stiffscope::analysis {
@@ -26,5 +27,16 @@ inline double chi2_upper_z(double chi2, double nu) {
 inline double normal_upper_p(double z) { return 0.5 * std::erfc(z / std::sqrt(2.0)); }
 // ... and its two-sided one, P(|Z| >= |z|).
 inline double normal_two_sided_p(double z) { return std::erfc(std::abs(z) / std::sqrt(2.0)); }
+
+// The Wilson score interval of a proportion of k successes in n trials at the two-sided normal quantile z (1.96 for
+// 95 %): the p with |k/n - p| <= z sqrt(p (1 - p) / n). Inside [0, 1] and never empty, unlike the Wald interval at
+// k = 0 or n; {0, 1} when n = 0 (nothing is known).
+inline std::pair<double, double> wilson_interval(int k, int n, double z) {
+  if (n <= 0) return {0.0, 1.0};
+  const double nn = n, p = static_cast<double>(k) / nn, z2 = z * z;
+  const double centre = (p + z2 / (2 * nn)) / (1 + z2 / nn);
+  const double half = z / (1 + z2 / nn) * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn));
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
 
 }  // namespace stiffscope::analysis
