@@ -1,11 +1,43 @@
 // acquisition/twin_bench.cc - the twin on the bench (twin_bench.hpp).
 #include "stiffscope/acquisition/twin_bench.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "stiffscope/analysis/kinematics.hpp"
 
 namespace stiffscope::acquisition {
+
+analysis::Plan plan_of_captures(const std::vector<recordings::CaptureState>& steps) {
+  analysis::Plan p;
+  p.name = "captures";
+  bool timed = true;
+  for (size_t k = 0; k < steps.size(); ++k) {
+    const recordings::CaptureState& s = steps[k];
+    if (s.role != recordings::Role::loaded) continue;
+    if (s.reference_capture < 0 || s.reference_capture >= static_cast<int>(k) ||
+        steps[static_cast<size_t>(s.reference_capture)].role != recordings::Role::reference)
+      throw std::invalid_argument("capture " + std::to_string(k) + ": its reference capture " + std::to_string(s.reference_capture) +
+                                  " is not an earlier reference capture");
+    analysis::PlannedMeasurement m;
+    m.node_m = analysis::Vec3(s.node_mm[0] * 1e-3, s.node_mm[1] * 1e-3, s.node_mm[2] * 1e-3);
+    m.direction = s.direction();
+    m.load_level_n = s.load_level_n;
+    m.repetition = s.repetition;
+    m.capture_index = static_cast<int>(k);
+    m.branch = s.branch;
+    m.reference_capture = s.reference_capture;
+    m.time_s = s.time_s;
+    m.reference_time_s = steps[static_cast<size_t>(s.reference_capture)].time_s;
+    timed = timed && std::isfinite(m.time_s) && std::isfinite(m.reference_time_s);
+    if (std::find(p.directions.begin(), p.directions.end(), m.direction) == p.directions.end()) p.directions.push_back(m.direction);
+    p.items.push_back(m);
+  }
+  p.timed = timed;
+  return p;
+}
 
 std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::DeviceModel& device, const analysis::JointSet& joints,
                                    const analysis::Effects& effects, const std::vector<recordings::CaptureState>& steps,
@@ -15,28 +47,49 @@ std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::Dev
     throw std::invalid_argument(rig.source + ": the twin needs the plate's mount with its axes (plate.device_from_plate_rotation_vector_rad)");
   const analysis::DeviceModel dm = analysis::apply_modulus(device, effects.modulus_scale);
   std::vector<TwinState> out(steps.size());
+  auto cannot_place = [&](size_t k, const std::exception& e) {
+    const recordings::CaptureState& s = steps[k];
+    return std::invalid_argument("capture " + std::to_string(k) + " at node (" + std::to_string(s.node_mm[0]) + ", " + std::to_string(s.node_mm[1]) +
+                                 ", " + std::to_string(s.node_mm[2]) + ") mm: the twin cannot place it (" + e.what() + ")");
+  };
+  // The references first: where the device really is at each node (an unreachable node is named here, by capture).
   for (size_t k = 0; k < steps.size(); ++k) {
     const recordings::CaptureState& s = steps[k];
-    const analysis::Vec3 node(s.node_mm[0] * 1e-3, s.node_mm[1] * 1e-3, s.node_mm[2] * 1e-3);
-    TwinState& t = out[k];
+    if (s.role != recordings::Role::reference) continue;
     try {
-      if (s.role == recordings::Role::reference) {
-        t.wrist_m = analysis::true_node(dm, node, effects);
-        t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m);
-        t.sensed_wrist_m = t.wrist_m;
-      } else {
-        const TwinState& ref = out.at(static_cast<size_t>(s.reference_capture));
-        analysis::Vec3 load = analysis::Vec3::Zero();
-        load[s.load_axis - 1] = s.load_sign * s.load_level_n;
-        const analysis::WristMotion m = analysis::twin_wrist_motion(kind, dm, joints, effects, node, load, 0);
-        t.wrist_m = ref.wrist_m + m.measured.head<3>();
-        t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m, m.measured.tail<3>());
-        t.load_direction = load.normalized();
-        t.sensed_wrist_m = ref.sensed_wrist_m;  // the encoders do not see the compliant motion
-      }
+      const analysis::Vec3 node(s.node_mm[0] * 1e-3, s.node_mm[1] * 1e-3, s.node_mm[2] * 1e-3);
+      TwinState& t = out[k];
+      t.sensed_wrist_m = analysis::true_node(dm, node, effects);
+      // The cameras' drift since the session's start, where the capture has a time (the encoders do not see it).
+      t.wrist_m = t.sensed_wrist_m + (std::isfinite(s.time_s) ? analysis::Vec3(effects.drift_m_per_s * s.time_s) : analysis::Vec3::Zero());
+      t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m);
     } catch (const std::exception& e) {
-      throw std::invalid_argument("capture " + std::to_string(k) + " at node (" + std::to_string(s.node_mm[0]) + ", " + std::to_string(s.node_mm[1]) +
-                                  ", " + std::to_string(s.node_mm[2]) + ") mm: the twin cannot place it (" + e.what() + ")");
+      throw cannot_place(k, e);
+    }
+  }
+  // The loaded captures: the same motion simulate() and the twin's session give each measurement
+  // (analysis::twin_plan_motions: the friction along the captures' load path, drift over the time since the reference
+  // when the captures carry time stamps).
+  const analysis::Plan plan = plan_of_captures(steps);
+  std::vector<analysis::WristMotion> motions;
+  try {
+    motions = analysis::twin_plan_motions(kind, device, joints, effects, plan);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(std::string("the twin cannot load the captures (") + e.what() + ")");
+  }
+  for (size_t i = 0; i < plan.items.size(); ++i) {
+    const size_t k = static_cast<size_t>(plan.items[i].capture_index);
+    const recordings::CaptureState& s = steps[k];
+    try {
+      const TwinState& ref = out.at(static_cast<size_t>(s.reference_capture));
+      const analysis::WristMotion& m = motions[i];
+      TwinState& t = out[k];
+      t.wrist_m = ref.wrist_m + m.measured.head<3>();
+      t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m, m.measured.tail<3>());
+      t.load_direction = plan.items[i].load_n().normalized();
+      t.sensed_wrist_m = ref.sensed_wrist_m;  // the encoders do not see the compliant motion
+    } catch (const std::exception& e) {
+      throw cannot_place(k, e);
     }
   }
   return out;
@@ -46,9 +99,15 @@ TwinBench::TwinBench(analysis::ModelKind kind, const analysis::DeviceModel& devi
                      const analysis::Effects& effects, const std::vector<recordings::CaptureState>& steps, const vision::StereoRig& rig,
                      const vision::Target& target, const TwinBenchOptions& options)
     : model_(device) {
-  states_ = twin_states(kind, device, joints, effects, steps, rig);
+  // The bench's clock decides when each capture happens: the states carry no time, and the cameras' drift comes in
+  // through the device's plate over that clock (TwinMotionOptions::drift_m_per_s).
+  std::vector<recordings::CaptureState> untimed = steps;
+  for (recordings::CaptureState& s : untimed) s.time_s = std::numeric_limits<double>::quiet_NaN();
+  states_ = twin_states(kind, device, joints, effects, untimed, rig);
   const Eigen::Vector3d home = Eigen::Vector3d::Constant(device.geometry.home_m);
-  device_ = std::make_unique<TwinDevice>(states_, home, options.motion);
+  TwinMotionOptions motion = options.motion;
+  motion.drift_m_per_s = effects.drift_m_per_s;
+  device_ = std::make_unique<TwinDevice>(states_, home, motion);
   imager_ = std::make_unique<TwinImager>(rig, target, options.imaging);
   calibration_ = calibration::nominal_calibration(device, options.encoder_zero_counts);
   encoders_ = std::make_unique<SimulatedEncoderSource>(device, calibration_);

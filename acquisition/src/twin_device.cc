@@ -28,6 +28,7 @@ std::string TwinMotionOptions::check() const {
   if (!(swing_frequency_hz >= 0 && swing_frequency_hz <= 100)) return "swing_frequency_hz must be 0 to 100 Hz";
   if (!(swing_stop_m > 0)) return "swing_stop_m must be positive";
   if (!(approach_s >= 0 && approach_s <= 60)) return "approach_s must be 0 to 60 s";
+  if (!drift_m_per_s.allFinite()) return "drift_m_per_s must be finite";
   return "";
 }
 
@@ -105,11 +106,12 @@ PlateView TwinDevice::plate(double t_s) const {
   std::lock_guard<std::mutex> lock(mu_);
   if (current_ < 0) {
     v.settled = plate_at_start_;
+    v.offset_m = opt_.drift_m_per_s * t_s;
     return v;
   }
   const TwinState& s = states_[static_cast<size_t>(current_)];
   v.settled = s.device_from_plate;
-  v.offset_m = w - s.wrist_m;
+  v.offset_m = w - s.wrist_m + opt_.drift_m_per_s * t_s;
   if (a > 0) v.offset_m += swing_dir_ * a * std::cos(2 * M_PI * opt_.swing_frequency_hz * (t_s - swing_start_s_));
   return v;
 }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "stiffscope/acquisition/sim_stereo.hpp"
+#include "stiffscope/acquisition/twin_bench.hpp"
 #include "stiffscope/acquisition/twin_session.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -121,6 +122,66 @@ TEST(TwinScene, TriangulatedCirclesMoveByTheTwinsMotionAtTheWrist) {
     ++checked;
   }
   EXPECT_EQ(checked, 6);
+}
+
+// One motion model for both twins: the capture twin (TwinBench's states, what `capture --camera sim` and the demo
+// image) and the session twin (TwinScene, what `simulate --session twin` renders) put the plate at the same pose for
+// every capture of a plan, with friction along the load path (history-dependent), drift over the time stamps and the
+// realistic effects. The friction makes it a real check: a path-free motion differs by micrometres.
+TEST(TwinBench, TheCaptureTwinPlacesThePlateAsTheSessionTwinDoes) {
+  const fs::path dir = fresh_dir("bench_scene");
+  const fs::path effects = dir / "effects.yaml";
+  std::ofstream(effects) << rec::read_text_file(source("config/effects/realistic.yaml"))
+                         << "friction_n: [0.8, 0.6, 0.7]\ndrift_um_per_min: [3, -2, 1.5]\n";
+  const an::Effects e = an::load_effects(effects.string());
+  const an::Plan plan = an::load_plan(small_plan(dir).string(), device());
+  const sv::StereoRig rig = sv::load_default_sim_rig();
+  const an::JointSet& joints = device().joint_set("thesis");
+  const acq::TwinScene scene(an::ModelKind::Vjm, device(), joints, e, plan, rig);
+  std::vector<rec::CaptureState> steps;
+  for (const acq::PlannedCapture& pc : scene.captures()) steps.push_back(pc.state);
+  const std::vector<acq::TwinState> states = acq::twin_states(an::ModelKind::Vjm, device(), joints, e, steps, rig);
+  ASSERT_EQ(states.size(), scene.truth().size());
+  double path_effect_m = 0;
+  for (size_t k = 0; k < states.size(); ++k) {
+    const sv::Rigid3& a = states[k].device_from_plate;
+    const sv::Rigid3& b = scene.truth()[k].device_from_plate;
+    EXPECT_LT((a.t_m - b.t_m).norm(), 1e-12) << "capture " << k;
+    EXPECT_LT((a.R - b.R).norm(), 1e-12) << "capture " << k;
+    EXPECT_LT((states[k].wrist_m - scene.truth()[k].wrist_m).norm(), 1e-12) << "capture " << k;
+    if (steps[k].role != rec::Role::loaded) continue;
+    const an::PlannedMeasurement& item = scene.plan().items[static_cast<size_t>(scene.captures()[k].plan_item)];
+    const an::WristMotion free_path = an::twin_wrist_motion(an::ModelKind::Vjm, an::apply_modulus(device(), e.modulus_scale), joints, e,
+                                                            item.node_m, item.load_n(), item.time_s - item.reference_time_s);
+    const Eigen::Vector3d ref = states[static_cast<size_t>(steps[k].reference_capture)].wrist_m;
+    path_effect_m = std::max(path_effect_m, (states[k].wrist_m - ref - free_path.measured.head<3>()).norm());
+  }
+  EXPECT_GT(path_effect_m, 1e-6);  // the friction along the path moved some capture by more than 1 um
+}
+
+// The capture twin's clock decides when a capture happens, so its drift comes through the device: the plate the
+// cameras see moves by drift x elapsed time, while the wrist and the encoders do not.
+TEST(TwinBench, TheCamerasDriftOverTheBenchClock) {
+  const fs::path dir = fresh_dir("bench_drift");
+  const fs::path effects = dir / "effects.yaml";
+  std::ofstream(effects) << "drift_um_per_min: [6, -3, 1.2]\n";
+  const an::Effects e = an::load_effects(effects.string());
+  const an::Plan plan = acq::session_plan(an::load_plan(small_plan(dir).string(), device()));
+  std::vector<rec::CaptureState> steps;
+  for (const acq::PlannedCapture& pc : acq::planned_captures(plan)) steps.push_back(pc.state);
+  acq::TwinBench bench(an::ModelKind::Vjm, device(), device().joint_set("thesis"), e, steps, sv::load_default_sim_rig(),
+                       sv::hiphad_four_circle_target());
+  // The states carry no drift (the bench's clock, not the plan's time stamps, says when a capture is taken).
+  const acq::TwinState& s0 = bench.states()[0];
+  EXPECT_LT((s0.wrist_m - s0.sensed_wrist_m).norm(), 1e-15);
+  bench.act(0, 0.0);
+  const double t1 = 100, t2 = 400;  // well after the approach and any swing
+  const acq::PlateView a = bench.device().plate(t1), b = bench.device().plate(t2);
+  const Eigen::Vector3d expected = e.drift_m_per_s * (t2 - t1);
+  EXPECT_NEAR(expected.norm(), std::sqrt(36 + 9 + 1.44) * 1e-6 / 60 * 300, 1e-15);  // 6.8 um/min for 5 min: 34 um
+  EXPECT_LT(((b.offset_m - a.offset_m) - expected).norm(), 1e-15);
+  EXPECT_LT((bench.device().wrist(t2) - bench.device().wrist(t1)).norm(), 1e-15);
+  EXPECT_LT((bench.device().sensed_wrist(t2) - bench.device().sensed_wrist(t1)).norm(), 1e-15);
 }
 
 // The small plan on the shipped device and the twin's rig, into dir/session.

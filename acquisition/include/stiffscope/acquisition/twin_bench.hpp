@@ -16,9 +16,16 @@
 
 namespace stiffscope::acquisition {
 
+// The loaded captures of `steps` as a numbered plan (capture_index = the capture's place in `steps`, its reference and
+// both time stamps as recorded; timed when every one is finite). Throws std::invalid_argument naming a loaded capture
+// whose reference is not an earlier reference capture.
+analysis::Plan plan_of_captures(const std::vector<recordings::CaptureState>& steps);
+
 // The plate and wrist at rest for each capture: a reference at the node where the device really is (encoder effects:
-// analysis::true_node), a loaded capture at its reference plus the twin's measured motion under the load
-// (analysis::twin_wrist_motion: translation and rotation at W_r). Throws std::invalid_argument naming the capture for
+// analysis::true_node) plus the cameras' drift since the start where the capture has a time; a loaded capture at its
+// reference plus the twin's measured motion under the load, the same motion simulate() and TwinScene give
+// (analysis::twin_plan_motions over plan_of_captures(steps): translation and rotation at W_r, the friction along the
+// captures' load path, drift over the time since the reference). Throws std::invalid_argument naming the capture for
 // a node the device cannot reach, or a rig without device axes or plate mount.
 std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::DeviceModel& device, const analysis::JointSet& joints,
                                    const analysis::Effects& effects, const std::vector<recordings::CaptureState>& steps,

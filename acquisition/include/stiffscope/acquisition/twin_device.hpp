@@ -66,6 +66,9 @@ struct TwinMotionOptions {
   double swing_stop_m = 1e-7;       // below this the swing has stopped (exactly at rest afterwards)
   // chosen: the operator moves the wrist to a new node along a smooth path in this time (exactly there afterwards).
   double approach_s = 0.6;
+  // The cameras' slow drift (an effects file's drift, device axes): the plate the cameras see at time t is moved by
+  // drift x t. Not the operator's choice: TwinBench sets it from the effects.
+  Eigen::Vector3d drift_m_per_s = Eigen::Vector3d::Zero();
   std::string check() const;
 };
 
