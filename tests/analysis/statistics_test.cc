@@ -41,9 +41,10 @@ TEST(Statistics, WilsonIntervalEndsSolveItsDefiningEquation) {
     for (double e : {lo, hi}) EXPECT_NEAR(std::abs(p - e), z * std::sqrt(e * (1 - e) / n), 1e-12) << k << "/" << n;
   }
   // At k = 0 and k = n the interval still has width (the Wald interval would be the point 0 or 1).
-  EXPECT_DOUBLE_EQ(wilson_interval(0, 20, z).first, 0.0);
+  EXPECT_EQ(wilson_interval(0, 20, z).first, 0.0);
   EXPECT_NEAR(wilson_interval(0, 20, z).second, z * z / (20 + z * z), 1e-12);
-  EXPECT_DOUBLE_EQ(wilson_interval(20, 20, z).second, 1.0);
+  EXPECT_EQ(wilson_interval(20, 20, z).second, 1.0);
+  EXPECT_NEAR(wilson_interval(20, 20, z).first, 20 / (20 + z * z), 1e-12);
   EXPECT_EQ(wilson_interval(0, 0, z), std::make_pair(0.0, 1.0));
 }
 
