@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 #include "fixtures.hpp"
 #include "stiffscope/analysis/blindtest.hpp"
@@ -268,4 +270,84 @@ TEST(DiagnosisSelection, TheLinearScreenRanksTheTruthFirst) {
   const Diagnosis d = diagnose(model, o);
   ASSERT_EQ(d.final_fit().candidates.size(), 1u) << d.verdict.text;
   EXPECT_EQ(candidate_library()[d.final_fit().candidates[0]].name, "j5_rx_leg2") << d.verdict.text;
+}
+
+// Four effects, the demo's three (j1 rz x5 and the j6 tilts x6 on every leg, a 30 um clearance) and a 0.3 N joint
+// friction, on a short plan with loading/unloading series and the camera chain's 1 um noise: a global compliance
+// scale then fits best alone and, with j5's tilts to undo it, also best of all pairs, so a one-step look-ahead locks
+// it in (chi2 about 10,000 on 252 residuals; the same on the demo's images: `stiffscope demo --quick` with these effects and
+// plan). Continuing each first choice greedily to the depth left finds the four.
+TEST(DiagnosisSelection, ADeeperLookAheadFindsFourEffectsWhereAScaleMimicsTwoJoints) {
+  const DeviceModel& m = dev();
+  const std::string plan_file = testing::TempDir() + "stiffscope_quick_hysteresis.yaml";
+  {
+    std::FILE* f = std::fopen(plan_file.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("name: quick-hysteresis\nrepetitions: 1\nseries:\n"
+               "  - nodes: [[200, 200, 200], [240, 200, 200], [200, 240, 200], [200, 200, 240], [240, 240, 240],\n"
+               "            [220, 220, 220], [220, 200, 240], [200, 240, 240]]\n"
+               "    directions: [+u1, +u2, -u3]\n    loads_n: [6.867]\n"
+               "  - nodes: [[200, 200, 200], [240, 240, 240], [200, 240, 220], [240, 200, 220]]\n"
+               "    directions: [+u1, +u2, -u3]\n    loads_n: [2.453, 4.905, 7.358]\n    unloading: true\n",
+               f);
+    std::fclose(f);
+  }
+  const Plan plan = load_plan(plan_file, m);
+  Effects e;
+  e.joint_scales.push_back({0, 5, -1, 5.0});  // j1 rz x5
+  e.joint_scales.push_back({5, 3, -1, 6.0});  // j6 rx x6
+  e.joint_scales.push_back({5, 4, -1, 6.0});  // j6 ry x6
+  e.clearance_m = Vec3::Constant(30e-6);
+  e.friction_n = Vec3::Constant(0.3);
+  e.noise_sigma_m = 1e-6;
+  const Campaign c = simulate(ModelKind::Vjm, m, m.joint_set("thesis"), e, plan, 11);
+  const DiagnosisContext cx{ModelKind::Vjm, &m, m.joint_set("thesis"), &c};
+
+  DiagnoseOptions one_step;
+  one_step.max_effects = 4;
+  one_step.lookahead_depth = 1;
+  const Diagnosis g = diagnose(cx, one_step);
+  EXPECT_TRUE(has(names(g.final_fit()), "compliance_scale") || has(names(g.final_fit()), "camera_scale")) << g.verdict.text;
+  EXPECT_FALSE(g.explained()) << g.verdict.text;
+
+  DiagnoseOptions o;
+  o.max_effects = 4;
+  const Diagnosis d = diagnose(cx, o);
+  EXPECT_EQ(names(d.final_fit()), (std::vector<std::string>{"clearance", "friction", "j1_rz_all", "j6_tilt_all"})) << d.verdict.text;
+  EXPECT_TRUE(d.explained()) << d.verdict.text;
+  // The truth in the candidates' own parameters: p = 1/scale - 1 for the joints, the friction in N.
+  int o0 = 0;
+  for (int ci : d.final_fit().candidates) {
+    const Candidate& cand = candidate_library()[ci];
+    std::vector<double> truth;
+    if (cand.name == "j1_rz_all") truth = {1.0 / 5 - 1};
+    if (cand.name == "j6_tilt_all") truth = {1.0 / 6 - 1};
+    if (cand.name == "friction") truth = {30, 30, 30};  // in units of 0.01 N
+    for (size_t k = 0; k < truth.size(); ++k)
+      EXPECT_NEAR(d.final_fit().params[o0 + k], truth[k], 4 * d.final_fit().sigma[o0 + k]) << cand.name << " " << d.verdict.text;
+    o0 += cand.nparams();
+  }
+  EXPECT_LT(10 * d.final_fit().chi2, g.final_fit().chi2);  // 246 against 10,191 (seed 11)
+}
+
+TEST(DiagnoseOptions, CheckNamesTheFieldItRefuses) {
+  EXPECT_NO_THROW(DiagnoseOptions{}.check());
+  auto refused = [](auto set, const std::string& field) {
+    DiagnoseOptions o;
+    set(o);
+    try {
+      o.check();
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+      return;
+    }
+    ADD_FAILURE() << field << " was not refused";
+  };
+  refused([](DiagnoseOptions& o) { o.lookahead_depth = 0; }, "lookahead_depth");
+  refused([](DiagnoseOptions& o) { o.lookahead_depth = 11; }, "lookahead_depth");
+  refused([](DiagnoseOptions& o) { o.lookahead = 0; }, "lookahead");
+  refused([](DiagnoseOptions& o) { o.max_effects = 11; }, "max_effects");
+  refused([](DiagnoseOptions& o) { o.trend_alpha = 1; }, "trend_alpha");
+  refused([](DiagnoseOptions& o) { o.linearity_alpha = 0; }, "linearity_alpha");
+  refused([](DiagnoseOptions& o) { o.bic_threshold = std::nan(""); }, "bic_threshold");
 }

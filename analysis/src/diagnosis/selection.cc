@@ -159,13 +159,21 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
       size_t pick = 0;
       for (size_t h : heads) {
         const FitResult& head = trials[h];
-        std::vector<int> next;
-        for (int c : sel.pool)
-          if (std::find(head.candidates.begin(), head.candidates.end(), c) == head.candidates.end()) next.push_back(c);
+        // Its greedy continuation, up to lookahead_depth more effects (or the depth left), each the best of two
+        // full fits that lowers the BIC by the threshold: four effects of which a global scale mimics two joints
+        // need more than one step to tell the scale's account from the joints'.
         double score = head.bic;
-        if (!next.empty()) {
-          const std::vector<FitResult> cont = fit_best(model, head, screen(model, audit, head, next), 2);
-          if (!cont.empty()) score = std::min(score, cont[0].bic);
+        FitResult at = head;
+        const int depth = std::min(opt.lookahead_depth, opt.max_effects - step - 1);
+        for (int d = 0; d < depth; ++d) {
+          std::vector<int> next;
+          for (int c : sel.pool)
+            if (std::find(at.candidates.begin(), at.candidates.end(), c) == at.candidates.end()) next.push_back(c);
+          if (next.empty()) break;
+          const std::vector<FitResult> cont = fit_best(model, at, screen(model, audit, at, next), 2);
+          if (cont.empty() || cont[0].bic > at.bic - threshold) break;
+          at = cont[0];
+          score = std::min(score, at.bic);
         }
         if (score < best_score) best_score = score, pick = h;
       }

@@ -39,6 +39,8 @@ struct DiagnoseOptions {
   int lookahead = 12;           // distinct first choices whose best one-effect continuation is compared (1 = greedy);
                                 //   12 = every full fit (3 missed a pair whose first member fitted tenth alone)
   double lookahead_chi2 = 2;    // ... when the best single choice leaves a reduced chi2 above this
+  int lookahead_depth = 3;      // ... each continued greedily by up to this many effects (within max_effects; 1 = one
+                                //   step, which locked a global scale in where it mimics two of four true effects)
   int full_fits = 12;           // candidates fitted in full per selection step (the best of the linear screen; was 6)
   bool exact_held_out = false;  // refit per held-out group instead of one Gauss-Newton step (slower, the reference)
   double whiteness_alpha = 0.01;  // family-wise false-alarm level of the residual whiteness tests

@@ -23,6 +23,7 @@ struct SelectionOptions {
   bool hold_out_planes = true;  // with cross_validate: also the leave-one-plane-out whitened rms (when >= 2 planes)
   int lookahead = 12;           // distinct first choices whose best continuation is compared (1 = greedy)
   double lookahead_chi2 = 2;    // ... when the best single choice leaves a reduced chi2 above this
+  int lookahead_depth = 3;      // ... continued greedily by up to this many more effects (within max_effects; 1 = one step)
   int full_fits = 12;           // candidates fitted in full per step, the best of the linear screen
   bool exact_held_out = false;  // refit per held-out group (the literal reference) instead of one Gauss-Newton step
 };
