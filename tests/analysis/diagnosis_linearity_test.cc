@@ -13,6 +13,7 @@
 #include "stiffscope/analysis/blindtest.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/analysis/statistics.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -24,6 +25,8 @@ using stiffscope_test::sim;
 using stiffscope_test::candidate_indices;
 using stiffscope_test::noise_free_campaign;
 using stiffscope_test::with_sigma_10um;
+using stiffscope_test::noisy_cubic_campaign;
+using stiffscope_test::with_cubic_response;
 }  // namespace
 
 // On the extended plan every node and direction has the levels 3.434 and 6.867 N (+u1, +u2, -u3 a second 6.867 N
@@ -127,15 +130,11 @@ TEST(DiagnosisLinearity, OneLevelPerSeriesIsNotTested) {
 // measure; a library effect that is not linear in the load (a clearance), fitted, leaves nothing.
 TEST(DiagnosisLinearity, ACubicResponseTheLibraryAbsorbsIsNotExplained) {
   const Campaign base = noise_free_campaign("extended");
-  const CampaignModel model0(ctx(base));
+  const std::vector<Vec3> nominal = CampaignModel(ctx(base)).nominal();
   int chi2_alone_explained = 0;
   for (const double mag : {1.1, 0.7})
     for (const uint64_t seed : {69u, 126u}) {
-      const std::vector<Vec3> shape = out_of_library_shape(2, 0, base, nullptr);
-      std::vector<Vec3> clean = model0.nominal();
-      for (size_t i = 0; i < clean.size(); ++i) clean[i] += mag * 10e-6 * shape[i];
-      std::mt19937_64 rng(seed);
-      const Campaign c = noisy_campaign(base, clean, 10e-6, rng);
+      const Campaign c = noisy_cubic_campaign(base, nominal, mag, seed);
       const Diagnosis d = diagnose(ctx(c));
       std::printf("cubic %.1f sigma, seed %d: chi2/dof %.3f (chi2 alone: %s), pooled curvature z %.2f, found %zu effects\n", mag,
                   static_cast<int>(seed), d.result.reduced_chi2, d.result.chi2_consistent ? "explained" : "not explained",
@@ -178,10 +177,7 @@ TEST(DiagnosisLinearity, ACubicResponseTheLibraryAbsorbsIsNotExplained) {
 // that lambda lies, a trend across the workspace (stage 6c, DiagnosisTrend.ACubicResponseThesisPlanAccountsAbsorbLeavesATrend).
 TEST(DiagnosisLinearity, OnTheThesisPlanChi2AndCurvatureCannotTellACubicResponseFromAPerLegSlope) {
   for (const std::string plan_name : {"thesis", "extended"}) {
-    const Campaign base = noise_free_campaign(plan_name);
-    const std::vector<Vec3> shape = out_of_library_shape(2, 0, base, nullptr);
-    Campaign c = base;
-    for (size_t i = 0; i < c.measurements.size(); ++i) c.measurements[i].displacement_m += 2.0 * 10e-6 * shape[i];
+    const Campaign c = with_cubic_response(noise_free_campaign(plan_name), 2.0);
     const CampaignModel model(ctx(c));
     const int dof = model.known_components();
     const double margin = 4 * std::sqrt(2.0 * dof);
@@ -192,7 +188,7 @@ TEST(DiagnosisLinearity, OnTheThesisPlanChi2AndCurvatureCannotTellACubicResponse
       const FitResult f = fit_candidates(model, candidate_indices(set), {}, {}, false);
       const LoadLinearity l = load_linearity(model, model.predict(f.candidates, f.params.data()), 0.001);
       // P(chi2 < dof + margin) for a non-central chi2 (mean dof + lambda, variance 2 (dof + 2 lambda)), normal approximation
-      const double p = 0.5 * std::erfc(-(margin - f.chi2) / std::sqrt(2 * (dof + 2 * f.chi2)) / std::sqrt(2.0));
+      const double p = normal_upper_p((f.chi2 - margin) / std::sqrt(2 * (dof + 2 * f.chi2)));
       return Account{f.chi2, l.tests.empty() ? 0.0 : l.tests[0].z, p};
     };
     const Account slope = account({"base_compliance", "j6_tilt_slope_leg1"}), alone = account({"base_compliance"}),

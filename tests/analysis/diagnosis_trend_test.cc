@@ -24,6 +24,8 @@ using stiffscope_test::sim;
 using stiffscope_test::candidate_indices;
 using stiffscope_test::noise_free_campaign;
 using stiffscope_test::with_sigma_10um;
+using stiffscope_test::noisy_cubic_campaign;
+using stiffscope_test::with_cubic_response;
 }  // namespace
 
 // The thesis plan's 27-node classes are +u1, +u2 and -u3 at 6.867 N (the centre's other levels are one node each).
@@ -128,11 +130,9 @@ TEST(DiagnosisTrend, FewerThanEightNodesPerClassIsNotTested) {
 // and, with the design help, asking first for more load levels.
 TEST(DiagnosisTrend, ACubicResponseThesisPlanAccountsAbsorbLeavesATrend) {
   const Campaign base = noise_free_campaign("thesis");
-  const CampaignModel model0(ctx(base));
-  const std::vector<Vec3> shape = out_of_library_shape(2, 0, base, nullptr);
+  const std::vector<Vec3> nominal = CampaignModel(ctx(base)).nominal();
   {
-    Campaign c = base;
-    for (size_t i = 0; i < c.measurements.size(); ++i) c.measurements[i].displacement_m += 2.0 * 10e-6 * shape[i];
+    const Campaign c = with_cubic_response(base, 2.0);
     const CampaignModel model(ctx(c));
     const FitResult f = fit_candidates(model, candidate_indices({"base_compliance", "j6_tilt_slope_leg1"}), {}, {}, false);
     const WorkspaceTrend t = workspace_trend(model, f.candidates, f.params, 0.001);
@@ -143,10 +143,7 @@ TEST(DiagnosisTrend, ACubicResponseThesisPlanAccountsAbsorbLeavesATrend) {
   }
   int chi2_alone_explained = 0;
   for (const uint64_t seed : {39u, 154u, 194u, 7u}) {
-    std::vector<Vec3> clean = model0.nominal();
-    for (size_t i = 0; i < clean.size(); ++i) clean[i] += 2.0 * 10e-6 * shape[i];
-    std::mt19937_64 rng(seed);
-    const Campaign c = noisy_campaign(base, clean, 10e-6, rng);
+    const Campaign c = noisy_cubic_campaign(base, nominal, 2.0, seed);
     const Diagnosis d = diagnose(ctx(c));
     std::printf("cubic 2 sigma, seed %d: chi2/dof %.3f (%s by chi2), %s\n", static_cast<int>(seed), d.result.reduced_chi2,
                 d.result.chi2_consistent ? "explained" : "not explained", d.trend.finding.c_str());
@@ -163,10 +160,7 @@ TEST(DiagnosisTrend, ACubicResponseThesisPlanAccountsAbsorbLeavesATrend) {
   EXPECT_GE(chi2_alone_explained, 2);  // without this stage, most of them would have been "explained"
   // With the design help, the first thing to measure is what would tell a load non-linearity from an effect varying
   // across the workspace: more load levels (this plan cannot see a curvature).
-  std::vector<Vec3> clean = model0.nominal();
-  for (size_t i = 0; i < clean.size(); ++i) clean[i] += 2.0 * 10e-6 * shape[i];
-  std::mt19937_64 rng(39);
-  const Campaign c = noisy_campaign(base, clean, 10e-6, rng);
+  const Campaign c = noisy_cubic_campaign(base, nominal, 2.0, 39);
   DiagnoseOptions opt;
   opt.design = true;
   const Diagnosis d = diagnose(ctx(c), opt);

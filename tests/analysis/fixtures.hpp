@@ -3,9 +3,11 @@
 // and the matching diagnosis context.
 #pragma once
 #include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
+#include "stiffscope/analysis/blindtest.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 
@@ -39,6 +41,28 @@ inline stiffscope::analysis::Campaign noise_free_campaign(const std::string& pla
   none.noise_sigma_m = 0;
   return with_sigma_10um(sim(none, plan_name, 0));
 }
+// The blind test's cubic-load response (out_of_library_shape 2, unit rms) at `mag_sigma` x 10 um, added to `clean`.
+inline std::vector<stiffscope::analysis::Vec3> plus_cubic_response(const stiffscope::analysis::Campaign& base,
+                                                                   std::vector<stiffscope::analysis::Vec3> clean, double mag_sigma) {
+  const std::vector<stiffscope::analysis::Vec3> shape = stiffscope::analysis::out_of_library_shape(2, 0, base, nullptr);
+  for (size_t i = 0; i < clean.size(); ++i) clean[i] += mag_sigma * 10e-6 * shape[i];
+  return clean;
+}
+// `base` (noise_free_campaign) with that response added to its displacements, still noise-free.
+inline stiffscope::analysis::Campaign with_cubic_response(stiffscope::analysis::Campaign base, double mag_sigma) {
+  const std::vector<stiffscope::analysis::Vec3> shape = stiffscope::analysis::out_of_library_shape(2, 0, base, nullptr);
+  for (size_t i = 0; i < base.measurements.size(); ++i) base.measurements[i].displacement_m += mag_sigma * 10e-6 * shape[i];
+  return base;
+}
+// A campaign of `base`'s plan whose truth is `nominal` (the campaign model's nominal prediction) plus that response,
+// with 10 um of noise drawn from `seed`.
+inline stiffscope::analysis::Campaign noisy_cubic_campaign(const stiffscope::analysis::Campaign& base,
+                                                           const std::vector<stiffscope::analysis::Vec3>& nominal, double mag_sigma,
+                                                           std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  return stiffscope::analysis::noisy_campaign(base, plus_cubic_response(base, nominal, mag_sigma), 10e-6, rng);
+}
+
 // The candidate library's indices of `names` (-1 for an unknown name).
 inline std::vector<int> candidate_indices(const std::vector<std::string>& names) {
   std::vector<int> s;
