@@ -128,10 +128,14 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
   double cur_cv = std::sqrt(cur.chi2 / std::max(1, model.known_components())), cur_cv_plane = cur_cv;
   sel.steps.push_back({"(nominal model)", cur.bic, cur_cv, cur_cv_plane, {}});
   auto twins = [&](int a, int b) { return audit.cos(a, b) > kNotSeparableCos; };
-  for (int step = 0; step < opt.max_effects; ++step) {
-    std::vector<int> remaining;
+  auto outside = [&](const FitResult& f) {  // the pool's candidates not yet in f's set
+    std::vector<int> out;
     for (int c : sel.pool)
-      if (std::find(cur.candidates.begin(), cur.candidates.end(), c) == cur.candidates.end()) remaining.push_back(c);
+      if (std::find(f.candidates.begin(), f.candidates.end(), c) == f.candidates.end()) out.push_back(c);
+    return out;
+  };
+  for (int step = 0; step < opt.max_effects; ++step) {
+    const std::vector<int> remaining = outside(cur);
     if (remaining.empty()) break;
     const std::vector<Scored> screened = screen(model, audit, cur, remaining);
     std::vector<FitResult> trials = fit_best(model, cur, screened, std::max(1, opt.full_fits));
@@ -166,9 +170,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
         FitResult at = head;
         const int depth = std::min(opt.lookahead_depth, opt.max_effects - step - 1);
         for (int d = 0; d < depth; ++d) {
-          std::vector<int> next;
-          for (int c : sel.pool)
-            if (std::find(at.candidates.begin(), at.candidates.end(), c) == at.candidates.end()) next.push_back(c);
+          const std::vector<int> next = outside(at);
           if (next.empty()) break;
           const std::vector<FitResult> cont = fit_best(model, at, screen(model, audit, at, next), 2);
           if (cont.empty() || cont[0].bic > at.bic - threshold) break;
