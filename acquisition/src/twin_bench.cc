@@ -47,24 +47,22 @@ std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::Dev
     throw std::invalid_argument(rig.source + ": the twin needs the plate's mount with its axes (plate.device_from_plate_rotation_vector_rad)");
   const analysis::DeviceModel dm = analysis::apply_modulus(device, effects.modulus_scale);
   std::vector<TwinState> out(steps.size());
-  auto cannot_place = [&](size_t k, const std::exception& e) {
-    const recordings::CaptureState& s = steps[k];
-    return std::invalid_argument("capture " + std::to_string(k) + " at node (" + std::to_string(s.node_mm[0]) + ", " + std::to_string(s.node_mm[1]) +
-                                 ", " + std::to_string(s.node_mm[2]) + ") mm: the twin cannot place it (" + e.what() + ")");
-  };
   // The references first: where the device really is at each node (an unreachable node is named here, by capture).
   for (size_t k = 0; k < steps.size(); ++k) {
     const recordings::CaptureState& s = steps[k];
     if (s.role != recordings::Role::reference) continue;
     try {
       const analysis::Vec3 node(s.node_mm[0] * 1e-3, s.node_mm[1] * 1e-3, s.node_mm[2] * 1e-3);
+      analysis::inverse_kinematics(dm, node);  // throws for a node the device cannot reach (its loaded captures share it)
       TwinState& t = out[k];
       t.sensed_wrist_m = analysis::true_node(dm, node, effects);
       // The cameras' drift since the session's start, where the capture has a time (the encoders do not see it).
       t.wrist_m = t.sensed_wrist_m + (std::isfinite(s.time_s) ? analysis::Vec3(effects.drift_m_per_s * s.time_s) : analysis::Vec3::Zero());
       t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m);
     } catch (const std::exception& e) {
-      throw cannot_place(k, e);
+      throw std::invalid_argument("capture " + std::to_string(k) + " at node (" + std::to_string(s.node_mm[0]) + ", " +
+                                  std::to_string(s.node_mm[1]) + ", " + std::to_string(s.node_mm[2]) +
+                                  ") mm: the twin cannot place it (" + e.what() + ")");
     }
   }
   // The loaded captures: the same motion simulate() and the twin's session give each measurement
@@ -79,18 +77,13 @@ std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::Dev
   }
   for (size_t i = 0; i < plan.items.size(); ++i) {
     const size_t k = static_cast<size_t>(plan.items[i].capture_index);
-    const recordings::CaptureState& s = steps[k];
-    try {
-      const TwinState& ref = out.at(static_cast<size_t>(s.reference_capture));
-      const analysis::WristMotion& m = motions[i];
-      TwinState& t = out[k];
-      t.wrist_m = ref.wrist_m + m.measured.head<3>();
-      t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m, m.measured.tail<3>());
-      t.load_direction = plan.items[i].load_n().normalized();
-      t.sensed_wrist_m = ref.sensed_wrist_m;  // the encoders do not see the compliant motion
-    } catch (const std::exception& e) {
-      throw cannot_place(k, e);
-    }
+    const TwinState& ref = out[static_cast<size_t>(steps[k].reference_capture)];  // an earlier reference: plan_of_captures
+    const analysis::WristMotion& m = motions[i];
+    TwinState& t = out[k];
+    t.wrist_m = ref.wrist_m + m.measured.head<3>();
+    t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m, m.measured.tail<3>());
+    t.load_direction = plan.items[i].load_n().normalized();
+    t.sensed_wrist_m = ref.sensed_wrist_m;  // the encoders do not see the compliant motion
   }
   return out;
 }

@@ -184,6 +184,31 @@ TEST(TwinBench, TheCamerasDriftOverTheBenchClock) {
   EXPECT_LT((bench.device().sensed_wrist(t2) - bench.device().sensed_wrist(t1)).norm(), 1e-15);
 }
 
+// A capture at a node the device cannot reach is named, and a loaded capture without an earlier reference is refused.
+TEST(TwinBench, AnUnreachableNodeOrAMissingReferenceNamesTheCapture) {
+  const fs::path dir = fresh_dir("bench_refuse");
+  const an::Plan plan = acq::session_plan(an::load_plan(small_plan(dir).string(), device()));
+  std::vector<rec::CaptureState> steps;
+  for (const acq::PlannedCapture& pc : acq::planned_captures(plan)) steps.push_back(pc.state);
+  const sv::StereoRig rig = sv::load_default_sim_rig();
+  auto message = [&](const std::vector<rec::CaptureState>& st) {
+    try {
+      acq::twin_states(an::ModelKind::Vjm, device(), device().joint_set("thesis"), an::Effects{}, st, rig);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  ASSERT_EQ(message(steps), "");
+  std::vector<rec::CaptureState> far = steps;
+  far[2].node_mm = far[3].node_mm = {900, 900, 900};  // capture 2 is the reference of capture 3
+  EXPECT_NE(message(far).find("capture 2 at node (900"), std::string::npos) << message(far);
+  std::vector<rec::CaptureState> orphan = steps;
+  orphan[1].reference_capture = 1;  // capture 1 (loaded) names itself
+  EXPECT_NE(message(orphan).find("capture 1: its reference capture 1 is not an earlier reference capture"), std::string::npos)
+      << message(orphan);
+}
+
 // The small plan on the shipped device and the twin's rig, into dir/session.
 acq::TwinSessionOptions small_session(const fs::path& dir) {
   acq::TwinSessionOptions o;
