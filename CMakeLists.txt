@@ -71,6 +71,7 @@ add_subdirectory(calibration)  # vision
 add_subdirectory(processing)   # recordings, vision, calibration, analysis
 add_subdirectory(acquisition)  # recordings, vision, calibration, analysis, processing
 add_subdirectory(report)       # analysis
+add_subdirectory(compensation) # analysis
 add_subdirectory(apps)         # all
 add_subdirectory(bench)
 

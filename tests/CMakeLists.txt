@@ -50,6 +50,15 @@ endif()
 add_executable(fake_camera_process acquisition/helpers/fake_camera_process.cc)
 target_link_libraries(fake_camera_process PRIVATE stiffscope_acquisition)
 add_dependencies(test_acquisition fake_camera_process stiffscope)
+# The compensation tests (the allocation-counting test replaces the global operator new of test_compensation), and a
+# C program (compiled as C, the only C in the project) that uses compensation.h.
+stiffscope_module_test(compensation stiffscope_compensation)
+enable_language(C)
+add_executable(compensation_c_example compensation/c_example.c)
+target_link_libraries(compensation_c_example PRIVATE stiffscope_compensation)
+set_target_properties(compensation_c_example PROPERTIES LINKER_LANGUAGE CXX C_STANDARD 99 C_STANDARD_REQUIRED ON)
+add_test(NAME compensation.c_interface COMMAND compensation_c_example ${STIFFSCOPE_SOURCE_DIR}/config/hiphad.yaml)
+set_tests_properties(compensation.c_interface PROPERTIES LABELS compensation)
 # CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.
 stiffscope_module_test(apps stiffscope_cli nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)

@@ -1,0 +1,44 @@
+// compensation/vjm_evaluator.hpp - the VJM stiffness at W_r (thesis eq 2.35 / 3.74, the chain of analysis/stiffness.cc)
+// for the compensator's hot path: everything that does not depend on the pose (the links' cantilever compliances, each
+// joint's springs and passive directions) is computed once, each leg is evaluated in its own frame from its three joint
+// angles only (no node table), and every matrix is fixed-size. tests/compensation/exact_test.cc holds it to
+// analysis::vjm_stiffness within 1e-9.
+#pragma once
+#include <array>
+
+#include "stiffscope/analysis/stiffness.hpp"
+
+namespace stiffscope::compensation {
+
+struct LegAngles {
+  double theta1 = 0, theta3 = 0, theta4 = 0;  // crank, W_p joint, elbow (eqs 3.5, 3.20, 3.22)
+};
+
+class VjmEvaluator {
+ public:
+  // Throws std::invalid_argument if a joint of the set has more than the chain can take (six passive directions).
+  VjmEvaluator(const analysis::DeviceModel& m, const analysis::JointSet& joints);
+  // K at W_r (base frame, [dP; delta]). Returns false if a branch is not positive definite (a mechanism).
+  bool stiffness(const analysis::Vec3& wrist, const std::array<LegAngles, 3>& legs, analysis::Mat6& k) const noexcept;
+
+ private:
+  struct Dof {
+    int axis;      // column of the joint frame
+    bool rotation;
+    double compliance;  // 1/k (springs only)
+  };
+  struct Joint {
+    std::array<Dof, 6> springs{}, passive{};
+    int n_springs = 0, n_passive = 0;
+  };
+  struct Chain;
+  void add_joint(Chain& s, int joint, const analysis::Mat3& frame) const noexcept;
+  bool leg(int leg, const LegAngles& a, analysis::Mat6& k_tip, analysis::Vec3& tip) const noexcept;
+
+  const analysis::DeviceModel* m_;
+  std::array<analysis::Mat6, analysis::kLinksPerLeg> local_{};  // cantilever compliances in the links' own frames
+  analysis::Mat6 link3_{}, link4_{};  // the collinear segments l31+l32 and l41..l44 summed at their far tip
+  std::array<Joint, analysis::kJointsPerLeg> joints_{};
+};
+
+}  // namespace stiffscope::compensation
