@@ -9,7 +9,7 @@
 //    {{"--camera", {"", "usb"}}}}                                  // other values that must be refused
 //   - args is a valid invocation: "@NAME" is an input file made by make_inputs() (device.yaml, plan.yaml,
 //     effects.yaml, campaign.json, target.yaml, thesis.csv, image0.png, image1.png, rig.yaml, b_left.png, b_right.png,
-//     a_left.png, a_right.png, run.csv, enc.json, counts.txt, session_plan.yaml, plan1.yaml (one node, one load); add a new kind there), "#session" an
+//     a_left.png, a_right.png, run.csv, enc.json, counts.txt, session_plan.yaml, plan1.yaml (one node, one load), trajectory.csv, h.map; add a new kind there), "#session" an
 //     input folder (a recorded session of the twin, made only for the rows that use it),
 //     "%NAME" an output file and "%NAME/" an output folder (both in out/). The option before a token names it
 //     (none for a positional).
@@ -206,6 +206,15 @@ std::vector<Row> rows() {
         {"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""}},
        {{"--camera", {"", "usb", "Sim"}}, {"--pixel-format", {"", "Mono10", "mono8"}}, {"--plan", {"no_such_plan", ""}},
         {"--model", {"vjm-thesis", ""}}}},
+      {"compensate",
+       {"compensate", "--device", "@device.yaml", "--map", "@h.map", "--trajectory", "@trajectory.csv", "--csv", "%corrected.csv",
+        "--json", "%compensation.json"},
+       {{"--map-nodes", 4, 200, kClosed, kClosed, kInteger, ""}},
+       {{"--model", {"vjm-thesis", ""}}, {"--joints", {""}}, {"--clearance-mm", {"", "1,2", "nan,0,0", "-1,0,0", "20,0,0"}}}},
+      {"compensate_build_map",
+       {"compensate", "--build-map", "--device", "@device.yaml", "--map-nodes", "4", "--map-out", "%built.map", "--json", "%map.json"},
+       {{"--map-nodes", 4, 200, kClosed, kClosed, kInteger, ""}},
+       {{"--model", {"vjm-thesis"}}}},
       {"version", {"version"}, {}, {}},
   };
 }
@@ -254,6 +263,13 @@ void make_inputs(const fs::path& in, const fs::path& capture, bool session) {
       {"encoders", "--run", (in / "run.csv").string(), "--rig", rig, "--json", (in / "enc.json").string()}, capture);
   ASSERT_EQ(c.code, 0) << c.err;
   std::ofstream(in / "counts.txt") << "795 768 798\n";
+  // compensate: a trajectory whose header is longer than its row (half of it is no trajectory), and a small map.
+  std::ofstream(in / "trajectory.csv") << "time_s,theta1_rad,theta2_rad,theta3_rad,fx_n,fy_n,fz_n,mx_nm,my_nm,mz_nm\n"
+                                          "0,0.1,0,0,0,0,-6.867,0,0,0\n";
+  const CliRun m = stiffscope_test::run_in_fork({"compensate", "--build-map", "--device", (in / "device.yaml").string(),
+                                                 "--map-nodes", "4", "--map-out", (in / "h.map").string()},
+                                                capture);
+  ASSERT_EQ(m.code, 0) << m.err;
   // calibrate: four stereo pairs of OpenCV's chessboard sample (as PNG: a truncated PNG is refused without a warning)
   for (int k = 1; k <= 4; ++k)
     for (const std::string side : {"left", "right"}) {

@@ -233,6 +233,16 @@ TEST_F(Vocabulary, CandidateNamesAreListedWhereCandidatesAreTaken) {
   fs::remove_all(cap);
 }
 
+TEST_F(Vocabulary, CompensateWritesItsMapThroughAFileOptionNotTheFolderOne) {
+  // --out names a folder everywhere; the one map file compensate writes has its own name, in the table as a FILE.
+  const Help& h = helps->at("compensate");
+  EXPECT_FALSE(h.options.count("--out"));
+  EXPECT_EQ(h.options.at("--map-out"), "FILE");
+  EXPECT_EQ(readme->vocabulary.at("--map-out"), "FILE");
+  EXPECT_EQ(readme->vocabulary.at("--out"), "DIR");
+  EXPECT_EQ(h.options.at("--trajectory"), "FILE|-");
+}
+
 TEST(VocabularyReadme, MentionsVersion) {
   const std::string text = stiffscope_test::slurp(std::string(STIFFSCOPE_SOURCE_DIR) + "/README.md");
   EXPECT_NE(section(text, "## Commands").find("`stiffscope version`"), std::string::npos);
