@@ -78,6 +78,10 @@ Compensator::Compensator(const an::DeviceModel& device, const CompensatorOptions
   }
   device_sha256_ = file_sha256(device.source);
   vjm_ = std::make_unique<VjmEvaluator>(*device_, joints_);
+  sin_limit_ = std::sin(device.geometry.crank_limit_rad);
+  // 1e-9 inside analysis's refusal, so that inverse_kinematics never throws on a pose this lets through.
+  cos_refuse_ = std::cos(device.geometry.singularity_margin_rad + 1e-9);
+  cos_warn_ = std::cos(options_.near_singularity_rad);
   max_force_n_ = options_.max_identified_force_n.value_or(device.default_force_n);
   // The model must hold every direction at the home pose, or it cannot compensate anything.
   Mat6 c;
@@ -132,18 +136,27 @@ std::uint32_t Compensator::pose_flags(const Vec3& wrist, std::array<LegAngles, 3
   for (int leg = 0; leg < 3; ++leg) {
     const Vec3 q = an::leg_rotation(leg).transpose() * wrist;
     const double s1 = (q.x() + g.platform_offset_e_m - g.s_m[leg]) / l;
-    if (!(std::abs(s1) <= std::sin(g.crank_limit_rad) - tol)) return flags | kUnreachable;
-    const double th1 = std::atan2(s1, std::sqrt(1 - s1 * s1));
-    const double wp_z = l * std::cos(th1) + g.coupler_extension_m;
+    if (!(std::abs(s1) <= sin_limit_ - tol)) return flags | kUnreachable;
+    const double c1 = std::sqrt(1 - s1 * s1);  // theta_i1 in (-90, 90) deg (eq 3.5)
+    const double wp_z = l * c1 + g.coupler_extension_m;
     const double dy = q.y() - g.p_m[leg], dz = q.z() - wp_z;
-    const double c4 = (dy * dy + dz * dz - l3 * l3 - l4 * l4) / (2 * l3 * l4);
+    const double d2 = dy * dy + dz * dz;
+    const double c4 = (d2 - l3 * l3 - l4 * l4) / (2 * l3 * l4);  // eq 3.18
     if (!(std::abs(c4) <= 1 - tol)) return flags | kUnreachable;
-    const double th4 = g.elbow_sign * std::acos(c4);
-    const double margin = std::min(std::abs(th4), M_PI - std::abs(th4));
-    if (!(margin >= g.singularity_margin_rad + tol)) return flags | kUnreachable;
-    if (margin < options_.near_singularity_rad) flags |= kNearSingularity;
-    if (angles)
-      (*angles)[leg] = {th1, std::atan2(dy, dz) - std::atan2(l4 * std::sin(th4), l3 + l4 * std::cos(th4)), th4};
+    // The elbow's distance from straight or folded: min(|theta4|, pi - |theta4|) >= margin <=> |c4| <= cos(margin).
+    if (!(std::abs(c4) <= cos_refuse_)) return flags | kUnreachable;
+    if (std::abs(c4) > cos_warn_) flags |= kNearSingularity;
+    if (angles) {  // eqs 3.19-3.22 without trigonometry: theta3 = atan2(dy, dz) - atan2(l4 s4, l3 + l4 c4)
+      const double s4 = g.elbow_sign * std::sqrt(1 - c4 * c4), d = std::sqrt(d2);
+      const double sa = dy / d, ca = dz / d, cp = (l3 + l4 * c4) / d, sp = l4 * s4 / d;  // |(l3 + l4 c4, l4 s4)| = d
+      LegAngles& a = (*angles)[leg];
+      a.s1 = s1;
+      a.c1 = c1;
+      a.s3 = sa * cp - ca * sp;
+      a.c3 = ca * cp + sa * sp;
+      a.s34 = a.s3 * c4 + a.c3 * s4;
+      a.c34 = a.c3 * c4 - a.s3 * s4;
+    }
   }
   return flags;
 }
@@ -163,9 +176,7 @@ std::uint32_t Compensator::exact_compliance(const Vec3& wrist, Mat6& c, Vec6& gr
     pose = an::inverse_kinematics(*device_, wrist);
     k = an::wrist_stiffness(options_.model, *device_, *pose, joints_);
   }
-  const Eigen::LLT<Mat6> llt(k);
-  if (llt.info() != Eigen::Success) return flags | kUnreachable;
-  c = llt.solve(Mat6::Identity());
+  if (!VjmEvaluator::invert_spd(k, c)) return flags | kUnreachable;
   c = 0.5 * (c + c.transpose());
   if (options_.include_gravity) {
     if (!pose) pose = an::inverse_kinematics(*device_, wrist);

@@ -48,8 +48,10 @@ void add_link(Mat6& c, const Mat3& r, const Mat6& l) {
   c.bottomRightCorner<3, 3>() += r * l.bottomRightCorner<3, 3>() * r.transpose();
 }
 
+}  // namespace
+
 // Inverse of a symmetric positive definite 6x6 through its 3x3 blocks (closed-form 3x3 inverses).
-bool invert_spd(const Mat6& c, Mat6& out) {
+bool VjmEvaluator::invert_spd(const Mat6& c, Mat6& out) noexcept {
   const Mat3 a = c.topLeftCorner<3, 3>(), b = c.topRightCorner<3, 3>();
   if (!(a(0, 0) > 0 && a.determinant() > 0)) return false;
   const Mat3 ai = a.inverse(), aib = ai * b;
@@ -59,6 +61,8 @@ bool invert_spd(const Mat6& c, Mat6& out) {
   out << ai - off * aib.transpose(), off, off.transpose(), si;
   return true;
 }
+
+namespace {
 
 template <int M>
 Mat6 condense(const Mat6& ci, const Mat6& xi_all) {
@@ -70,7 +74,7 @@ Mat6 condense(const Mat6& ci, const Mat6& xi_all) {
 
 bool branch_stiffness(const Mat6& c, const Mat6& xi, int m, Mat6& k) {
   Mat6 ci;
-  if (!invert_spd(c, ci)) return false;
+  if (!VjmEvaluator::invert_spd(c, ci)) return false;
   switch (m) {
     case 0: k = ci; return true;
     case 1: k = condense<1>(ci, xi); return true;
@@ -128,8 +132,8 @@ void VjmEvaluator::add_joint(Chain& s, int joint, const Mat3& f) const noexcept 
 bool VjmEvaluator::leg(int leg, const LegAngles& q, Mat6& k_tip, Vec3& tip) const noexcept {
   const auto& g = m_->geometry;
   const Vec3 ex = Vec3::UnitX(), ey = Vec3::UnitY(), ez = Vec3::UnitZ();
-  const Vec3 crank(std::sin(q.theta1), 0, std::cos(q.theta1));
-  const Vec3 d3(0, std::sin(q.theta3), std::cos(q.theta3)), d4(0, std::sin(q.theta3 + q.theta4), std::cos(q.theta3 + q.theta4));
+  const Vec3 crank(q.s1, 0, q.c1);
+  const Vec3 d3(0, q.s3, q.c3), d4(0, q.s34, q.c34);
   const Vec3 n0(g.s_m[leg] - g.pivot_separation_m, g.p_m[leg], 0), n1(g.s_m[leg], g.p_m[leg], 0);
   const Vec3 n3 = n0 + g.crank_length_m * crank, n7 = n1 + g.crank_length_m * crank;
   const Vec3 n8 = n7 + g.coupler_extension_m * ez, n11 = n8 + m_->link3_length() * d3, n16 = n11 + m_->link4_length() * d4;

@@ -10,8 +10,10 @@
 
 namespace stiffscope::compensation {
 
+// A leg's joint angles as sines and cosines (no trigonometric call on the hot path): crank theta_i1 (eq 3.5), W_p
+// joint theta_i3 (eq 3.22) and theta_i3 + theta_i4 (link 4's direction, eq 3.20).
 struct LegAngles {
-  double theta1 = 0, theta3 = 0, theta4 = 0;  // crank, W_p joint, elbow (eqs 3.5, 3.20, 3.22)
+  double s1 = 0, c1 = 1, s3 = 0, c3 = 1, s34 = 0, c34 = 1;
 };
 
 class VjmEvaluator {
@@ -20,6 +22,8 @@ class VjmEvaluator {
   VjmEvaluator(const analysis::DeviceModel& m, const analysis::JointSet& joints);
   // K at W_r (base frame, [dP; delta]). Returns false if a branch is not positive definite (a mechanism).
   bool stiffness(const analysis::Vec3& wrist, const std::array<LegAngles, 3>& legs, analysis::Mat6& k) const noexcept;
+  // The inverse of a symmetric positive definite 6x6 through its 3x3 blocks; false if it is not positive definite.
+  static bool invert_spd(const analysis::Mat6& c, analysis::Mat6& out) noexcept;
 
  private:
   struct Dof {

@@ -117,6 +117,7 @@ class Compensator {
   analysis::JointSet joints_{};
   std::string device_sha256_;
   double max_force_n_ = 0;
+  double sin_limit_ = 1, cos_refuse_ = 1, cos_warn_ = 1;  // the crank limit's sine, the elbow margins' cosines
   std::shared_ptr<const ComplianceMap> map_;
   std::unique_ptr<VjmEvaluator> vjm_;  // the VJM's hot path (vjm_evaluator.hpp)
 };
