@@ -2,6 +2,8 @@
 // over 10^6 calls at random poses and wrenches (median and p99.9 as counters, in us; the timer's own cost, measured
 // the same way, is subtracted), and a 1 kHz loop on absolute-deadline sleeps (opt-in: name it in the filter).
 #include <benchmark/benchmark.h>
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 
 #include <algorithm>
@@ -112,6 +114,13 @@ void BM_CompensationLoop1kHz(benchmark::State& state) {
   }
   const Compensator c = Compensator::from_file(an::default_device_path());
   const std::vector<Input> in = inputs(c);
+  // A controller's loop runs at a real-time priority when it may (root or CAP_SYS_NICE); the counter says whether it did.
+  sched_param prio{};
+  prio.sched_priority = 80;
+  int old_policy = 0;
+  sched_param old_prio{};
+  pthread_getschedparam(pthread_self(), &old_policy, &old_prio);
+  const bool fifo = pthread_setschedparam(pthread_self(), SCHED_FIFO, &prio) == 0;
   constexpr int kTicks = 10000;
   std::vector<double> lat(kTicks), call(kTicks);
   double sink = 0;
@@ -134,7 +143,9 @@ void BM_CompensationLoop1kHz(benchmark::State& state) {
       call[i] = t1 - t0;
     }
   }
+  if (fifo) pthread_setschedparam(pthread_self(), old_policy, &old_prio);
   benchmark::DoNotOptimize(sink);
+  state.counters["sched_fifo"] = fifo ? 1 : 0;
   std::vector<double> sorted = lat;
   state.counters["latency_p50_us"] = quantile(sorted, 0.5) * 1e-3;
   state.counters["latency_p99_us"] = quantile(sorted, 0.99) * 1e-3;

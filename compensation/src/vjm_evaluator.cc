@@ -102,6 +102,13 @@ Mat6 collinear(const std::array<an::Mat6, an::kLinksPerLeg>& local, const an::De
 }  // namespace
 
 VjmEvaluator::VjmEvaluator(const an::DeviceModel& m, const an::JointSet& joints) : m_(&m) {
+  for (int leg = 0; leg < 3; ++leg) {
+    const Mat3 r = an::leg_rotation(leg);
+    for (int a = 0; a < 3; ++a) {
+      r.col(a).cwiseAbs().maxCoeff(&axis_of_[leg][a]);
+      if (r(axis_of_[leg][a], a) != 1) throw std::invalid_argument("the leg rotations are not the axis permutations of eq 3.75");
+    }
+  }
   for (int i = 0; i < an::kLinksPerLeg; ++i) local_[i] = an::cantilever_compliance_local(m.sections[i], m.material);
   link3_ = collinear(local_, m, {Link::l31, Link::l32});
   link4_ = collinear(local_, m, {Link::l41, Link::l42, Link::l43, Link::l44});
@@ -166,10 +173,15 @@ bool VjmEvaluator::leg(int leg, const LegAngles& q, Mat6& k_tip, Vec3& tip) cons
   add_joint(c, 6, f4);
   Mat6 k;
   if (!branch_stiffness(c.c, c.xi, c.m, k)) return false;
-  const Mat3 r = an::leg_rotation(leg);
-  const Mat6 rot = an::block_rotation(r);
-  k_tip = rot * k * rot.transpose();
-  tip = r * n16;
+  // To the base frame: the leg rotation permutes the axes, so B K B^T only moves entries.
+  int to[6];
+  for (int a = 0; a < 3; ++a) {
+    to[a] = axis_of_[leg][a];
+    to[a + 3] = axis_of_[leg][a] + 3;
+    tip[to[a]] = n16[a];
+  }
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) k_tip(to[i], to[j]) = k(i, j);
   return true;
 }
 
@@ -179,8 +191,14 @@ bool VjmEvaluator::stiffness(const Vec3& wrist, const std::array<LegAngles, 3>& 
     Mat6 ki;
     Vec3 tip;
     if (!leg(i, legs[i], ki, tip)) return false;
-    const Mat6 t = an::twist_transport(tip - wrist);  // K_W = sum T_i^T K_i T_i
-    k += t.transpose() * ki * t;
+    // K_W = sum T_i^T K_i T_i, T_i = [I S; 0 I], S = -[T_i - W_r]x, by blocks (thesis eqs 2.26-2.30)
+    const Mat3 s = -an::skew(tip - wrist);
+    const Mat3 a = ki.topLeftCorner<3, 3>(), b = ki.topRightCorner<3, 3>();
+    const Mat3 asb = a * s + b;
+    k.topLeftCorner<3, 3>() += a;
+    k.topRightCorner<3, 3>() += asb;
+    k.bottomLeftCorner<3, 3>() += asb.transpose();
+    k.bottomRightCorner<3, 3>() += s.transpose() * asb + b.transpose() * s + ki.bottomRightCorner<3, 3>();
   }
   k = 0.5 * (k + k.transpose());
   return true;

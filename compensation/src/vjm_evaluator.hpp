@@ -43,6 +43,7 @@ class VjmEvaluator {
   std::array<analysis::Mat6, analysis::kLinksPerLeg> local_{};  // cantilever compliances in the links' own frames
   analysis::Mat6 link3_{}, link4_{};  // the collinear segments l31+l32 and l41..l44 summed at their far tip
   std::array<Joint, analysis::kJointsPerLeg> joints_{};
+  std::array<std::array<int, 3>, 3> axis_of_{};  // leg frame axis a is base axis axis_of_[leg][a] (eq 3.75: a permutation)
 };
 
 }  // namespace stiffscope::compensation
