@@ -39,13 +39,14 @@ void carry(Mat6& c, Mat6& xi, int m, const Vec3& r) {
   for (int i = 0; i < m; ++i) xi.col(i).head<3>() += s * xi.col(i).tail<3>();
 }
 
-// C += B L B^T for a link compliance L in the link frame R (B = diag(R, R)), block by block.
+// C += B L B^T for a link compliance L in the link frame R (B = diag(R, R)). A cantilever's L (and a sum of collinear
+// ones) has its diagonal and the two bending couplings (v, theta_z) and (w, theta_y) only (analysis/beam.cc).
 void add_link(Mat6& c, const Mat3& r, const Mat6& l) {
-  c.topLeftCorner<3, 3>() += r * l.topLeftCorner<3, 3>() * r.transpose();
-  const Mat3 tr = r * l.topRightCorner<3, 3>() * r.transpose();
+  c.topLeftCorner<3, 3>() += r * l.diagonal().head<3>().asDiagonal() * r.transpose();
+  c.bottomRightCorner<3, 3>() += r * l.diagonal().tail<3>().asDiagonal() * r.transpose();
+  const Mat3 tr = l(1, 5) * r.col(1) * r.col(2).transpose() + l(2, 4) * r.col(2) * r.col(1).transpose();
   c.topRightCorner<3, 3>() += tr;
   c.bottomLeftCorner<3, 3>() += tr.transpose();
-  c.bottomRightCorner<3, 3>() += r * l.bottomRightCorner<3, 3>() * r.transpose();
 }
 
 }  // namespace
