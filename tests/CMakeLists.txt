@@ -53,6 +53,7 @@ add_dependencies(test_acquisition fake_camera_process stiffscope)
 # The compensation tests (the allocation-counting test replaces the global operator new of test_compensation), and a
 # C program (compiled as C, the only C in the project) that uses compensation.h.
 stiffscope_module_test(compensation stiffscope_compensation)
+add_dependencies(test_compensation stiffscope)  # stream_cli_test.cc runs the command as a live loop
 enable_language(C)
 add_executable(compensation_c_example compensation/c_example.c)
 target_link_libraries(compensation_c_example PRIVATE stiffscope_compensation)
