@@ -188,6 +188,8 @@ void check_render_options(const CameraModel& cam, const RenderOptions& opt) {
   if (cam.width_px < 1 || cam.height_px < 1) throw std::invalid_argument("render: the image size must be positive.");
   if (opt.supersampling < 1 || opt.supersampling > 64) throw std::invalid_argument("render: supersampling must be 1..64.");
   if (!(opt.blur_sigma_px >= 0)) throw std::invalid_argument("render: blur must be >= 0.");
+  if (!(opt.surround_darkness >= 0 && opt.surround_darkness <= 1)) throw std::invalid_argument("render: surround_darkness must be 0 to 1.");
+  if (!(opt.card_margin_m >= 0 && opt.card_margin_m < 1)) throw std::invalid_argument("render: card_margin_m must be 0 to 1 m.");
 }
 
 // Adds the darkness of printed discs (with their truth, from project_truth) to the darkness map; a disc with a hole
@@ -215,6 +217,37 @@ void add_discs(cv::Mat& dark, const vision::Target& target, const std::vector<do
               static_cast<int>(std::floor(t.ellipse_center_px.y() - reach)),
               static_cast<int>(std::ceil(t.ellipse_center_px.y() + reach)), 1.0, ss, opt.blur_sigma_px, sd);
   }
+}
+
+// The surround beyond the card's edge (RenderOptions::surround_darkness): the card is the rectangle [lo, hi] of the
+// plate plane. Its signed distance (px, > 0 outside the card) is taken on every 4th pixel and interpolated (it is
+// smooth), the pixel's area coverage comes from it as for the discs, and the optics blur it like everything else.
+void add_surround(cv::Mat& dark, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, const Pose& pose,
+                  const CameraModel& cam, const RenderOptions& opt) {
+  const Eigen::Matrix3d Hinv = plate_to_normalised(pose).inverse();
+  // grid node (i, j) at pixel (i, j) step + (step - 1) / 2: where cv::resize's INTER_LINEAR puts it
+  const int step = 4, gw = (dark.cols + step - 1) / step, gh = (dark.rows + step - 1) / step;
+  const double c0 = (step - 1) / 2.0;
+  cv::Mat sd_grid(gh, gw, CV_32F);
+  for (int j = 0; j < gh; ++j)
+    for (int i = 0; i < gw; ++i) {
+      const Eigen::Vector2d xn = cam.normalized_from_pixel({i * step + c0, j * step + c0});
+      const Eigen::Vector3d ph = Hinv * Eigen::Vector3d(xn.x(), xn.y(), 1);
+      float sd = 1e4f;  // behind the camera or beyond the horizon: the surround
+      if (ph.z() > 1e-9) {
+        const Eigen::Vector2d q = ph.head<2>() / ph.z();
+        const Eigen::Vector2d d = (lo - q).cwiseMax(q - hi);  // > 0 outside along that axis
+        const double sd_m = d.maxCoeff() > 0 ? d.cwiseMax(0.0).norm() : d.maxCoeff();
+        sd = static_cast<float>(std::clamp(sd_m * ph.z() * cam.fx(), -1e4, 1e4));  // ph.z = 1 / depth: m -> px
+      }
+      sd_grid.at<float>(j, i) = sd;
+    }
+  cv::Mat sd_px, cover;
+  cv::resize(sd_grid, sd_px, cv::Size(gw * step, gh * step), 0, 0, cv::INTER_LINEAR);
+  sd_px = sd_px(cv::Rect(0, 0, dark.cols, dark.rows));
+  cv::Mat(cv::min(cv::max(sd_px + 0.5, 0.0), 1.0)).copyTo(cover);
+  if (opt.blur_sigma_px > 0) cv::GaussianBlur(cover, cover, cv::Size(0, 0), opt.blur_sigma_px);
+  dark += cover * opt.surround_darkness;
 }
 
 // Specks, motion blur, illumination, noise and quantisation: the darkness map becomes the camera's image.
@@ -323,6 +356,12 @@ CalibrationRendered render_calibration_target(const calibration::TargetSpec& spe
   out.truth = project_truth(discs, pose, cam);
   cv::Mat dark(cam.height_px, cam.width_px, CV_32F, cv::Scalar(0));
   add_discs(dark, discs, holes, out.truth, pose, cam, opt);
+  if (opt.surround_darkness > 0) {
+    Eigen::Vector2d lo = layout.discs[0].center_m, hi = lo;
+    for (const auto& d : layout.discs) lo = lo.cwiseMin(d.center_m), hi = hi.cwiseMax(d.center_m);
+    const Eigen::Vector2d m(opt.card_margin_m, opt.card_margin_m);
+    add_surround(dark, lo - m, hi + m, pose, cam, opt);
+  }
   out.image = finish_image(dark, cam, opt, &out.full_scale);
   return out;
 }

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numeric>
 #include <set>
@@ -161,14 +162,44 @@ bool has_light_centre(const cv::Mat& grey, const Blob& b) {
   return *std::max_element(centre.begin(), centre.end()) > 0.5 * (analysis::median(ring, 0) + analysis::median(bg, 0));
 }
 
+// What the search for the dots' size saw (for the message of a refusal): the dark blobs, their sizes, the largest
+// group of round ones of similar size.
+struct SizeSurvey {
+  double diameter_px = 0;  // the dots' diameter; 0 when there is no group of at least 6 similar round blobs
+  int blobs = 0, round = 0, group = 0;
+  double min_px = 0, max_px = 0;
+};
+
+// "5 dark blobs (12-70 px across, 4 round)": what a refusal says it saw.
+std::string blobs_seen(int blobs, double min_px, double max_px, int round) {
+  if (blobs == 0) return "no dark blobs";
+  char b[160];
+  if (blobs == 1) std::snprintf(b, sizeof b, "1 dark blob (%.0f px across, %s)", min_px, round ? "round" : "not round");
+  else std::snprintf(b, sizeof b, "%d dark blobs (%.0f-%.0f px across, %d round)", blobs, min_px, max_px, round);
+  return b;
+}
+
+std::string blobs_seen(const std::vector<Blob>& bl) {
+  double lo = 1e300, hi = 0;
+  int round = 0;
+  for (const auto& b : bl) lo = std::min(lo, b.diameter_px), hi = std::max(hi, b.diameter_px), round += b.roundness > 0.4;
+  return blobs_seen(static_cast<int>(bl.size()), lo, hi, round);
+}
+
 // The diameter of the dots: the most common size among round, filled dark blobs, found on an image reduced to
 // ~480 px (so paper texture and specks vanish and the local background covers big dots), or at full size when the
-// dots are too small for that. 0 when there is no group of at least 6 similar blobs.
-double dominant_dot_diameter_px(const cv::Mat& grey, double fs, double min_diameter_px) {
+// dots are too small for that.
+SizeSurvey dominant_dot_diameter_px(const cv::Mat& grey, double fs, double min_diameter_px) {
   auto mode_of = [](const std::vector<Blob>& bl, double scale) {
+    SizeSurvey sv;
+    sv.blobs = static_cast<int>(bl.size());
+    sv.min_px = 1e300;
     std::vector<double> logd;
-    for (const auto& b : bl)
+    for (const auto& b : bl) {
+      sv.min_px = std::min(sv.min_px, b.diameter_px / scale), sv.max_px = std::max(sv.max_px, b.diameter_px / scale);
       if (b.roundness > 0.4 && !b.touches_border) logd.push_back(std::log(b.diameter_px / scale));
+    }
+    sv.round = static_cast<int>(logd.size());
     std::sort(logd.begin(), logd.end());
     // the densest window of +-15 % in diameter
     size_t best = 0, lo = 0, at = 0;
@@ -176,7 +207,9 @@ double dominant_dot_diameter_px(const cv::Mat& grey, double fs, double min_diame
       while (logd[hi] - logd[lo] > 0.3) ++lo;
       if (hi - lo + 1 > best) best = hi - lo + 1, at = (lo + hi) / 2;
     }
-    return best >= 6 ? std::exp(logd[at]) : 0.0;
+    sv.group = static_cast<int>(best);
+    sv.diameter_px = best >= 6 ? std::exp(logd[at]) : 0.0;
+    return sv;
   };
   const double s = std::min(1.0, 480.0 / std::min(grey.cols, grey.rows));
   if (s < 1) {
@@ -186,8 +219,8 @@ double dominant_dot_diameter_px(const cv::Mat& grey, double fs, double min_diame
     bo.min_diameter_px = 5;
     bo.max_diameter_px = std::min(small.cols, small.rows) / 4.0;
     bo.decimation = 1;
-    const double d = mode_of(vision::find_dark_blobs(small, fs, bo), s);
-    if (d > 0 && d * s >= 8) return d;
+    const SizeSurvey sv = mode_of(vision::find_dark_blobs(small, fs, bo), s);
+    if (sv.diameter_px > 0 && sv.diameter_px * s >= 8) return sv;
   }
   vision::BlobOptions bo;
   bo.min_diameter_px = min_diameter_px;
@@ -212,8 +245,11 @@ class DotGridTarget final : public CalibrationTarget {
     };
     if (grey.empty()) return none("the image is empty");
     const double fs = opt.full_scale > 0 ? opt.full_scale : vision::full_scale_of(grey);
-    const double typical = dominant_dot_diameter_px(grey, fs, opt.min_dot_diameter_px);
-    if (typical <= 0) return none("no grid of dots found (no group of similar round dark blobs)");
+    const SizeSurvey survey = dominant_dot_diameter_px(grey, fs, opt.min_dot_diameter_px);
+    const double typical = survey.diameter_px;
+    if (typical <= 0)
+      return none("no grid of dots found: " + blobs_seen(survey.blobs, survey.min_px, survey.max_px, survey.round) + ", at most " +
+                  std::to_string(survey.group) + " round ones of similar size (within +-15 %), and a grid needs 6");
     vision::BlobOptions bo;
     bo.min_diameter_px = std::max(opt.min_dot_diameter_px, 0.4 * typical);
     bo.max_diameter_px = 2.5 * typical;
@@ -228,13 +264,16 @@ class DotGridTarget final : public CalibrationTarget {
       }
       cand.push_back(b);
     }
-    if (cand.size() < 5) return none("no grid of dots found (" + std::to_string(cand.size()) + " dot-like blobs)");
+    char dots[64];
+    std::snprintf(dots, sizeof dots, "dots of about %.0f px", typical);
+    const std::string seen = blobs_seen(blobs) + " near the size of " + dots;
+    if (cand.size() < 5) return none("no grid of dots found: " + seen + ", " + std::to_string(cand.size()) + " of them round enough for a dot, and a grid needs 5");
     Eigen::Vector2d e1, e2;
     const int seed = find_seed(cand, &e1, &e2);
-    if (seed < 0) return none("no grid of dots found (no dot has four lattice neighbours)");
+    if (seed < 0) return none("no grid of dots found: " + seen + ", but no dot has four neighbours on a lattice");
     auto lab = grow_lattice(cand, seed, e1, e2);
     if (static_cast<int>(lab.size()) < opt.min_points)
-      return none("only " + std::to_string(lab.size()) + " dots form a grid");
+      return none("only " + std::to_string(lab.size()) + " dots form a grid (of " + seen + "; at least " + std::to_string(opt.min_points) + " needed)");
     out.ignored_blobs += static_cast<int>(cand.size() - lab.size());
 
     // Lattice (i, j) -> target (x, y): a 2x2 signed permutation T and an origin o: xy = T (ij - o).

@@ -33,12 +33,18 @@ std::vector<Blob> find_dark_blobs(const cv::Mat& grey, double full_scale, const 
   cv::subtract(bg, med, diff);  // saturates at 0
   cv::compare(diff, static_cast<int>(opt.min_contrast_fraction * 255), mask2, cv::CMP_GT);
   cv::bitwise_and(mask, mask2, mask);
-  // Outer contours are cheap to find on a sparse mask; the moments are then taken over the blob's pixels.
+  // The outer boundary of every component; the moments are then taken over the blob's pixels. Not only the
+  // outermost ones (RETR_EXTERNAL): a dark region that encloses light ones (the dark surround of a white card wholly
+  // in view, a frame, a ring of shadow) would hide every blob inside them. With RETR_CCOMP the outer boundaries of
+  // all components are the contours without a parent; the others are the boundaries of holes.
   std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  std::vector<cv::Vec4i> hierarchy;
+  cv::findContours(mask, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
   const double min_area = M_PI / 4 * std::pow(opt.min_diameter_px / f, 2);
   const double max_area = M_PI / 4 * std::pow(opt.max_diameter_px / f, 2);
-  for (const auto& contour : contours) {
+  for (size_t ci = 0; ci < contours.size(); ++ci) {
+    if (hierarchy[ci][3] >= 0) continue;  // a hole's boundary
+    const auto& contour = contours[ci];
     const cv::Rect r = cv::boundingRect(contour);
     if (r.width * r.height < min_area || r.area() > 4 * max_area) continue;
     const int bx = r.x, by = r.y, bw = r.width, bh = r.height;

@@ -46,6 +46,11 @@ struct RenderOptions {
   std::vector<Speck> specks;
   Eigen::Vector2d motion_px{0, 0}; // uniform linear smear during the exposure, image px
   bool noise = true;
+  // Calibration targets only (render_calibration_target): the card's edge and what lies beyond it. The card is the
+  // printed dots' bounding box (their centres) grown by card_margin_m on every side; surround_darkness 0 = the card
+  // fills the view (the default), 1 = the surround as dark as the dots (a white card on a black table).
+  double surround_darkness = 0;
+  double card_margin_m = 0.006;
 };
 
 struct CircleTruth {
