@@ -61,6 +61,40 @@ std::string user_sentence(const std::exception& e) {
   return one_line(e.what());
 }
 
+namespace {
+
+// Edit distance between two command names (insertions, deletions, substitutions).
+size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// The sentence for a first word that is no command (whatever follows it, even --help): the nearest command by
+// name when one is near (a prefix of it, or at most a third of its letters apart), else a pointer to the list.
+std::string unknown_command(const std::string& word, const std::vector<Command>& table) {
+  std::string best;
+  size_t best_d = std::string::npos;
+  for (const auto& cmd : table) {
+    const bool prefix = word.size() >= 3 && (word.rfind(cmd.name, 0) == 0 || cmd.name.rfind(word, 0) == 0);
+    const size_t d = prefix ? 0 : edit_distance(word, cmd.name);
+    if (d <= std::max<size_t>(2, cmd.name.size() / 3) && (d < best_d || (d == best_d && cmd.name.size() > best.size()))) best = cmd.name, best_d = d;
+  }
+  return "'" + word + "' is not a stiffscope command" + (best.empty() ? "" : " (did you mean " + best + "?)") +
+         "; stiffscope --help lists the commands.";
+}
+
+}  // namespace
+
 int run_cli(int argc, char** argv) {
   CLI::App cli{"stiffscope: measure, model and explain the compliance of the HIPHAD haptic device"};
   cli.require_subcommand(1);
@@ -84,6 +118,10 @@ int run_cli(int argc, char** argv) {
     for (const auto& cmd : table)
       if (cmd.name == argv[1]) name = cmd.name;
   const std::string who = name.empty() ? "stiffscope: " : "stiffscope " + name + ": ";
+  if (argc > 1 && name.empty() && argv[1][0] != '-') {  // an unknown command is an error, even before --help
+    std::cerr << "stiffscope: " << unknown_command(argv[1], table) << "\n";
+    return 2;
+  }
   try {
     cli.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
