@@ -20,8 +20,63 @@ std::string fmt(double v, int digits = 4) {
   std::snprintf(b, sizeof b, "%.*g", digits, v);
   return b;
 }
-std::string pct(double v) { return std::isfinite(v) ? fmt(100 * v, 3) + " %" : "-"; }
-std::string mm(double m) { return fmt(m * 1e3, 3); }
+
+std::string um(double m) { return shown_number(m * 1e6); }  // metres -> micrometres, at most 3 significant digits
+std::string share(double v) { return std::isfinite(v) ? shown_number(100 * v) + " %" : "-"; }
+
+// "What to measure next" as one list of distinct measurements. The verdict writes one line per confounded pair
+// ("to tell A from B: MEASUREMENT"), and when no load addition separates a pair, MEASUREMENT is one general sentence
+// followed by each effect's own advice ("GENERAL - A: advice; B: advice"), so the same sentences repeat for every
+// pair that shares an effect. Here each measurement is listed once, with the pairs it tells apart: the general
+// sentence once with all its pairs, each distinct advice once with the effects it is for. Other lines are kept once
+// each, in their order.
+std::vector<std::string> distinct_measurements(const std::vector<std::string>& lines) {
+  std::vector<std::string> order;                           // measurements in first-seen order
+  std::map<std::string, std::vector<std::string>> told;    // measurement -> what it tells apart (pairs or effects)
+  auto add = [&](const std::string& what, const std::string& who) {
+    if (!told.count(what)) order.push_back(what), told[what];
+    auto& w = told[what];
+    if (!who.empty() && std::find(w.begin(), w.end(), who) == w.end()) w.push_back(who);
+  };
+  for (const std::string& l : lines) {
+    const size_t colon = l.find(": ");
+    const size_t from = l.find(" from ");
+    if (l.rfind("to tell ", 0) != 0 || colon == std::string::npos || from > colon) {
+      add(l, "");
+      continue;
+    }
+    const std::string pair = l.substr(8, colon - 8), m = l.substr(colon + 2);
+    const size_t dash = m.find(" - ");
+    if (dash == std::string::npos) {
+      add(m, pair);
+      continue;
+    }
+    add(m.substr(0, dash), pair);
+    std::string rest = m.substr(dash + 3);  // "A: advice; B: advice"
+    for (size_t start = 0; start < rest.size();) {
+      size_t semi = rest.find("; ", start);
+      if (semi == std::string::npos) semi = rest.size();
+      const std::string item = rest.substr(start, semi - start);
+      const size_t c = item.find(": ");
+      if (c == std::string::npos) add(item, pair);
+      else add(item.substr(c + 2), item.substr(0, c));
+      start = semi + 2;
+    }
+  }
+  auto join = [](const std::vector<std::string>& v, const std::string& last) {
+    std::string t;
+    for (size_t i = 0; i < v.size(); ++i) t += (i == 0 ? "" : i + 1 == v.size() ? last : ", ") + v[i];
+    return t;
+  };
+  std::vector<std::string> out;
+  for (const std::string& k : order) {
+    const auto& w = told[k];
+    if (w.empty()) out.push_back(k);
+    else if (w[0].find(" from ") != std::string::npos) out.push_back(k + " (to tell " + join(w, " and ") + ")");
+    else out.push_back(join(w, " and ") + ": " + k);
+  }
+  return out;
+}
 
 long key01(double m) { return std::lround(m * 1e4); }  // 0.1 mm bins
 
@@ -145,19 +200,19 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
       for (const NamedEffect& e : v.effects)
         for (const DeviceStatement& x : e.statements)
           t.rows.push_back({e.name, x.quantity, value_text(x),
-                            std::isfinite(x.nominal) ? fmt(x.nominal, 5) + " " + x.unit + " (" + x.nominal_source + ")" : "-",
+                            std::isfinite(x.nominal) ? fmt(x.nominal, 3) + " " + x.unit + " (" + x.nominal_source + ")" : "-",
                             std::isfinite(x.nominal) ? fmt(x.ratio(), 3) : "-"});
       s.items.push_back(t);
     }
     Table f;
-    f.title = "How far the gap shrinks (mm; the nominal model fits nothing, the corrected one is held out: leave one node out)";
-    f.header = {"axis", "nominal model RMSE", "corrected, held-out RMSE", "share of the gap closed"};
+    f.title = "How far the gap shrinks (µm; the nominal model fits nothing, the corrected one is held out: leave one node out)";
+    f.header = {"axis", "nominal model RMSE (µm)", "corrected, held-out RMSE (µm)", "share of the gap closed"};
     const char* ax[3] = {"u1", "u2", "u3"};
     for (int a = 0; a < 3; ++a)
-      f.rows.push_back({ax[a], mm(u.nominal_rmse_axis_m[a]), mm(u.heldout_rmse_axis_after_m[a]), pct(u.gap_closed_axis[a])});
-    f.rows.push_back({"all", mm(u.nominal_rmse_m), mm(u.heldout_rmse_after_m), pct(u.gap_closed)});
-    f.rows.push_back({"all, leave one u2 plane out", mm(u.nominal_rmse_m), mm(u.heldout_plane_rmse_after_m), "-"});
-    f.rows.push_back({"noise floor (sigma)", mm(d.noise.sigma_m), "", ""});
+      f.rows.push_back({ax[a], um(u.nominal_rmse_axis_m[a]), um(u.heldout_rmse_axis_after_m[a]), share(u.gap_closed_axis[a])});
+    f.rows.push_back({"all", um(u.nominal_rmse_m), um(u.heldout_rmse_after_m), share(u.gap_closed)});
+    f.rows.push_back({"all, leave one u2 plane out", um(u.nominal_rmse_m), um(u.heldout_plane_rmse_after_m), "-"});
+    f.rows.push_back({"noise floor (sigma)", um(d.noise.sigma_m), "", ""});
     s.items.push_back(f);
     if (!v.confounded.empty()) {
       Table t;
@@ -168,7 +223,7 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     }
     if (!v.warnings.empty()) s.items.push_back(List{"Warnings", v.warnings, "warning"});
     if (!v.element_account.empty()) s.items.push_back(Paragraph{v.element_account + ".", ""});
-    if (!v.next_measurements.empty()) s.items.push_back(List{"What to measure next", v.next_measurements, ""});
+    if (!v.next_measurements.empty()) s.items.push_back(List{"What to measure next", distinct_measurements(v.next_measurements), ""});
     r.sections.push_back(s);
   }
 
@@ -179,7 +234,7 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     std::set<int> planes;
     for (const auto& x : d.where.rmse_nominal) dirs.insert(x.direction), planes.insert(x.plane);
     double top = 0;
-    for (const auto& x : d.where.rmse_nominal) top = std::max(top, x.rmse_m * 1e3);
+    for (const auto& x : d.where.rmse_nominal) top = std::max(top, x.rmse_m * 1e6);
     auto grid = [&](const std::vector<PlaneAxisRmse>& t, const std::string& what) {
       Heatmap h;
       h.title = what;
@@ -192,12 +247,12 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
         for (int p : planes) {
           double val = NAN;
           for (const auto& x : t)
-            if (x.direction == dname && x.plane == p) val = x.rmse_m * 1e3;
+            if (x.direction == dname && x.plane == p) val = x.rmse_m * 1e6;
           row.push_back(val);
         }
         h.values.push_back(row);
       }
-      h.unit = "mm rms";
+      h.unit = "µm rms";
       h.vmin = 0;
       h.vmax = top > 0 ? top : 1;
       return h;
@@ -206,7 +261,7 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     if (!u.fit.candidates.empty()) s.items.push_back(grid(u.rmse_heldout_after, "Corrected model, held out: the same on the same scale"));
     s.items.push_back(Paragraph{"Each cell is the RMSE of the measured-minus-model displacement along the load, for one load direction and "
                                 "one u2 plane; the two panels share one colour scale, so what the correction removes shows as the colour "
-                                "that goes. Noise floor " + mm(d.noise.sigma_m) + " mm.", "note"});
+                                "that goes. Noise floor " + um(d.noise.sigma_m) + " µm.", "note"});
     r.sections.push_back(s);
   }
 

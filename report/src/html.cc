@@ -34,6 +34,24 @@ std::string num(double v, int digits = 4) {
   return b;
 }
 
+}  // namespace
+
+std::string shown_number(double v, int digits) {
+  if (!std::isfinite(v)) return "-";
+  if (v == 0) return "0";
+  digits = std::clamp(digits, 1, 15);
+  const int e = static_cast<int>(std::floor(std::log10(std::abs(v))));
+  const double unit = std::pow(10.0, e - digits + 1);
+  double r = std::round(v / unit) * unit;
+  const int e2 = static_cast<int>(std::floor(std::log10(std::abs(r))));  // 999.7 rounds up to 1000
+  const int decimals = std::max(0, digits - 1 - e2);
+  char b[400];
+  std::snprintf(b, sizeof b, "%.*f", decimals, r);
+  return b;
+}
+
+namespace {
+
 int width_of(const std::string& t, double font) { return static_cast<int>(std::ceil(text_width_px(t, font))); }
 
 struct Rgb {
@@ -84,7 +102,7 @@ std::string svg_open(const std::string& cls, int w, int h) {
 
 std::string cell_text(double v, const Heatmap& h) {
   if (!std::isfinite(v)) return "n/a";
-  if (h.decimals < 0) return num(v, h.digits);
+  if (h.decimals < 0) return shown_number(v, std::min(h.digits, 3));
   char b[48];
   std::snprintf(b, sizeof b, "%.*f", h.decimals, v);
   return b;
@@ -101,7 +119,7 @@ std::string svg_heatmap(const Heatmap& h) {
   for (const auto& t : h.x_ticks) xtick = std::max(xtick, width_of(t, kFont));
   const int cw = std::max({56, cell_w + 10, xtick + 8}), ch = 32;
   const int left = 22 + ytick + 8, top = 28;
-  const std::string bar_hi = num(hi, 3), bar_lo = num(lo, 3);
+  const std::string bar_hi = shown_number(hi), bar_lo = shown_number(lo);
   const int bar = 16 + 14 + 6 + std::max({width_of(bar_hi, kFont), width_of(bar_lo, kFont), width_of(h.unit, kFont) - 14});
   const int grid_w = cols * cw, grid_h = std::max(rows * ch, 64);
   const int w = std::max({left + grid_w + bar + 4, 8 + width_of(h.title, kTitleFont) + 4, left + width_of(h.x_label, kFont) + 4});
@@ -169,7 +187,7 @@ std::string svg_lineplot(const LinePlot& p) {
   const double padx = 0.05 * (xhi - xlo), pady = 0.08 * (yhi - ylo);
   xlo -= padx, xhi += padx, ylo -= pady, yhi += pady;
   int ytick = 0;
-  for (double t : nice_ticks(ylo, yhi)) ytick = std::max(ytick, width_of(num(t), kFont));
+  for (double t : nice_ticks(ylo, yhi)) ytick = std::max(ytick, width_of(shown_number(t), kFont));
   const int left = 24 + ytick + 8, top = 30, bottom = 46, pw = 360, ph = 240;
   const int w = std::max(left + pw + 12 + right, 8 + width_of(p.title, kTitleFont) + 4), h = top + ph + bottom;
   auto X = [&](double x) { return left + (x - xlo) / (xhi - xlo) * pw; };
@@ -181,10 +199,10 @@ std::string svg_lineplot(const LinePlot& p) {
   s << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << pw << "\" height=\"" << ph << "\" fill=\"none\" stroke=\"#444\"/>";
   for (double t : nice_ticks(xlo, xhi))
     s << "<line x1=\"" << X(t) << "\" x2=\"" << X(t) << "\" y1=\"" << top + ph << "\" y2=\"" << top + ph + 4
-      << "\" stroke=\"#444\"/><text x=\"" << X(t) << "\" y=\"" << top + ph + 16 << "\" text-anchor=\"middle\">" << num(t) << "</text>";
+      << "\" stroke=\"#444\"/><text x=\"" << X(t) << "\" y=\"" << top + ph + 16 << "\" text-anchor=\"middle\">" << shown_number(t) << "</text>";
   for (double t : nice_ticks(ylo, yhi))
     s << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << Y(t) << "\" y2=\"" << Y(t)
-      << "\" stroke=\"#ddd\"/><text x=\"" << left - 4 << "\" y=\"" << Y(t) + 4 << "\" text-anchor=\"end\">" << num(t) << "</text>";
+      << "\" stroke=\"#ddd\"/><text x=\"" << left - 4 << "\" y=\"" << Y(t) + 4 << "\" text-anchor=\"end\">" << shown_number(t) << "</text>";
   if (ylo < 0 && yhi > 0)
     s << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << Y(0) << "\" y2=\"" << Y(0) << "\" stroke=\"#888\"/>";
   s << "<text x=\"" << left + pw / 2 << "\" y=\"" << h - 8 << "\" text-anchor=\"middle\">" << esc(p.x_label) << "</text>";
@@ -214,7 +232,7 @@ std::string svg_barchart(const BarChart& b) {
   int label = 0;
   for (const auto& l : b.labels) label = std::max(label, width_of(l, kFont));
   int value = 0;
-  for (double v : b.values) value = std::max(value, width_of(num(v, 6), kFont));
+  for (double v : b.values) value = std::max(value, width_of(shown_number(v, 6), kFont));
   const int left = 8 + label + 8, top = 30, bar_h = 18, gap = 4, pw = 300;
   const int n = static_cast<int>(b.values.size());
   const int w = std::max({left + pw + 6 + value + 8, 8 + width_of(b.title, kTitleFont) + 4,
@@ -230,12 +248,12 @@ std::string svg_barchart(const BarChart& b) {
       << "</text>";
     s << "<rect class=\"bar\" x=\"" << left << "\" y=\"" << y << "\" width=\"" << std::max(1.0, X(b.values[i]) - left)
       << "\" height=\"" << bar_h << "\" fill=\"#3b528b\"/>";
-    s << "<text x=\"" << X(b.values[i]) + 4 << "\" y=\"" << y + bar_h - 5 << "\">" << num(b.values[i], 6) << "</text>";
+    s << "<text x=\"" << X(b.values[i]) + 4 << "\" y=\"" << y + bar_h - 5 << "\">" << shown_number(b.values[i], 6) << "</text>";  // principal cosines: the digits that tell them from 1
   }
   const int axis_y = top + n * (bar_h + gap);
   s << "<line x1=\"" << left << "\" x2=\"" << left + pw << "\" y1=\"" << axis_y << "\" y2=\"" << axis_y << "\" stroke=\"#444\"/>";
-  s << "<text x=\"" << left << "\" y=\"" << axis_y + 14 << "\">" << num(b.vmin) << "</text>";
-  s << "<text x=\"" << left + pw << "\" y=\"" << axis_y + 14 << "\" text-anchor=\"end\">" << num(b.vmax) << "</text>";
+  s << "<text x=\"" << left << "\" y=\"" << axis_y + 14 << "\">" << shown_number(b.vmin) << "</text>";
+  s << "<text x=\"" << left + pw << "\" y=\"" << axis_y + 14 << "\" text-anchor=\"end\">" << shown_number(b.vmax) << "</text>";
   if (std::isfinite(b.mark)) {
     s << "<line x1=\"" << X(b.mark) << "\" x2=\"" << X(b.mark) << "\" y1=\"" << top - 4 << "\" y2=\"" << axis_y << "\" stroke=\"#b2182b\" stroke-dasharray=\"4 3\"/>";
   }

@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <map>
+#include <regex>
 #include <sstream>
 
 #include "stiffscope/analysis/hiphad.hpp"
@@ -60,8 +62,122 @@ std::string thesis_html() {
   return stiffscope::report::render_html(stiffscope::report::diagnosis_report(model, diagnose(model, o), "stiffscope diagnose: the thesis's measured extremes"));
 }
 
+// A second script in the page copies what a person reads in the gap table and under "What to measure next" into the
+// DOM Chromium dumps (the probe's own file, beside the page).
+const char* kReadProbe = R"(<script>
+(function () {
+  const out = {gap_caption: '', gap: [], next: []};
+  for (const t of document.querySelectorAll('table')) {
+    const c = t.querySelector('caption');
+    if (!c || !c.textContent.startsWith('How far the gap shrinks')) continue;
+    out.gap_caption = c.textContent;
+    for (const tr of t.querySelectorAll('tr')) out.gap.push(Array.from(tr.children).map(x => x.textContent));
+  }
+  for (const b of document.querySelectorAll('b'))
+    if (b.textContent === 'What to measure next')
+      for (const li of b.parentElement.querySelectorAll('li')) out.next.push(li.textContent);
+  const pre = document.createElement('pre');
+  pre.id = 'stiffscope-read';
+  pre.textContent = JSON.stringify(out);
+  document.body.appendChild(pre);
+})();
+</script>)";
+
+// The significant digits of a number as written ("0.000847" -> 3, "3440" -> 3, "12.5" -> 3, "100" -> 1).
+int significant_digits(std::string t) {
+  if (!t.empty() && (t[0] == '-' || t[0] == '+')) t.erase(0, 1);
+  const bool has_point = t.find('.') != std::string::npos;
+  std::string d;
+  for (char ch : t)
+    if (std::isdigit(static_cast<unsigned char>(ch))) d += ch;
+  d.erase(0, std::min(d.find_first_not_of('0'), d.size()));
+  if (!has_point) d.erase(d.find_last_not_of('0') + 1);
+  return static_cast<int>(d.size());
+}
+
+// The page in the browser with both probes; what the read probe found (at 1600 px).
+json read_in_browser(const std::string& html, const std::string& name) {
+  std::string page = html;
+  const size_t end = page.rfind("</body>");
+  page.insert(end == std::string::npos ? page.size() : end, kReadProbe);
+  check_in_browser(page, name);
+  std::ifstream in(fs::temp_directory_path() / ("stiffscope_browser_" + name + "_1600") / "dom.html");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string dom = ss.str();
+  const std::string tag = "<pre id=\"stiffscope-read\">";
+  const size_t a = dom.find(tag);
+  if (a == std::string::npos) {
+    ADD_FAILURE() << name << ": no read-probe output";
+    return json::object();
+  }
+  std::string text = dom.substr(a + tag.size(), dom.find("</pre>", a) - a - tag.size());
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"&quot;", "\""}, {"&lt;", "<"}, {"&gt;", ">"}, {"&amp;", "&"}})
+    for (size_t p = text.find(from); p != std::string::npos; p = text.find(from, p + to.size())) text.replace(p, from.size(), to);
+  return json::parse(text);
+}
+
+// The report speaks to a person (issue 22): the gap table in µm, no figure in it with more than 3 significant digits,
+// and "What to measure next" one list of distinct measurements.
+void check_reads(const json& r, const std::string& name) {
+  ASSERT_TRUE(r.contains("gap")) << name;
+  EXPECT_NE(r["gap_caption"].get<std::string>().find("µm"), std::string::npos) << name << ": " << r["gap_caption"];
+  ASSERT_GE(r["gap"].size(), 5u) << name;
+  int numbers = 0;
+  const std::regex number(R"([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)");
+  for (const auto& row : r["gap"]) {
+    if (row[0] == "axis") {  // the header names the unit of each RMSE column
+      EXPECT_NE(row[1].get<std::string>().find("µm"), std::string::npos) << name;
+      continue;
+    }
+    for (size_t k = 1; k < row.size(); ++k) {
+      const std::string cell = row[k];
+      EXPECT_EQ(cell.find_first_of("eE"), std::string::npos) << name << ": exponent notation in " << cell;
+      for (std::sregex_iterator it(cell.begin(), cell.end(), number), e; it != e; ++it, ++numbers)
+        EXPECT_LE(significant_digits(it->str()), 3) << name << ": " << row.dump() << " writes " << it->str();
+    }
+  }
+  EXPECT_GE(numbers, 10) << name << ": the gap table holds too few numbers to judge";
+  // No sentence is written twice: every line's clauses (split at ": ", " - " and "; ", the pairs it tells apart cut
+  // off) of 30 or more characters appear under one line only.
+  std::map<std::string, int> clause_line;
+  int k = 0;
+  for (const auto& l : r["next"]) {
+    std::string line = l;
+    line = line.substr(0, line.find(" (to tell "));
+    for (size_t a = 0; a <= line.size();) {
+      size_t b = line.size(), w = 0;
+      for (const char* sep : {": ", " - ", "; "}) {
+        const size_t p = line.find(sep, a);
+        if (p < b) b = p, w = std::string(sep).size();
+      }
+      const std::string clause = line.substr(a, b - a);
+      if (clause.size() >= 30) {
+        const auto [it, fresh] = clause_line.insert({clause, k});
+        EXPECT_TRUE(fresh || it->second == k) << name << ": \"" << clause << "\" is written under two lines of What to measure next";
+      }
+      if (b == line.size()) break;
+      a = b + w;
+    }
+    ++k;
+  }
+  std::printf("%s: gap table %s; what to measure next: %s\n", name.c_str(), r["gap"].dump().c_str(), r["next"].dump(1).c_str());
+}
+
 }  // namespace
 
-TEST(ReportInBrowser, DemoReportReadsTopDownAt900And1600Px) { check_in_browser(demo_html(), "demo"); }
+TEST(ReportInBrowser, DemoReportReadsTopDownAt900And1600Px) { check_reads(read_in_browser(demo_html(), "demo"), "demo"); }
 
-TEST(ReportInBrowser, ThesisExtremesReportReadsTopDownAt900And1600Px) { check_in_browser(thesis_html(), "thesis"); }
+TEST(ReportInBrowser, ThesisExtremesReportReadsTopDownAt900And1600Px) { check_reads(read_in_browser(thesis_html(), "thesis"), "thesis"); }
+
+TEST(ReportText, NumbersAreShownWithAtMostThreeSignificantDigitsAndNoExponent) {
+  using stiffscope::report::shown_number;
+  EXPECT_EQ(shown_number(0.000847123), "0.000847");
+  EXPECT_EQ(shown_number(3441.7), "3440");
+  EXPECT_EQ(shown_number(12.549), "12.5");
+  EXPECT_EQ(shown_number(999.7), "1000");
+  EXPECT_EQ(shown_number(-0.0123456), "-0.0123");
+  EXPECT_EQ(shown_number(0), "0");
+  EXPECT_EQ(shown_number(NAN), "-");
+  EXPECT_EQ(shown_number(0.9999995, 7), "0.9999995");
+}

@@ -85,6 +85,10 @@ struct Report {
 // The HTML document.
 std::string render_html(const Report& r);
 
+// A number as a person reads it: rounded to at most `digits` significant digits and never in exponent notation
+// (0.000847, 3440, 12.5; not 8.47e-04 or 3.44e+03); "-" when not finite. The report's tables and figures use it.
+std::string shown_number(double v, int digits = 3);
+
 // CSV text of every figure and table, named fig_NN_<slug>.csv in document order.
 std::vector<std::pair<std::string, std::string>> figure_csvs(const Report& r);
 
