@@ -171,7 +171,14 @@ class Driver {
     status_.phase = CaptureStatus::Phase::waiting;
     status_.line = prompt;
     emit();
-    if (env_.confirm && !env_.confirm(prompt)) throw Stop{"stopped by the operator before capture " + std::to_string(status_.capture)};
+    if (env_.confirm && !env_.confirm(prompt)) throw Stop{stopped_by_operator()};
+  }
+
+  // status_.capture counts from 0, the operator's captures from 1: the one not yet taken, and what the session holds.
+  std::string stopped_by_operator() const {
+    const int written = w_.next_index(), total = static_cast<int>(steps_.size());
+    return "stopped by the operator before capture " + std::to_string(status_.capture + 1) + " of " + std::to_string(total) +
+           (written == 0 ? " (no capture written)" : " (after capture " + std::to_string(written) + " of " + std::to_string(total) + " was written)");
   }
 
   EncoderSample read_encoders() {

@@ -28,7 +28,7 @@ body{font-family:sans-serif;margin:12px;background:#f4f4f4;color:#222}
 .cam .name{position:absolute;left:6px;top:4px;color:#fff;font-size:14px;text-shadow:0 0 3px #000}
 table{border-collapse:collapse;margin-top:10px}td{padding:2px 10px 2px 0}
 .bar{width:300px;height:12px;background:#ccc}.bar div{height:100%;background:#2a7}
-.still{color:#2a7}.moving{color:#c33}
+.still{color:#2a7}.moving{color:#c33}.waiting{color:#555}
 </style></head><body>
 <h1>stiffscope capture</h1>
 <div class="cams" id="cams"></div>
@@ -91,8 +91,20 @@ async function poll() {
     const w = document.getElementById("wrist");
     w.textContent = s.wrist_mm ? "(" + s.wrist_mm.map(f1).join(", ") + ") mm, " + s.distance_mm.toFixed(2) + " mm from the node" + (s.within ? " (within tolerance)" : "") : "no encoders";
     const st = document.getElementById("settle");
-    st.textContent = s.settle.settled ? "still" : "motion " + s.settle.motion_sigma.toFixed(1) + " sigma, still " + s.settle.still + "/" + s.settle.needed;
-    st.className = s.settle.settled ? "still" : "moving";
+    // What the settle line says depends on what the capture waits for: the operator's hands, the device, the images.
+    if (s.phase == "waiting") {
+      st.textContent = "waiting for the operator: " + (s.settle.waiting_for || s.line);
+      st.className = "waiting";
+    } else if (s.phase == "positioning") {
+      st.textContent = "waiting for the device to reach the node";
+      st.className = "waiting";
+    } else if (s.phase == "settling" && !s.settle.settled) {
+      st.textContent = "motion " + s.settle.motion_sigma.toFixed(1) + " sigma, still " + s.settle.still + "/" + s.settle.needed;
+      st.className = "moving";
+    } else {
+      st.textContent = s.settle.settled ? "still" : "-";
+      st.className = s.settle.settled ? "still" : "";
+    }
     const d = document.getElementById("displacement");
     if (s.last) {
       d.textContent = s.last.ok ? "capture " + (s.last.capture + 1) + ": (" + s.last.displacement_um.map(f1).join(", ") + ") um +- (" + s.last.sigma_um.map(f1).join(", ") + ") um" +
@@ -120,6 +132,16 @@ struct CameraView {
   std::vector<uchar> jpeg;
   int64_t jpeg_seq = -2;
 };
+
+// What a prompt asks the operator to do: "capture 3/36: hang 700 g on the +u1 pulley, then press Enter" ->
+// "hang 700 g on the +u1 pulley".
+std::string operator_task(std::string line) {
+  const size_t colon = line.find(": ");
+  if (line.rfind("capture ", 0) == 0 && colon != std::string::npos) line = line.substr(colon + 2);
+  const std::string tail = ", then press Enter";
+  if (line.size() >= tail.size() && line.compare(line.size() - tail.size(), tail.size(), tail) == 0) line.resize(line.size() - tail.size());
+  return line;
+}
 
 }  // namespace
 
@@ -258,6 +280,7 @@ void LiveView::update_status(const CaptureStatus& s) {
     j["wrist_mm"] = nullptr;
   }
   j["settle"] = {{"motion_sigma", s.settle.motion_sigma}, {"still", s.settle.still_count}, {"settled", s.settle.settled}, {"needed", s.settle_needed}};
+  if (s.phase == CaptureStatus::Phase::waiting) j["settle"]["waiting_for"] = operator_task(s.line);
   if (s.last) {
     const Feedback& f = *s.last;
     const Eigen::Vector3d d = f.displacement_m * 1e6, sd = f.sigma_m() * 1e6;

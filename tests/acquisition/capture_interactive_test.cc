@@ -52,6 +52,7 @@ class Tmux {
   ~Tmux() { run("tmux -L " + sock_ + " kill-server 2>/dev/null"); }
   std::string screen() const { return run("tmux -L " + sock_ + " capture-pane -p -t cap -S -200"); }
   void enter() const { run("tmux -L " + sock_ + " send-keys -t cap Enter"); }
+  void type_line(const std::string& text) const { run("tmux -L " + sock_ + " send-keys -t cap -l '" + text + "' \\; send-keys -t cap Enter"); }
   // Polls the screen until `pattern` shows, collecting every line seen on the way (transient lines are overwritten).
   bool wait_for(const std::string& pattern, double timeout_s, std::set<std::string>* seen) const {
     const auto end = LiveClock::now() + std::chrono::duration<double>(timeout_s);
@@ -108,6 +109,27 @@ TEST(CaptureInteractive, GuidancePromptSettleAndDisplacementInATerminal) {
   EXPECT_NO_THROW(stiffscope::recordings::validate_session(dir));
 }
 
+TEST(CaptureInteractive, QuitAtAPromptNamesTheCaptureNotYetTaken) {
+  // After capture 2 of 4 is written the operator answers the next prompt with q: the stop names capture 3 (the one
+  // not taken) and capture 2 as the last written, and the session holds exactly those 2.
+  ASSERT_EQ(std::system("tmux -V >/dev/null 2>&1"), 0) << "tmux is needed for this test (scripts/install-deps.sh installs it)";
+  LiveScratch s("quit");
+  const fs::path dir = s.dir / "session";
+  Tmux t(kLiveBin + " capture --plan " + kLivePlan + " --session " + dir.string() + " --averaging 1 --pixel-format Mono8; echo exit=$?");
+  ASSERT_TRUE(t.wait_for("capture 2/4: hang 700 g on the -u3 pulley, then press Enter", 120, nullptr)) << t.screen();
+  t.enter();
+  ASSERT_TRUE(t.wait_for(R"(capture 3/4: remove the weights \(700 g\) from the -u3 pulley, then press Enter)", 120, nullptr)) << t.screen();
+  t.type_line("q");
+  ASSERT_TRUE(t.wait_for("exit=[0-9]+", 60, nullptr)) << t.screen();
+  const std::string screen = t.screen();
+  EXPECT_NE(screen.find("stopped by the operator before capture 3 of 4 (after capture 2 of 4 was written)"), std::string::npos) << screen;
+  EXPECT_EQ(screen.find("before capture 2"), std::string::npos) << screen;
+  EXPECT_NE(screen.find("the 2 captures written are intact"), std::string::npos) << screen;
+  EXPECT_NE(screen.find("exit=1"), std::string::npos) << screen;
+  EXPECT_NO_THROW(stiffscope::recordings::validate_session(dir));
+  EXPECT_EQ(stiffscope::recordings::SessionReader::open(dir).captures().size(), 2u);
+}
+
 TEST(CaptureInteractive, TheLiveViewInAHeadlessBrowser) {
   ASSERT_TRUE(fs::exists("/usr/bin/chromium")) << "chromium is needed for this test (scripts/install-deps.sh installs it)";
   std::signal(SIGPIPE, SIG_IGN);  // a child that exits early must fail the test, not kill it
@@ -132,6 +154,15 @@ TEST(CaptureInteractive, TheLiveViewInAHeadlessBrowser) {
   };
   // First loaded capture measured, the session waits at the next prompt.
   ASSERT_TRUE(c.wait_for_output("hang 700 g on the -u3 pulley", 120)) << c.err();
+  {
+    // While the device waits for the weight, the settle line says so (not a red "motion 0.0 sigma, still 0/3").
+    const std::string w = dump(0);
+    std::smatch st;
+    ASSERT_TRUE(std::regex_search(w, st, std::regex(R"re(<td id="settle"(?: class="([a-z]*)")?>([^<]*)<)re"))) << w.substr(0, 3000);
+    EXPECT_EQ(st[2].str(), "waiting for the operator: hang 700 g on the -u3 pulley");
+    EXPECT_NE(st[1].str(), "moving") << "the wait for the operator is shown as motion";
+    EXPECT_EQ(st[2].str().find("sigma"), std::string::npos);
+  }
   c.send("\n");
   ASSERT_TRUE(c.wait_for_output("capture 2/4 -u3 6.867 N: displacement", 120)) << c.out() << c.err();
   std::this_thread::sleep_for(std::chrono::milliseconds(1200));  // the view's detector finds the circles
