@@ -5,6 +5,7 @@
 
 #include <random>
 
+#include "plate_study.hpp"
 #include "stiffscope/calibration/verify.hpp"
 
 namespace verify_test {
@@ -74,3 +75,68 @@ TEST(VerifyMoves, RefusesUnusableLimitsAndMovesNamingTheField) {
 }
 
 }  // namespace verify_test
+
+// On the twin: the unloaded plate moved by 15 mm from the centre node along +-u1, +-u2, +-u3 and four diagonals (the
+// encoders' moves, exact here), rendered by the twin's cameras and measured with the rig as calibrated. The true
+// rig passes; the rig file's baseline 0.1 % long reads every length 0.1 % long and fails naming the scale.
+namespace verify_twin_test {
+
+using namespace stiffscope;
+using stiffscope::calibration::VerifyMove;
+
+std::vector<VerifyMove> twin_moves(const vision::StereoRig& truth, const vision::StereoRig& used) {
+  const vision::Target tgt = vision::hiphad_four_circle_target();
+  const Eigen::Vector3d node = stiffscope_test::centre_node_m();
+  auto capture = [&](const Eigen::Vector3d& wrist, uint64_t seed) {
+    std::vector<vision::Detection> d;
+    const vision::Rigid3 dp = vision::device_from_plate(*truth.plate, wrist);
+    for (size_t c = 0; c < truth.cameras.size(); ++c)
+      d.push_back(vision::detect_target(
+          acquisition::render(tgt, vision::cam_from_plate(truth, static_cast<int>(c), dp), truth.cameras[c].model,
+                              stiffscope_test::study_render_options(seed * 7 + c)).image, tgt));
+    return d;
+  };
+  const Eigen::Matrix3d rig_from_device = truth.device->device_from_rig.R.transpose();
+  calibration::PlatePose ref = calibration::estimate_plate_pose(used, tgt, capture(node, 1));
+  ref.capture = 0;
+  const double a = 0.015, b = a / std::sqrt(3.0);
+  const Eigen::Vector3d moves[10] = {{a, 0, 0}, {-a, 0, 0}, {0, a, 0}, {0, -a, 0}, {0, 0, a}, {0, 0, -a}, {b, b, b}, {-b, b, -b}, {b, -b, -b}, {-b, -b, b}};
+  std::vector<VerifyMove> out;
+  for (int k = 0; k < 10; ++k) {
+    calibration::PlatePose p = calibration::estimate_plate_pose(used, tgt, capture(node + moves[k], 10 + k));
+    p.capture = k + 1;
+    const calibration::PlateDisplacement d = calibration::plate_displacement(used, ref, p);
+    out.push_back({rig_from_device * moves[k], d.plate.translation_m, d.plate.rotation_rad});
+  }
+  return out;
+}
+
+TEST(VerifyOnTheTwin, TheTrueRigPassesAndABaselineOffByATenthOfAPercentFailsNamingTheScale) {
+  const vision::StereoRig truth = vision::load_default_sim_rig();
+  const calibration::VerifyResult ok = calibration::verify_moves(twin_moves(truth, truth), {});
+  std::printf("twin, true rig: length error max %.2f um, RMS %.2f um, scale %.0f +- %.0f ppm, rotation %.3f mrad: %s\n",
+              ok.max_length_error_m * 1e6, ok.rms_length_error_m * 1e6, ok.scale_error_ppm, ok.scale_sigma_ppm,
+              ok.max_rotation_rad * 1e3, ok.pass ? "pass" : ok.causes[0].c_str());
+  EXPECT_TRUE(ok.pass);
+  EXPECT_LT(std::abs(ok.scale_error_ppm), 3 * ok.scale_sigma_ppm + 20);
+  vision::StereoRig long_baseline = truth;
+  long_baseline.cameras[1].cam_from_rig.t_m *= 1.001;
+  const calibration::VerifyResult bad = calibration::verify_moves(twin_moves(truth, long_baseline), {});
+  std::printf("twin, baseline 0.1 %% long: length error max %.2f um, scale %.0f +- %.0f ppm: %s\n", bad.max_length_error_m * 1e6,
+              bad.scale_error_ppm, bad.scale_sigma_ppm, bad.pass ? "pass" : bad.causes[0].c_str());
+  EXPECT_FALSE(bad.pass);
+  EXPECT_NEAR(bad.scale_error_ppm, 1000, 3 * bad.scale_sigma_ppm + 50);
+  bool named = false;
+  for (const auto& c : bad.causes) named |= c.find("scale error") != std::string::npos;
+  EXPECT_TRUE(named);
+  // A camera turned by 0.2 mrad since calibration: what these figures make of it is printed, not yet held (issue 22
+  // asks verify to fail naming it; the moves alone may not show it: the rigid-motion and bias-growth checks are next).
+  vision::StereoRig turned = truth;
+  turned.cameras[1].cam_from_rig.R = vision::rotation_from_vector({0, 0.2e-3, 0}) * turned.cameras[1].cam_from_rig.R;
+  const calibration::VerifyResult moved = calibration::verify_moves(twin_moves(truth, turned), {});
+  std::printf("twin, camera 1 turned 0.2 mrad: length error max %.2f um, scale %.0f +- %.0f ppm, rotation %.3f mrad, direction %.3f mrad: %s\n",
+              moved.max_length_error_m * 1e6, moved.scale_error_ppm, moved.scale_sigma_ppm, moved.max_rotation_rad * 1e3,
+              moved.direction_error_rad * 1e3, moved.pass ? "pass" : moved.causes[0].c_str());
+}
+
+}  // namespace verify_twin_test
