@@ -10,42 +10,24 @@ namespace stiffscope::analysis {
 
 namespace {
 
-using Mat6x = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 12>;
-
 Vec3 node_pos(const LegPose& p, int idx) { return idx == kLegPlatform ? p.node[16] : p.node[idx]; }
 
-Mat12 beam_world(const DeviceModel& m, const LegPose& p, int link) {
-  Mat12 t = Mat12::Zero();
-  for (int q = 0; q < 4; ++q) t.block<3, 3>(3 * q, 3 * q) = p.link_frame[link];
-  return t * beam_stiffness_local(m.sections[link], m.material) * t.transpose();
-}
-
-// Sorts the six joint-frame directions into spring (with stiffness) and free ones, in base coordinates.
+// Sorts a joint's finite directions (columns of its frame, base coordinates) into springs first, then free ones.
 struct JointDirs {
-  Mat6x spring, free;
-  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1> k;
+  std::array<Vec3, 6> axis;    // unit direction in the translational (rot = false) or rotational part
+  std::array<bool, 6> rot{};
+  std::array<double, 6> k{};   // > 0 for a spring, 0 for a free direction
+  int n = 0;
 };
 JointDirs joint_dirs(const Mat3& frame, const JointStiffness& k) {
-  const Mat6 t = block_rotation(frame);
   JointDirs d;
-  int ns = 0, nf = 0;
-  for (int c = 0; c < 6; ++c) {
-    if (std::isinf(k[c])) continue;
-    (k[c] > 0 ? ns : nf)++;
-  }
-  d.spring.resize(6, ns);
-  d.free.resize(6, nf);
-  d.k.resize(ns);
-  ns = nf = 0;
-  for (int c = 0; c < 6; ++c) {
-    if (std::isinf(k[c])) continue;
-    if (k[c] > 0) {
-      d.spring.col(ns) = t.col(c);
-      d.k[ns++] = k[c];
-    } else {
-      d.free.col(nf++) = t.col(c);
+  for (int pass = 0; pass < 2; ++pass)
+    for (int c = 0; c < 6; ++c) {
+      if (std::isinf(k[c]) || (pass == 0) != (k[c] > 0)) continue;
+      d.axis[d.n] = frame.col(c % 3);
+      d.rot[d.n] = c >= 3;
+      d.k[d.n++] = pass == 0 ? k[c] : 0.0;
     }
-  }
   return d;
 }
 
@@ -55,40 +37,139 @@ struct Condensed {
   Vec6 f = Vec6::Zero();
 };
 
-Condensed sma_beam(const Condensed* in, const Mat12& kw, const Vec6& f_b) {
+// The local cantilever stiffness of each link (K_bb of its 12x12 element, eq 2.8): diagonal plus the two bending
+// couplings (v, theta_z) and (w, theta_y).
+using LinkStiffnesses = std::array<Mat6, kLinksPerLeg>;
+LinkStiffnesses link_stiffnesses(const DeviceModel& m) {
+  LinkStiffnesses k;
+  for (int i = 0; i < kLinksPerLeg; ++i) k[i] = cantilever_stiffness_local(m.sections[i], m.material);
+  return k;
+}
+
+// Adds R X_local R^T for a clamped beam's local compliance or stiffness X_local, which has only the diagonal and the
+// two bending couplings (v, theta_z) and (w, theta_y): a sum of outer products of the frame's columns.
+void add_rotated_beam(Mat6& c, const Mat3& r, const Mat6& local) {
+  for (int i = 0; i < 3; ++i) {
+    const Mat3 o = r.col(i) * r.col(i).transpose();
+    c.topLeftCorner<3, 3>() += local(i, i) * o;
+    c.bottomRightCorner<3, 3>() += local(i + 3, i + 3) * o;
+  }
+  const Mat3 tr = local(1, 5) * r.col(1) * r.col(2).transpose() + local(2, 4) * r.col(2) * r.col(1).transpose();
+  c.topRightCorner<3, 3>() += tr;
+  c.bottomLeftCorner<3, 3>() += tr.transpose();
+}
+
+// A stiffness and a wrench referred to a moved to b, along a rigid offset: K_b = T^T K_a T, w_b = T^T w_a with
+// T = twist_transport(a - b) = [I S; 0 I], S = -[a - b]x (eqs 2.26-2.30), block-wise.
+void transport_to(Condensed& c, const Vec3& a_minus_b) {
+  const Mat3 sk = -skew(a_minus_b);
+  const Mat3 a = c.k.topLeftCorner<3, 3>(), b = c.k.topRightCorner<3, 3>(), d = c.k.bottomRightCorner<3, 3>();
+  const Mat3 tr = a * sk + b;
+  c.k.topRightCorner<3, 3>() = tr;
+  c.k.bottomLeftCorner<3, 3>() = tr.transpose();
+  c.k.bottomRightCorner<3, 3>() = sk.transpose() * tr + b.transpose() * sk + d;
+  c.f.tail<3>() += sk.transpose() * c.f.head<3>();
+}
+
+// Cholesky factor L (lower triangle, in place) of a symmetric positive definite 6x6, and the reciprocals of its
+// diagonal; false if it is not one. Written out for the fixed size: Eigen's LLT solves through its blocked,
+// dynamic-size kernels, several times slower at this size.
+bool cholesky6(Mat6& a, Vec6& inv_diag) {
+  for (int j = 0; j < 6; ++j) {
+    double d = a(j, j);
+    for (int k = 0; k < j; ++k) d -= a(j, k) * a(j, k);
+    if (!(d > 0)) return false;
+    d = std::sqrt(d);
+    a(j, j) = d;
+    inv_diag[j] = 1 / d;
+    for (int i = j + 1; i < 6; ++i) {
+      double s = a(i, j);
+      for (int k = 0; k < j; ++k) s -= a(i, k) * a(j, k);
+      a(i, j) = s * inv_diag[j];
+    }
+  }
+  return true;
+}
+
+// Solves L L^T x = b for every column of b at once (row operations), in place.
+using Rhs7 = Eigen::Matrix<double, 6, 7, Eigen::RowMajor>;
+void cholesky6_solve(const Mat6& l, const Vec6& inv_diag, Rhs7& b) {
+  for (int i = 0; i < 6; ++i) {
+    for (int k = 0; k < i; ++k) b.row(i) -= l(i, k) * b.row(k);
+    b.row(i) *= inv_diag[i];
+  }
+  for (int i = 5; i >= 0; --i) {
+    for (int k = i + 1; k < 6; ++k) b.row(i) -= l(k, i) * b.row(k);
+    b.row(i) *= inv_diag[i];
+  }
+}
+
+Mat6 symmetrised(const Mat6& k) { return 0.5 * (k + k.transpose()); }
+
+// A beam a -> b on the condensed node a (eq 2.25). The element is [G^T; -I] K_bb [G, -I] with K_bb the cantilever
+// stiffness at b and G the rigid twist transport a -> b, so condensing a gives, with K' and f' the input moved to b,
+//   K_b = K_bb - K_bb (K' + K_bb)^-1 K_bb = K' (K' + K_bb)^-1 K_bb,   f_b = f_node + K_bb (K' + K_bb)^-1 f'
+// (K_bb - K_ba (K_a + K_aa)^-1 K_ab in a's frame, with 6x6 blocks only; the last form, two springs in series, has
+// no cancellation when K' is much softer than the beam).
+Condensed sma_beam(const Condensed* in, const Mat3& frame, double length, const Mat6& k_local, const Vec6& f_b) {
   Condensed out;
+  Mat6 kbb = Mat6::Zero();
+  add_rotated_beam(kbb, frame, k_local);
   if (!in) {  // clamped at the ground
-    out.k = kw.block<6, 6>(6, 6);
+    out.k = kbb;
     out.f = f_b;
     return out;
   }
-  const Mat6 s = in->k + kw.block<6, 6>(0, 0);
-  Eigen::LDLT<Mat6> ldlt(s);
-  const Mat6 kba = kw.block<6, 6>(6, 0);
-  out.k = kw.block<6, 6>(6, 6) - kba * ldlt.solve(kw.block<6, 6>(0, 6));
-  out.f = f_b - kba * ldlt.solve(in->f);
-  out.k = 0.5 * (out.k + out.k.transpose());
+  Condensed moved = *in;
+  transport_to(moved, -length * frame.col(0));
+  Mat6 l = moved.k + kbb;
+  Vec6 inv_diag;
+  if (!cholesky6(l, inv_diag))
+    throw std::runtime_error("a leg's beam chain is not positive definite (a link of zero stiffness?)");
+  Rhs7 x;
+  x << kbb, moved.f;
+  cholesky6_solve(l, inv_diag, x);
+  out.k = symmetrised(moved.k * x.leftCols<6>());
+  out.f = f_b + kbb * x.col(6);
   return out;
 }
 
-// Joint between coincident nodes a -> b: minimise over the relative motion in the spring and free directions.
-Condensed sma_joint(const Condensed& in, const JointDirs& d, const Vec6& f_b) {
-  const int ns = static_cast<int>(d.spring.cols()), nf = static_cast<int>(d.free.cols());
-  Condensed out{in.k, in.f + f_b};
-  if (ns + nf == 0) return out;
-  Mat6x p(6, ns + nf);
-  p << d.spring, d.free;
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> mm = p.transpose() * in.k * p;
-  for (int i = 0; i < ns; ++i) mm(i, i) += d.k[i];
-  Eigen::LDLT<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>> ldlt(mm);
+// Joint between coincident nodes a -> b: minimise over the relative motion in the N spring and free directions P,
+// K_b = K - K P (P^T K P + diag k)^-1 P^T K.
+template <int N>
+Condensed sma_joint_fixed(const Condensed& in, const JointDirs& d, const Vec6& f_b) {
+  Eigen::Matrix<double, 6, N> kp;
+  Eigen::Matrix<double, N, 1> pf;
+  for (int i = 0; i < N; ++i) {
+    const int o = d.rot[i] ? 3 : 0;
+    kp.col(i) = in.k.middleCols<3>(o) * d.axis[i];
+    pf[i] = d.axis[i].dot(in.f.segment<3>(o));
+  }
+  Eigen::Matrix<double, N, N> mm;
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) mm(i, j) = d.axis[i].dot(kp.col(j).template segment<3>(d.rot[i] ? 3 : 0));
+  for (int i = 0; i < N; ++i) mm(i, i) += d.k[i];
+  const Eigen::LDLT<Eigen::Matrix<double, N, N>> ldlt(mm);
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive() ||
       ldlt.vectorD().minCoeff() <= 1e-12 * ldlt.vectorD().maxCoeff())
     throw std::runtime_error("the leg is a mechanism: a joint's free direction is not held by the links before it");
-  const Mat6x kp = in.k * p;
+  Condensed out;
   out.k = in.k - kp * ldlt.solve(kp.transpose());
-  out.f = in.f - kp * ldlt.solve(p.transpose() * in.f) + f_b;
-  out.k = 0.5 * (out.k + out.k.transpose());
+  out.f = in.f - kp * ldlt.solve(pf) + f_b;
+  out.k = symmetrised(out.k);
   return out;
+}
+
+Condensed sma_joint(const Condensed& in, const JointDirs& d, const Vec6& f_b) {
+  switch (d.n) {
+    case 1: return sma_joint_fixed<1>(in, d, f_b);
+    case 2: return sma_joint_fixed<2>(in, d, f_b);
+    case 3: return sma_joint_fixed<3>(in, d, f_b);
+    case 4: return sma_joint_fixed<4>(in, d, f_b);
+    case 5: return sma_joint_fixed<5>(in, d, f_b);
+    case 6: return sma_joint_fixed<6>(in, d, f_b);
+    default: return Condensed{in.k, in.f + f_b};
+  }
 }
 
 // Lumped link weights, half of each segment at each end node (the same for every leg and pose).
@@ -115,7 +196,8 @@ std::array<Vec6, 18> leg_nodal_weights(const DeviceModel& m, bool on) {
   return w;
 }
 
-Condensed sma_leg(const DeviceModel& m, const LegPose& p, const JointSet& joints, bool gravity) {
+Condensed sma_leg(const DeviceModel& m, const LinkStiffnesses& ks, const LegPose& p, const JointSet& joints,
+                  bool gravity) {
   const auto& topo = leg_topology();
   const auto weights = leg_nodal_weights(m, gravity);
   auto run = [&](const std::vector<LegStep>& steps, const Condensed* start, bool skip_merge_weight) {
@@ -126,7 +208,7 @@ Condensed sma_leg(const DeviceModel& m, const LegPose& p, const JointSet& joints
       Vec6 fb = (s.b >= 0 && s.b <= kLegPlatform) ? weights[s.b] : Vec6::Zero();
       if (skip_merge_weight && s.b == topo.merge_node) fb.setZero();
       if (s.kind == LegStep::kBeam) {
-        cur = sma_beam(have ? &cur : nullptr, beam_world(m, p, s.index), fb);
+        cur = sma_beam(have ? &cur : nullptr, p.link_frame[s.index], m.sections[s.index].length_m, ks[s.index], fb);
         have = true;
       } else {
         cur = sma_joint(cur, joint_dirs(p.joint_frame[s.index], joints[s.index]), fb);
@@ -177,19 +259,6 @@ void transport(VjmState& st, const Vec3& r) {
   st.c.topRightCorner<3, 3>() = bsd;
   st.c.bottomLeftCorner<3, 3>() = bsd.transpose();
   for (int i = 0; i < st.m; ++i) st.xi.col(i).head<3>() += sk * st.xi.col(i).tail<3>();
-}
-
-// Adds R C_local R^T for a clamped-beam compliance, whose local form has only the diagonal and the two bending
-// couplings (v, theta_z) and (w, theta_y): a sum of outer products of the frame's columns.
-void add_beam_compliance(Mat6& c, const Mat3& r, const Mat6& local) {
-  for (int i = 0; i < 3; ++i) {
-    const Mat3 o = r.col(i) * r.col(i).transpose();
-    c.topLeftCorner<3, 3>() += local(i, i) * o;
-    c.bottomRightCorner<3, 3>() += local(i + 3, i + 3) * o;
-  }
-  const Mat3 tr = local(1, 5) * r.col(1) * r.col(2).transpose() + local(2, 4) * r.col(2) * r.col(1).transpose();
-  c.topRightCorner<3, 3>() += tr;
-  c.bottomLeftCorner<3, 3>() += tr.transpose();
 }
 
 // Inverse of a symmetric positive definite 6x6 by 3x3 blocks and the Schur complement (closed-form 3x3 inverses:
@@ -260,7 +329,7 @@ void flush(VjmState& st) {
   if (!st.pending) return;
   transport(st, st.pending_to - st.at);
   st.at = st.pending_to;
-  add_beam_compliance(st.c, *st.pending_frame, st.pending_c);
+  add_rotated_beam(st.c, *st.pending_frame, st.pending_c);
   st.pending = false;
 }
 
@@ -330,18 +399,12 @@ Mat6 vjm_leg(const DeviceModel& m, const LinkCompliances& lc, const LegPose& p, 
 }
 
 Mat6 platform_sum(const DevicePose& pose, const std::array<Mat6, 3>& k_leg) {
-  // K_W = sum T_i^T K_i T_i with T_i = [I S; 0 I], S = -[T_i - W]x (x_Ti = T_i x_W), block-wise.
+  // K_W = sum T_i^T K_i T_i: each leg's stiffness moved from T_i to W_r.
   Mat6 k = Mat6::Zero();
   for (int i = 0; i < 3; ++i) {
-    const Mat3 sk = -skew(pose.legs[i].tip() - pose.wrist);
-    const Mat6& ki = k_leg[i];
-    const Mat3 a = ki.topLeftCorner<3, 3>(), b = ki.topRightCorner<3, 3>(), d = ki.bottomRightCorner<3, 3>();
-    const Mat3 as = a * sk;
-    const Mat3 tr = as + b;
-    k.topLeftCorner<3, 3>() += a;
-    k.topRightCorner<3, 3>() += tr;
-    k.bottomLeftCorner<3, 3>() += tr.transpose();
-    k.bottomRightCorner<3, 3>() += sk.transpose() * as + sk.transpose() * b + b.transpose() * sk + d;
+    Condensed c{k_leg[i], Vec6::Zero()};
+    transport_to(c, pose.legs[i].tip() - pose.wrist);
+    k += c.k;
   }
   return 0.5 * (k + k.transpose());
 }
@@ -385,7 +448,8 @@ std::array<Mat6, 3> leg_stiffness(ModelKind kind, const DeviceModel& m, const De
                                   const JointSet& joints) {
   std::array<Mat6, 3> k;
   if (kind == ModelKind::Sma) {
-    for (int i = 0; i < 3; ++i) k[i] = sma_leg(m, pose.legs[i], joints, false).k;
+    const LinkStiffnesses ks = link_stiffnesses(m);
+    for (int i = 0; i < 3; ++i) k[i] = sma_leg(m, ks, pose.legs[i], joints, false).k;
   } else {
     const LinkCompliances lc = link_compliances(m);
     for (int i = 0; i < 3; ++i) k[i] = vjm_leg(m, lc, pose.legs[i], joints);
@@ -394,7 +458,7 @@ std::array<Mat6, 3> leg_stiffness(ModelKind kind, const DeviceModel& m, const De
 }
 
 Mat6 leg_stiffness(ModelKind kind, const DeviceModel& m, const DevicePose& pose, const JointSet& joints, int leg) {
-  if (kind == ModelKind::Sma) return sma_leg(m, pose.legs[leg], joints, false).k;
+  if (kind == ModelKind::Sma) return sma_leg(m, link_stiffnesses(m), pose.legs[leg], joints, false).k;
   return vjm_leg(m, link_compliances(m), pose.legs[leg], joints);
 }
 
@@ -445,8 +509,9 @@ Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const Join
 
 Vec6 sma_gravity_wrench(const DeviceModel& m, const DevicePose& pose, const std::array<JointSet, 3>& joints) {
   Vec6 f = Vec6::Zero();
+  const LinkStiffnesses ks = link_stiffnesses(m);
   for (int i = 0; i < 3; ++i) {
-    const Condensed c = sma_leg(m, pose.legs[i], joints[i], true);
+    const Condensed c = sma_leg(m, ks, pose.legs[i], joints[i], true);
     f += twist_transport(pose.legs[i].tip() - pose.wrist).transpose() * c.f;
   }
   f.head<3>() += m.platform_mass_kg * m.gravity_m_s2;
