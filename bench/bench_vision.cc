@@ -53,6 +53,27 @@ static void BM_DetectImage(benchmark::State& state) {
 }
 BENCHMARK(BM_DetectImage)->Unit(benchmark::kMillisecond);
 
+// The same with the coarse search in a region around the previous detection (as from the frame before).
+static void BM_DetectImageInRegion(benchmark::State& state) {
+  const auto t = vision::hiphad_four_circle_target();
+  const cv::Mat& img = reference_image();
+  vision::DetectorOptions o;
+  const auto full = vision::detect_target(img, t);
+  o.search_region_px = vision::search_region_around(full, 40);
+  size_t blobs = 0;
+  for (auto _ : state) {
+    auto d = vision::detect_target(img, t, o);
+    if (!d.ok) state.SkipWithError(d.error.c_str());
+    blobs = d.blobs.size();
+    benchmark::DoNotOptimize(d);
+  }
+  state.counters["region_px"] = o.search_region_px.area();
+  state.counters["blobs"] = static_cast<double>(blobs);
+  state.counters["blobs_whole_image"] = static_cast<double>(full.blobs.size());
+}
+BENCHMARK(BM_DetectImageInRegion)->Unit(benchmark::kMillisecond);
+
+// The stages of BM_DetectImage: the coarse blobs of the whole image, and the refinement of one circle.
 static void BM_CoarseBlobs(benchmark::State& state) {
   const cv::Mat& img = reference_image();
   for (auto _ : state) benchmark::DoNotOptimize(vision::find_dark_blobs(img, 255));

@@ -82,63 +82,61 @@ std::string check_image_usable(const cv::Mat& grey, double full_scale) {
   return "";
 }
 
-Detection detect_target(const cv::Mat& grey, const Target& target, const DetectorOptions& opt) {
-  Detection det;
-  if (grey.empty()) {
-    det.error = "the image is empty (no pixels).";
-    return det;
-  }
-  if (grey.channels() != 1 || (grey.depth() != CV_8U && grey.depth() != CV_16U)) {
-    det.error = "the image must be 8- or 16-bit grey.";
-    return det;
-  }
-  const double fs = full_scale_of(grey);
-  if (auto why = check_image_usable(grey, fs); !why.empty()) {
-    det.error = why + ".";
-    return det;
-  }
-  const int nt = static_cast<int>(target.circles.size());
-  if (nt < 3) {
-    det.error = "the target has fewer than 3 circles.";
-    return det;
-  }
-  det.blobs = find_dark_blobs(grey, fs, opt.blobs);
-  std::vector<int> cand, border;
-  for (int i = 0; i < static_cast<int>(det.blobs.size()); ++i) {
-    const auto& b = det.blobs[i];
-    if (b.touches_border) {
-      border.push_back(i);
-      continue;
-    }
-    if (b.roundness > 0.6 && b.fill > 0.8 && b.fill < 1.2) cand.push_back(i);
-  }
-  const int n = static_cast<int>(cand.size());
-  auto border_error = [&]() {
-    return "a circle is cut by the image border near " + at(det.blobs[border[0]].ellipse.center_px) +
-           ": move the target into the field of view.";
-  };
-  if (n > opt.max_candidates) {
-    det.error = "too many circle-like blobs in view (" + std::to_string(n) + "): the target cannot be identified.";
-    return det;
-  }
-  if (n < nt) {
-    if (!border.empty()) det.error = border_error();
-    else if (n == 0) det.error = "the target pattern is missing: no circle-like blob found.";
-    else
-      det.error = "only " + std::to_string(n) + " circle-like blob" + (n == 1 ? "" : "s") + " found, the target has " +
-                  std::to_string(nt) + " circles.";
-    return det;
-  }
+namespace {
 
-  // Affine least squares plate -> image for a fixed set of plate points: A^T = P * Y with P = (X^T X)^-1 X^T.
-  Eigen::MatrixXd X(nt, 3);
-  for (int i = 0; i < nt; ++i) X.row(i) << target.circles[i].center_m.x(), target.circles[i].center_m.y(), 1;
-  const Eigen::MatrixXd P = (X.transpose() * X).ldlt().solve(X.transpose());
+// The candidate blobs: circle-like ones away from the border, and those the border cuts.
+struct Candidates {
+  std::vector<int> cand, border;
+  std::vector<Eigen::Vector2d> centres;  // of every blob
+  std::vector<double> diam;
+};
+
+Candidates sort_blobs(const std::vector<Blob>& blobs) {
+  Candidates c;
+  for (int i = 0; i < static_cast<int>(blobs.size()); ++i) {
+    const auto& b = blobs[i];
+    c.centres.push_back(b.ellipse.center_px);
+    c.diam.push_back(b.diameter_px);
+    if (b.touches_border) c.border.push_back(i);
+    else if (b.roundness > 0.6 && b.fill > 0.8 && b.fill < 1.2) c.cand.push_back(i);
+  }
+  return c;
+}
+
+std::string border_error(const Candidates& c) {
+  return "a circle is cut by the image border near " + at(c.centres[c.border[0]]) +
+         ": move the target into the field of view.";
+}
+
+// Too many or too few candidates for the target; "" when their number can hold it.
+std::string count_error(const Candidates& c, int nt, int max_candidates) {
+  const int n = static_cast<int>(c.cand.size());
+  if (n > max_candidates)
+    return "too many circle-like blobs in view (" + std::to_string(n) + "): the target cannot be identified.";
+  if (n >= nt) return "";
+  if (!c.border.empty()) return border_error(c);
+  if (n == 0) return "the target pattern is missing: no circle-like blob found.";
+  return "only " + std::to_string(n) + " circle-like blob" + (n == 1 ? "" : "s") + " found, the target has " +
+         std::to_string(nt) + " circles.";
+}
+
+// Scores an assignment of image points to the target's circles by an affine least-squares map plate -> image:
+// A^T = P * Y with P = (X^T X)^-1 X^T for the fixed plate points X.
+struct Layout {
+  const Target& target;
+  const DetectorOptions& opt;
+  int nt;
+  Eigen::MatrixXd X, P;
   double size_m = 0;
-  for (int i = 0; i < nt; ++i)
-    for (int j = 0; j < i; ++j) size_m = std::max(size_m, (target.circles[i].center_m - target.circles[j].center_m).norm());
-  auto evaluate = [&](const std::vector<int>& pick, const std::vector<Eigen::Vector2d>& centres,
-                      const std::vector<double>& diam, Match& m) {
+
+  Layout(const Target& t, const DetectorOptions& o) : target(t), opt(o), nt(static_cast<int>(t.circles.size())), X(nt, 3) {
+    for (int i = 0; i < nt; ++i) X.row(i) << t.circles[i].center_m.x(), t.circles[i].center_m.y(), 1;
+    P = (X.transpose() * X).ldlt().solve(X.transpose());
+    for (int i = 0; i < nt; ++i)
+      for (int j = 0; j < i; ++j) size_m = std::max(size_m, (t.circles[i].center_m - t.circles[j].center_m).norm());
+  }
+  bool evaluate(const std::vector<int>& pick, const std::vector<Eigen::Vector2d>& centres,
+                const std::vector<double>& diam, Match& m) const {
     Eigen::MatrixXd Y(nt, 2);
     for (int i = 0; i < nt; ++i) Y.row(i) = centres[pick[i]].transpose();
     const Eigen::MatrixXd At = P * Y;  // 3 x 2
@@ -157,85 +155,79 @@ Detection detect_target(const cv::Mat& grey, const Target& target, const Detecto
     m.pick = pick;
     m.score = m.geo_rel / opt.geometry_tolerance + m.diam_dev / opt.diameter_tolerance;
     return m.geo_rel <= opt.geometry_tolerance && m.diam_dev <= opt.diameter_tolerance && mean > 0.6 && mean < 1.6;
-  };
-  std::vector<Eigen::Vector2d> centres(det.blobs.size());
-  std::vector<double> diam(det.blobs.size());
-  for (size_t i = 0; i < det.blobs.size(); ++i) centres[i] = det.blobs[i].ellipse.center_px, diam[i] = det.blobs[i].diameter_px;
+  }
+};
 
-  std::vector<Match> passing;
-  Match best_fail;
+// Every assignment of distinct candidates to the target's circles: the passing ones, and the best failing one.
+void enumerate_matches(const Layout& lay, const Candidates& c, std::vector<Match>& passing, Match& best_fail) {
   best_fail.score = std::numeric_limits<double>::infinity();
-  std::vector<int> pick(nt);
-  std::vector<char> used(det.blobs.size(), 0);
+  std::vector<int> pick(lay.nt);
+  std::vector<char> used(c.centres.size(), 0);
   std::function<void(int)> rec = [&](int level) {
-    if (level == nt) {
+    if (level == lay.nt) {
       Match m;
-      if (evaluate(pick, centres, diam, m)) passing.push_back(m);
-      else if (m.pick.size() == static_cast<size_t>(nt) && m.score < best_fail.score) best_fail = m;
+      if (lay.evaluate(pick, c.centres, c.diam, m)) passing.push_back(m);
+      else if (m.pick.size() == static_cast<size_t>(lay.nt) && m.score < best_fail.score) best_fail = m;
       return;
     }
-    for (int c : cand) {
-      if (used[c]) continue;
-      used[c] = 1;
-      pick[level] = c;
+    for (int k : c.cand) {
+      if (used[k]) continue;
+      used[k] = 1;
+      pick[level] = k;
       rec(level + 1);
-      used[c] = 0;
+      used[k] = 0;
     }
   };
   rec(0);
-  if (passing.empty()) {
-    if (!border.empty()) det.error = border_error();
-    else if (std::isfinite(best_fail.score))
-      det.error = "no " + std::to_string(nt) + " of the " + std::to_string(n) +
-                  " circle-like blobs match the target's layout and diameters (best: layout off by " +
-                  fmt("%.1f", best_fail.geo_rel * 100) + " %, sizes off by " + fmt("%.1f", best_fail.diam_dev * 100) +
-                  " %).";
-    else det.error = "no " + std::to_string(nt) + " of the " + std::to_string(n) +
-                     " circle-like blobs match the target's layout (all arrangements are mirrored).";
-    return det;
-  }
-  std::sort(passing.begin(), passing.end(), [](const Match& a, const Match& b) { return a.score < b.score; });
+}
+
+std::string no_match_error(const Candidates& c, int nt, const Match& best_fail) {
+  if (!c.border.empty()) return border_error(c);
+  const std::string head = "no " + std::to_string(nt) + " of the " + std::to_string(c.cand.size()) + " circle-like blobs";
+  if (!std::isfinite(best_fail.score)) return head + " match the target's layout (all arrangements are mirrored).";
+  return head + " match the target's layout and diameters (best: layout off by " + fmt("%.1f", best_fail.geo_rel * 100) +
+         " %, sizes off by " + fmt("%.1f", best_fail.diam_dev * 100) + " %).";
+}
+
+// Another acceptable arrangement with a different blob for some id, or a candidate outside the best arrangement
+// near where a circle is expected, or one of about a circle's size: "" when there is none.
+std::string ambiguity_error(const Layout& lay, const Candidates& c, const std::vector<Match>& passing) {
+  const Target& target = lay.target;
   const Match& best = passing.front();
-  // Another acceptable arrangement with a different blob for some id: ambiguous.
-  for (size_t k = 1; k < passing.size(); ++k) {
-    for (int i = 0; i < nt; ++i) {
-      if (passing[k].pick[i] != best.pick[i]) {
-        const int other = passing[k].pick[i];
-        const bool other_in_best = std::find(best.pick.begin(), best.pick.end(), other) != best.pick.end();
-        if (other_in_best) continue;  // a relabelling of the same blobs, not a second candidate
-        det.error = "two candidates for " + circle_name(target.circles[i]) + ": blobs at " +
-                    at(centres[best.pick[i]]) + " and " + at(centres[other]) + ".";
-        return det;
-      }
-    }
-  }
+  auto in_best = [&](int k) { return std::find(best.pick.begin(), best.pick.end(), k) != best.pick.end(); };
+  auto two = [&](int i, int other) {
+    return "two candidates for " + circle_name(target.circles[i]) + ": blobs at " + at(c.centres[best.pick[i]]) +
+           " and " + at(c.centres[other]) + ".";
+  };
+  for (size_t k = 1; k < passing.size(); ++k)
+    for (int i = 0; i < lay.nt; ++i)
+      if (passing[k].pick[i] != best.pick[i] && !in_best(passing[k].pick[i])) return two(i, passing[k].pick[i]);
   const double s_best = std::sqrt(best.A(0, 0) * best.A(1, 1) - best.A(0, 1) * best.A(1, 0));
   double min_short = std::numeric_limits<double>::infinity();
   for (auto [i, j] : polygon_sides(target))
     min_short = std::min(min_short, (target.circles[i].center_m - target.circles[j].center_m).norm());
   double smallest_d = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < nt; ++i) smallest_d = std::min(smallest_d, diam[best.pick[i]]);
-  for (int c : cand) {
-    if (std::find(best.pick.begin(), best.pick.end(), c) != best.pick.end()) continue;
-    // near where some circle is expected, with about its size?
-    for (int i = 0; i < nt; ++i) {
+  for (int i = 0; i < lay.nt; ++i) smallest_d = std::min(smallest_d, c.diam[best.pick[i]]);
+  for (int k : c.cand) {
+    if (in_best(k)) continue;
+    for (int i = 0; i < lay.nt; ++i) {  // near where some circle is expected, with about its size?
       const Eigen::Vector2d pred = best.A * target.circles[i].center_m.homogeneous();
       const double dpred = target.circles[i].diameter_m * s_best * best.ratio;
-      if ((centres[c] - pred).norm() < 0.3 * min_short * s_best &&
-          std::abs(diam[c] / dpred - 1) < 2 * opt.diameter_tolerance) {
-        det.error = "two candidates for " + circle_name(target.circles[i]) + ": blobs at " +
-                    at(centres[best.pick[i]]) + " and " + at(centres[c]) + ".";
-        return det;
-      }
+      if ((c.centres[k] - pred).norm() < 0.3 * min_short * s_best &&
+          std::abs(c.diam[k] / dpred - 1) < 2 * lay.opt.diameter_tolerance)
+        return two(i, k);
     }
-    if (diam[c] >= opt.stray_blob_min_fraction * smallest_d) {
-      det.error = "an extra circle-like blob at " + at(centres[c]) + ", " + fmt("%.0f", diam[c]) +
-                  " px across, is not part of the target (dust or a stray mark?).";
-      return det;
-    }
+    if (c.diam[k] >= lay.opt.stray_blob_min_fraction * smallest_d)
+      return "an extra circle-like blob at " + at(c.centres[k]) + ", " + fmt("%.0f", c.diam[k]) +
+             " px across, is not part of the target (dust or a stray mark?).";
   }
+  return "";
+}
 
-  // Refine.
+// Refines the matched circles and checks each fit (saturation, focus) and the motion blur over all; "" when good.
+std::string refine_circles(const cv::Mat& grey, const Target& target, const DetectorOptions& opt, double fs,
+                           const Match& best, Detection& det) {
+  const int nt = static_cast<int>(target.circles.size());
   RefineOptions ro = opt.refine;
   ro.full_scale = fs;
   det.circles.resize(nt);
@@ -248,51 +240,88 @@ Detection detect_target(const cv::Mat& grey, const Target& target, const Detecto
     dc.nominal_diameter_m = target.circles[i].diameter_m;
     dc.fit = refine_dot(grey, b.ellipse, ro);
     const std::string who = circle_name(target.circles[i]) + " at " + at(b.ellipse.center_px);
-    if (!dc.fit.ok) {
-      det.error = who + " " + dc.fit.error + ".";
-      return det;
-    }
-    if (dc.fit.clipped_fraction > opt.max_clipped_fraction) {
-      det.error = who + " is saturated (" + fmt("%.1f", dc.fit.clipped_fraction * 100) +
-                  " % of its pixels at full scale): reduce exposure.";
-      return det;
-    }
-    if (dc.fit.blur_px > opt.max_blur_px) {
-      det.error = "the image is out of focus (" + who + " has an edge blur of " + fmt("%.1f", dc.fit.blur_px) + " px).";
-      return det;
-    }
+    if (!dc.fit.ok) return who + " " + dc.fit.error + ".";
+    if (dc.fit.clipped_fraction > opt.max_clipped_fraction)
+      return who + " is saturated (" + fmt("%.1f", dc.fit.clipped_fraction * 100) +
+             " % of its pixels at full scale): reduce exposure.";
+    if (dc.fit.blur_px > opt.max_blur_px)
+      return "the image is out of focus (" + who + " has an edge blur of " + fmt("%.1f", dc.fit.blur_px) + " px).";
     aniso_sum += dc.fit.blur_anisotropy;
     aniso_dir += Eigen::Vector2d(std::cos(2 * dc.fit.blur_direction_rad), std::sin(2 * dc.fit.blur_direction_rad));
   }
   const double aniso = aniso_sum / nt;
   if (aniso > opt.max_blur_anisotropy) {
     const double dir = 0.5 * std::atan2(aniso_dir.y(), aniso_dir.x()) * 180 / M_PI;
-    det.error = "the image has motion blur (edges are " + fmt("%.2f", aniso) + " times more blurred along " +
-                fmt("%.0f", dir) + " deg than across): the plate or camera moved during the exposure.";
-    return det;
+    return "the image has motion blur (edges are " + fmt("%.2f", aniso) + " times more blurred along " +
+           fmt("%.0f", dir) + " deg than across): the plate or camera moved during the exposure.";
   }
+  return "";
+}
+
+// Each refined circle's edge residual, and the identification again with the refined centres and diameters.
+std::string check_refined(const Layout& lay, const Detection& det) {
+  const int nt = lay.nt;
   for (int i = 0; i < nt; ++i) {
     const auto& f = det.circles[i].fit;
-    if (f.residual_px > std::max(opt.max_residual_px, 4 * f.residual_noise_px)) {
-      det.error = circle_name(target.circles[i]) + " at " + at(f.ellipse.center_px) +
-                  " is not an ellipse (edge residual " + fmt("%.3f", f.residual_px) +
-                  " px): part of its edge is covered, dirty or damaged.";
-      return det;
-    }
+    if (f.residual_px > std::max(lay.opt.max_residual_px, 4 * f.residual_noise_px))
+      return circle_name(lay.target.circles[i]) + " at " + at(f.ellipse.center_px) + " is not an ellipse (edge residual " +
+             fmt("%.3f", f.residual_px) + " px): part of its edge is covered, dirty or damaged.";
   }
-  // Re-check the identification with the refined centres and diameters.
-  {
-    std::vector<Eigen::Vector2d> rc(nt);
-    std::vector<double> rd(nt);
-    std::vector<int> id(nt);
-    for (int i = 0; i < nt; ++i) rc[i] = det.circles[i].fit.ellipse.center_px, rd[i] = det.circles[i].fit.diameter_px, id[i] = i;
-    Match m;
-    if (!evaluate(id, rc, rd, m)) {
-      det.error = "the refined circles no longer match the target's layout and diameters (layout off by " +
-                  fmt("%.1f", m.geo_rel * 100) + " %, sizes by " + fmt("%.1f", m.diam_dev * 100) + " %).";
-      return det;
-    }
+  std::vector<Eigen::Vector2d> rc(nt);
+  std::vector<double> rd(nt);
+  std::vector<int> id(nt);
+  for (int i = 0; i < nt; ++i) rc[i] = det.circles[i].fit.ellipse.center_px, rd[i] = det.circles[i].fit.diameter_px, id[i] = i;
+  Match m;
+  if (!lay.evaluate(id, rc, rd, m))
+    return "the refined circles no longer match the target's layout and diameters (layout off by " +
+           fmt("%.1f", m.geo_rel * 100) + " %, sizes by " + fmt("%.1f", m.diam_dev * 100) + " %).";
+  return "";
+}
+
+// The image-level checks; "" when the image can hold a detection.
+std::string check_input(const cv::Mat& grey, const Target& target, double* fs) {
+  if (grey.empty()) return "the image is empty (no pixels).";
+  if (grey.channels() != 1 || (grey.depth() != CV_8U && grey.depth() != CV_16U))
+    return "the image must be 8- or 16-bit grey.";
+  *fs = full_scale_of(grey);
+  if (auto why = check_image_usable(grey, *fs); !why.empty()) return why + ".";
+  if (target.circles.size() < 3) return "the target has fewer than 3 circles.";
+  return "";
+}
+
+// The coarse blobs of the image inside `region` (full-image coordinates; touching the region's edge counts as
+// touching the border).
+std::vector<Blob> blobs_in(const cv::Mat& grey, double fs, const BlobOptions& opt, const cv::Rect& region) {
+  if (region == cv::Rect(0, 0, grey.cols, grey.rows)) return find_dark_blobs(grey, fs, opt);
+  std::vector<Blob> blobs = find_dark_blobs(grey(region), fs, opt);
+  for (Blob& b : blobs) {
+    b.ellipse.center_px += Eigen::Vector2d(region.x, region.y);
+    b.bbox += region.tl();
   }
+  return blobs;
+}
+
+// The detection with the coarse search inside `region`.
+Detection detect_in(const cv::Mat& grey, const Target& target, const DetectorOptions& opt, double fs,
+                    const cv::Rect& region) {
+  Detection det;
+  det.blobs = blobs_in(grey, fs, opt.blobs, region);
+  const Candidates c = sort_blobs(det.blobs);
+  const int nt = static_cast<int>(target.circles.size());
+  if (det.error = count_error(c, nt, opt.max_candidates); !det.error.empty()) return det;
+  const Layout lay(target, opt);
+  std::vector<Match> passing;
+  Match best_fail;
+  enumerate_matches(lay, c, passing, best_fail);
+  if (passing.empty()) {
+    det.error = no_match_error(c, nt, best_fail);
+    return det;
+  }
+  std::sort(passing.begin(), passing.end(), [](const Match& a, const Match& b) { return a.score < b.score; });
+  if (det.error = ambiguity_error(lay, c, passing); !det.error.empty()) return det;
+  const Match& best = passing.front();
+  if (det.error = refine_circles(grey, target, opt, fs, best, det); !det.error.empty()) return det;
+  if (det.error = check_refined(lay, det); !det.error.empty()) return det;
   // Scale from the polygon's sides.
   double sum_m = 0, sum_px = 0;
   for (auto [i, j] : polygon_sides(target)) {
@@ -302,6 +331,34 @@ Detection detect_target(const cv::Mat& grey, const Target& target, const Detecto
   det.scale_m_per_px = sum_m / sum_px;
   det.ok = true;
   return det;
+}
+
+}  // namespace
+
+Detection detect_target(const cv::Mat& grey, const Target& target, const DetectorOptions& opt) {
+  Detection det;
+  double fs = 0;
+  if (det.error = check_input(grey, target, &fs); !det.error.empty()) return det;
+  const cv::Rect image(0, 0, grey.cols, grey.rows);
+  const cv::Rect region = opt.search_region_px & image;
+  if (region.area() > 0 && region != image) {
+    Detection d = detect_in(grey, target, opt, fs, region);
+    if (d.ok) return d;
+  }
+  return detect_in(grey, target, opt, fs, image);
+}
+
+cv::Rect search_region_around(const Detection& d, double margin_px) {
+  if (!d.ok || d.circles.empty()) return {};
+  double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+  for (const auto& c : d.circles) {
+    const Eigen::Vector2d& p = c.fit.ellipse.center_px;
+    const double r = c.fit.ellipse.a_px + margin_px;
+    x0 = std::min(x0, p.x() - r), y0 = std::min(y0, p.y() - r);
+    x1 = std::max(x1, p.x() + r), y1 = std::max(y1, p.y() + r);
+  }
+  const int xi = static_cast<int>(std::floor(x0)), yi = static_cast<int>(std::floor(y0));
+  return cv::Rect(xi, yi, static_cast<int>(std::ceil(x1)) - xi + 1, static_cast<int>(std::ceil(y1)) - yi + 1);
 }
 
 std::vector<CircleDisplacement> displacements(const Detection& before, const Detection& after) {

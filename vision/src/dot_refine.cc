@@ -104,6 +104,450 @@ Ellipse ellipse_of(const Vec& p) {
   return e;
 }
 
+
+// H += w j j^T on the upper triangle (column by column, as Eigen's rankUpdate, without its dynamic-size kernel).
+void add_outer_upper(Mat& H, const double* j, double w) {
+  for (int c = 0; c < NP; ++c) {
+    const double wj = w * j[c];
+    for (int r = 0; r <= c; ++r) H(r, c) += wj * j[r];
+  }
+}
+
+// The pixels a dot's fit may use: the inner window (the dot and its edge band, which must lie inside the image) and the
+// background ring beyond it (clipped to the image), less the neighbours' keep-out regions (see RefineOptions).
+struct Window {
+  int x_lo = 0, x_hi = 0, y_lo = 0, y_hi = 0;  // the inner window
+  double band0 = 0;                            // the edge band's half-width at the initial blur
+  double ring = 0;                             // the background ring's width
+  std::vector<Pixel> px;
+  bool inner(double x, double y) const { return x >= x_lo && x <= x_hi && y >= y_lo && y <= y_hi; }
+};
+
+// A neighbour's ellipse grown by the band's width, as (centre, unit major axis, 1/a^2, 1/b^2).
+struct Keepout {
+  Eigen::Vector2d c, u;
+  double ia2, ib2;
+  bool covers(double x, double y) const {
+    const Eigen::Vector2d d(x - c.x(), y - c.y());
+    const double along = d.dot(u), across = u.x() * d.y() - u.y() * d.x();
+    return along * along * ia2 + across * across * ib2 <= 1;
+  }
+};
+
+// The window around the seed; false (with out.error) when its inner part leaves the image.
+bool make_window(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& opt, Window& w, DotFit& out) {
+  w.band0 = std::max(opt.band_min_px, opt.band_sigmas * opt.initial_blur_px + 1.0);
+  const double reach = std::max(seed.a_px, seed.b_px) * 1.15 + w.band0 + 3.0;
+  w.x_lo = static_cast<int>(std::floor(seed.center_px.x() - reach));
+  w.x_hi = static_cast<int>(std::ceil(seed.center_px.x() + reach));
+  w.y_lo = static_cast<int>(std::floor(seed.center_px.y() - reach));
+  w.y_hi = static_cast<int>(std::ceil(seed.center_px.y() + reach));
+  if (w.x_lo < 0 || w.y_lo < 0 || w.x_hi >= grey.cols || w.y_hi >= grey.rows) {
+    out.error = "is too close to the image border for a complete edge";
+    return false;
+  }
+  const double ring = std::max({0.0, opt.background_ring_min_px, opt.background_ring_radii * std::sqrt(seed.a_px * seed.b_px)});
+  w.ring = ring;
+  const int X_lo = std::max(0, static_cast<int>(std::floor(w.x_lo - ring)));
+  const int X_hi = std::min(grey.cols - 1, static_cast<int>(std::ceil(w.x_hi + ring)));
+  const int Y_lo = std::max(0, static_cast<int>(std::floor(w.y_lo - ring)));
+  const int Y_hi = std::min(grey.rows - 1, static_cast<int>(std::ceil(w.y_hi + ring)));
+  std::vector<Keepout> keepout;
+  for (const Ellipse& n : opt.neighbours) {
+    const double a = n.a_px + w.band0, b = n.b_px + w.band0;
+    const Eigen::Vector2d d = n.center_px - seed.center_px;
+    if (d.norm() > reach + ring + a) continue;  // cannot reach the window
+    keepout.push_back({n.center_px, {std::cos(n.angle_rad), std::sin(n.angle_rad)}, 1 / (a * a), 1 / (b * b)});
+  }
+  w.px.reserve(static_cast<size_t>(X_hi - X_lo + 1) * (Y_hi - Y_lo + 1));
+  int clipped = 0, inner_count = 0;
+  const bool is8 = grey.depth() == CV_8U;
+  for (int y = Y_lo; y <= Y_hi; ++y) {
+    const uint8_t* row8 = grey.ptr<uint8_t>(y);
+    const uint16_t* row16 = grey.ptr<uint16_t>(y);
+    for (int x = X_lo; x <= X_hi; ++x) {
+      const double v = is8 ? row8[x] : row16[x];
+      if (w.inner(x, y)) {
+        ++inner_count;
+        if (v >= opt.full_scale - 0.5) ++clipped;
+      }
+      if (std::any_of(keepout.begin(), keepout.end(), [&](const Keepout& k) { return k.covers(x, y); })) continue;
+      w.px.push_back({static_cast<double>(x), static_cast<double>(y), v, (x - seed.center_px.x()) * kGradScale,
+                      (y - seed.center_px.y()) * kGradScale});
+    }
+  }
+  out.clipped_fraction = static_cast<double>(clipped) / inner_count;
+  return true;
+}
+
+// The starting parameters: the seed's ellipse and blur, the grey levels outside and inside it.
+bool initial_params(const Window& w, const Ellipse& seed, const RefineOptions& opt, Vec& p, DotFit& out) {
+  const double x0 = seed.center_px.x(), y0 = seed.center_px.y();
+  const double c = std::cos(seed.angle_rad), s = std::sin(seed.angle_rad);
+  const double ia = 1 / (seed.a_px * seed.a_px), ib = 1 / (seed.b_px * seed.b_px);
+  p << x0, y0, c * c * ia + s * s * ib, c * s * (ia - ib), s * s * ia + c * c * ib, opt.initial_blur_px, 0, 0, 0, 0;
+  double so = 0, si = 0;
+  int no = 0, ni = 0;
+  for (const auto& px : w.px) {
+    if (!w.inner(px.x, px.y)) continue;
+    const double dx = px.x - x0, dy = px.y - y0;
+    const double F = p[2] * dx * dx + 2 * p[3] * dx * dy + p[4] * dy * dy;
+    if (F > 1.45 * 1.45) so += px.v, ++no;
+    else if (F < 0.6 * 0.6) si += px.v, ++ni;
+  }
+  if (no < 10 || ni < 3) {
+    out.error = "is too small to refine";
+    return false;
+  }
+  p[6] = so / no;
+  p[9] = 1 - (si / ni) / std::max(p[6], 1e-9);
+  if (!(p[6] > 0) || p[9] < 0.02) {
+    out.error = "has no contrast against its surroundings";
+    return false;
+  }
+  return true;
+}
+
+// A plateau beyond the edge band, where the model is exactly linear in the background: outside I = B(x), inside
+// I = (1 - k) B(x), with B = b0 + bx u + by w. It enters the normal equations through its weighted moments.
+struct Plateau {
+  bool inside = false;
+  std::vector<Pixel> px;
+  std::vector<double> w;
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();  // sum w a a^T, a = (1, u, w)
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();  // sum w a v
+  double c = 0;                                  // sum w v^2
+  void clear() {
+    px.clear(), w.clear();
+    M.setZero(), m.setZero(), c = 0;
+  }
+  double level(const Vec& q, const Eigen::Vector3d& a) const { return (inside ? 1 - q[9] : 1.0) * a.dot(q.segment<3>(6)); }
+};
+
+Eigen::Vector3d regressor(const Pixel& px) { return Eigen::Vector3d(1, px.u, px.w); }
+// The noise model var(I) = ab[0] + ab[1] I.
+double variance(const Eigen::Vector2d& ab, double I) { return ab[0] + ab[1] * std::max(I, 0.0); }
+double sq(double x) { return x * x; }
+
+// The intensity-model fit of one dot on its window: the edge band (the full model) and the two plateaus.
+struct EdgeFit {
+  const Window& win;
+  const RefineOptions& opt;
+  double x0, y0;                 // the seed centre (the illumination gradient's origin)
+  std::vector<Pixel> band;
+  std::vector<double> wts;       // per band pixel weights 1 / var(I) of the noise model (empty: unweighted)
+  Plateau plateaus[2];
+  int total_it = 0;
+
+  EdgeFit(const Window& w, const RefineOptions& o, double x0_, double y0_) : win(w), opt(o), x0(x0_), y0(y0_) {
+    plateaus[1].inside = true;
+  }
+  void select_band(const Vec& q, const Eigen::Vector2d* noise);
+  double pass(const Vec& q, Mat* H, Vec* g) const;
+  void levenberg_marquardt(Vec& p);
+  bool estimate_noise(const Vec& p, Eigen::Vector2d* ab) const;
+  void weight_band(const Vec& p, const Eigen::Vector2d& ab);
+};
+
+// Picks the band and the plateaus' pixels at q. noise: the variance model for the plateaus' outlier test and weights
+// (nullptr: unweighted, no test).
+void EdgeFit::select_band(const Vec& q, const Eigen::Vector2d* noise) {
+  band.clear();
+  Model m(q, x0, y0);
+  const double W = std::max(opt.band_min_px, opt.band_sigmas * q[5] + 1.0);
+  for (auto& pl : plateaus) pl.clear();
+  // Classify by the normalised radius rho = sqrt(F) first (no square root): a point on rho E lies between (rho - 1) b
+  // and (rho - 1) a from the ellipse E (semi-axes a >= b), so only the band's candidates need the exact distance.
+  const double ia = std::sqrt(0.5 * (q[2] + q[4]) - std::hypot(0.5 * (q[2] - q[4]), q[3]));  // 1 / a
+  const double ib = std::sqrt(0.5 * (q[2] + q[4]) + std::hypot(0.5 * (q[2] - q[4]), q[3]));  // 1 / b
+  const double ring = win.ring;
+  const double band_lo = sq(std::max(0.0, 1 - (W + 0.5) * ib)), band_hi = sq(1 + (W + 0.5) * ib);
+  const double out_lo = sq(1 + (W + 1) * ib), out_hi = sq(1 + (W + ring) * ia);
+  const double in_hi = 1 - (W + 1) * ib > 0 ? sq(1 - (W + 1) * ib) : -1.0;
+  double de, g1, g2;
+  for (const auto& px : win.px) {
+    const double dx = px.x - q[0], dy = px.y - q[1];
+    const double F = dx * (q[2] * dx + q[3] * dy) + dy * (q[3] * dx + q[4] * dy);
+    if (F >= band_lo && F <= band_hi) {
+      if (win.inner(px.x, px.y) && m.distance(px.x, px.y, de, g1, g2) && std::abs(de) <= W) band.push_back(px);
+      continue;
+    }
+    const bool inside = F < in_hi;
+    if (ring <= 0 || !(inside || (F > out_lo && F <= out_hi))) continue;
+    if (px.v >= opt.full_scale - 0.5 || px.v <= 0) continue;  // clipped: not on the linear model
+    Plateau& pl = plateaus[inside ? 1 : 0];
+    const Eigen::Vector3d a = regressor(px);
+    double w = 1;
+    if (noise) {
+      const double I = pl.level(q, a), var = variance(*noise, I);
+      if (sq(px.v - I) > 25 * var) continue;  // a speck, a neighbour, a mark: not background
+      w = 1 / var;
+    }
+    pl.px.push_back(px);
+    pl.w.push_back(w);
+    pl.M += w * a * a.transpose();
+    pl.m += w * px.v * a;
+    pl.c += w * px.v * px.v;
+  }
+}
+
+// One pass: cost and (optionally) normal equations, weighted by `wts` when it is set.
+double EdgeFit::pass(const Vec& q, Mat* H, Vec* g) const {
+  Model m(q, x0, y0);
+  double cost = 0;
+  double J[NP];
+  if (H) H->setZero(), g->setZero();
+  for (size_t i = 0; i < band.size(); ++i) {
+    const auto& px = band[i];
+    double I;
+    if (!m.eval(px.x, px.y, I, H ? J : nullptr)) return std::numeric_limits<double>::infinity();
+    const double r = px.v - I, w = wts.empty() ? 1.0 : wts[i];
+    cost += w * r * r;
+    if (H) {
+      add_outer_upper(*H, J, w);
+      *g += Eigen::Map<const Vec>(J) * (w * r);
+    }
+  }
+  if (H) *H = H->selfadjointView<Eigen::Upper>();
+  const Eigen::Vector3d beta = q.segment<3>(6);
+  for (const auto& pl : plateaus) {
+    if (pl.px.empty()) continue;
+    const double f = pl.inside ? 1 - q[9] : 1.0;
+    const Eigen::Vector3d Mb = pl.M * beta;
+    cost += pl.c - 2 * f * beta.dot(pl.m) + f * f * beta.dot(Mb);
+    if (!H) continue;
+    H->block<3, 3>(6, 6) += f * f * pl.M;
+    g->segment<3>(6) += f * (pl.m - f * Mb);
+    if (pl.inside) {  // dI/dk = -a.beta
+      H->block<3, 1>(6, 9) -= f * Mb;
+      H->block<1, 3>(9, 6) -= f * Mb.transpose();
+      (*H)(9, 9) += beta.dot(Mb);
+      (*g)[9] -= beta.dot(pl.m) - f * beta.dot(Mb);
+    }
+  }
+  return cost;
+}
+
+// Levenberg-Marquardt on the current band (and weights) from p.
+void EdgeFit::levenberg_marquardt(Vec& p) {
+  double lambda = 1e-3;
+  Mat H;
+  Vec g;
+  double cost = pass(p, &H, &g);
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    ++total_it;
+    bool accepted = false;
+    Vec step;
+    for (int tries = 0; tries < 12; ++tries) {
+      Mat A = H;
+      A.diagonal() += lambda * H.diagonal().cwiseMax(1e-12);
+      step = A.ldlt().solve(g);
+      Vec q = p + step;
+      if (!params_valid(q)) {
+        lambda *= 10;
+        continue;
+      }
+      const double cn = pass(q, nullptr, nullptr);  // the normal equations only where the step is taken
+      if (cn <= cost) {
+        pass(q, &H, &g);
+        p = q;
+        const double rel = (cost - cn) / std::max(cn, 1e-30);
+        cost = cn;
+        lambda = std::max(lambda * 0.2, 1e-9);
+        accepted = true;
+        if (step.head<2>().norm() < 1e-6 && rel < 1e-10) it = opt.max_iterations;  // converged
+        break;
+      }
+      lambda *= 10;
+    }
+    if (!accepted) break;  // no downhill step: at the minimum (to numerical precision)
+  }
+}
+
+// The noise model var(I) = a + b I at p, from the residuals: with weight_by_noise a regression of r^2 on the model's
+// grey level over the band and the plateaus (which span the dark inside and the bright outside, so shot noise, which
+// grows with intensity, shows as the slope b); otherwise flat (b = 0). False when there is too little to estimate it.
+bool EdgeFit::estimate_noise(const Vec& p, Eigen::Vector2d* ab) const {
+  Model m(p, x0, y0);
+  Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  auto add = [&](double v, double I) {
+    const Eigen::Vector2d row(1, I);
+    A += row * row.transpose();
+    b += row * (v - I) * (v - I);
+  };
+  for (const auto& px : band) {
+    double I;
+    if (m.eval(px.x, px.y, I, nullptr)) add(px.v, I);
+  }
+  if (opt.weight_by_noise)
+    for (const auto& pl : plateaus)
+      for (const auto& px : pl.px) add(px.v, pl.level(p, regressor(px)));
+  const double n = A(0, 0);
+  if (n < 30) return false;
+  const double dof = n / std::max(n - NP, 1.0), mean_var = b[0] / n * dof;
+  *ab = {mean_var, 0.0};
+  if (opt.weight_by_noise) {
+    const Eigen::Vector2d fit = A.ldlt().solve(b) * dof;
+    // Kept positive: a negative slope (no shot noise, or a poor estimate) is flattened.
+    if (fit.allFinite()) *ab = {std::max(fit[0], 0.05 * mean_var), std::max(fit[1], 0.0)};
+  }
+  return (*ab)[0] > 0;
+}
+
+// The band's weights 1 / var(I) at p.
+void EdgeFit::weight_band(const Vec& p, const Eigen::Vector2d& ab) {
+  Model m(p, x0, y0);
+  wts.assign(band.size(), 1.0 / ab[0]);
+  for (size_t i = 0; i < band.size(); ++i) {
+    double I;
+    if (m.eval(band[i].x, band[i].y, I, nullptr)) wts[i] = 1.0 / variance(ab, I);
+  }
+}
+
+// Rounds of band selection and Levenberg-Marquardt. From the second on, the pixels are weighted by 1 / var(I) of the
+// noise model estimated from the previous round's residuals, and plateau pixels far off the model (specks, marks,
+// a neighbour) are left out.
+bool fit_rounds(EdgeFit& fit, Vec& p, DotFit& out) {
+  Vec prev = p;
+  bool converged = false;
+  for (int outer = 0; outer < 6 && !converged; ++outer) {
+    Eigen::Vector2d ab;
+    if (outer > 0 && fit.estimate_noise(p, &ab)) {
+      fit.select_band(p, &ab);
+      fit.weight_band(p, ab);
+      if (fit.opt.weight_by_noise) out.noise_variance_dn2 = ab[0], out.noise_variance_per_dn = ab[1];
+    } else {
+      fit.select_band(p, nullptr);
+      fit.wts.clear();
+    }
+    if (fit.band.size() < 30) {
+      out.error = "has too few edge pixels to refine";
+      return false;
+    }
+    fit.levenberg_marquardt(p);
+    const double moved = (p.head<2>() - prev.head<2>()).norm();
+    const double shape = std::abs(p[2] - prev[2]) / p[2] + std::abs(p[4] - prev[4]) / p[4];
+    converged = outer > 0 && moved < 1e-4 && shape < 1e-4;
+    prev = p;
+  }
+  out.iterations = fit.total_it;
+  return true;
+}
+
+// Per-sector sums of the edge pixels' linearised offset and blur equations.
+struct Sectors {
+  std::vector<Eigen::Matrix2d> A;
+  std::vector<Eigen::Vector2d> b;
+  std::vector<int> n;
+  explicit Sectors(int s) : A(s, Eigen::Matrix2d::Zero()), b(s, Eigen::Vector2d::Zero()), n(s, 0) {}
+};
+
+// Per sector: edge offset and blur from a linear least-squares step on the residuals; their RMS offset against what
+// noise alone would give, and the blur's anisotropy.
+void sector_statistics(const Sectors& sec, const Vec& p, double robust_noise, DotFit& out) {
+  const int S = static_cast<int>(sec.n.size());
+  double sum_d2 = 0, sum_var = 0;
+  int used = 0;
+  Eigen::Matrix3d An = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d bn = Eigen::Vector3d::Zero();
+  for (int k = 0; k < S; ++k) {
+    if (sec.n[k] < 8 || std::abs(sec.A[k].determinant()) < 1e-12 * sec.A[k].trace() * sec.A[k].trace()) continue;
+    const Eigen::Matrix2d Ai = sec.A[k].inverse();
+    const Eigen::Vector2d x = Ai * sec.b[k];
+    sum_d2 += x[0] * x[0];
+    sum_var += robust_noise * robust_noise * Ai(0, 0);
+    ++used;
+    const double phi = -M_PI + (k + 0.5) * 2 * M_PI / S;
+    const double sig = p[5] + x[1];
+    const Eigen::Vector3d row(1, std::cos(2 * phi), std::sin(2 * phi));
+    An += row * row.transpose();
+    bn += row * sig * sig;
+  }
+  if (used < 4) return;
+  out.residual_px = std::sqrt(sum_d2 / used);
+  out.residual_noise_px = std::sqrt(sum_var / used);
+  const Eigen::Vector3d c = An.ldlt().solve(bn);
+  const double amp = std::hypot(c[1], c[2]);
+  const double smax = std::sqrt(std::max(c[0] + amp, 1e-6)), smin = std::sqrt(std::max(c[0] - amp, 1e-6));
+  out.blur_anisotropy = smax / smin;
+  out.blur_direction_rad = 0.5 * std::atan2(c[2], c[1]);
+}
+
+// The final pass on the converged band: covariance (HC1 sandwich of the weighted fit), noise, diameter, and the
+// per-sector offsets and blurs. False (with out.error) when the fit is degenerate.
+bool final_statistics(const EdgeFit& fit, const Vec& p, DotFit& out) {
+  Model m(p, fit.x0, fit.y0);
+  Mat H = Mat::Zero(), meat = Mat::Zero();
+  Sectors sec(std::max(fit.opt.sectors, 4));
+  const int S = static_cast<int>(sec.n.size());
+  double rss = 0;
+  std::vector<double> absres;
+  absres.reserve(fit.band.size());
+  for (size_t i = 0; i < fit.band.size(); ++i) {
+    const auto& px = fit.band[i];
+    double I, J[NP], dIde, gg[2];
+    if (!m.eval(px.x, px.y, I, J, &dIde, gg)) continue;
+    const double r = px.v - I, w = fit.wts.empty() ? 1.0 : fit.wts[i];
+    rss += r * r;
+    absres.push_back(std::abs(r));
+    add_outer_upper(H, J, w);
+    add_outer_upper(meat, J, w * w * r * r);
+    const double ang = std::atan2(gg[1], gg[0]);
+    const int k = std::clamp(static_cast<int>(std::floor((ang + M_PI) / (2 * M_PI) * S)), 0, S - 1);
+    const Eigen::Vector2d js(-dIde, J[5]);  // d I / d(edge offset outward), d I / d sigma
+    sec.A[k] += js * js.transpose();
+    sec.b[k] += js * r;
+    ++sec.n[k];
+  }
+  H = H.selfadjointView<Eigen::Upper>();
+  meat = meat.selfadjointView<Eigen::Upper>();
+  int plateau_pixels = 0;
+  for (const auto& pl : fit.plateaus) {
+    const double f = pl.inside ? 1 - p[9] : 1.0;
+    for (size_t i = 0; i < pl.px.size(); ++i) {  // a plateau pixel's Jacobian is zero but for b0, bx, by, k
+      const Eigen::Vector3d a = regressor(pl.px[i]);
+      Eigen::Vector4d j;
+      j.head<3>() = f * a;
+      j[3] = pl.inside ? -a.dot(p.segment<3>(6)) : 0.0;
+      const double r = pl.px[i].v - f * a.dot(p.segment<3>(6)), w = pl.w[i];
+      H.bottomRightCorner<4, 4>() += w * j * j.transpose();
+      meat.bottomRightCorner<4, 4>() += w * w * r * r * j * j.transpose();
+    }
+    plateau_pixels += static_cast<int>(pl.px.size());
+  }
+  const int N = static_cast<int>(fit.band.size());
+  out.pixels = N;
+  out.noise = std::sqrt(rss / std::max(N - NP, 1));
+  // Robust noise level (median absolute residual), so a local defect does not hide itself by raising it.
+  std::nth_element(absres.begin(), absres.begin() + absres.size() / 2, absres.end());
+  const double robust_noise = std::min(out.noise, 1.4826 * absres[absres.size() / 2] * std::sqrt(double(N) / std::max(N - NP, 1)));
+  // Invert with Jacobi scaling (the parameters differ by many orders of magnitude).
+  const Vec dsc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Mat Hs = dsc.asDiagonal() * H * dsc.asDiagonal();
+  Eigen::LDLT<Mat> ldlt(Hs);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() < 1e-12) {
+    out.error = "fit is degenerate";
+    return false;
+  }
+  const Mat Hi = dsc.asDiagonal() * ldlt.solve(Mat::Identity()) * dsc.asDiagonal();
+  const int Nall = N + plateau_pixels;
+  const Mat cov = Hi * meat * Hi * (static_cast<double>(Nall) / std::max(Nall - NP, 1));
+  out.center_cov_px2 = cov.topLeftCorner<2, 2>();
+  // diameter 2 R = 2 D^(-1/4)
+  Vec gd = Vec::Zero();
+  gd[2] = 2 * (-m.R * p[4] / (4 * m.D));
+  gd[3] = 2 * (m.R * p[3] / (2 * m.D));
+  gd[4] = 2 * (-m.R * p[2] / (4 * m.D));
+  out.diameter_px = 2 * m.R;
+  out.diameter_sigma_px = std::sqrt(std::max(0.0, gd.dot(cov * gd)));
+  out.blur_px = p[5];
+  out.background = p[6];
+  out.contrast = p[6] * p[9];
+  sector_statistics(sec, p, robust_noise, out);
+  return true;
+}
+
 }  // namespace
 
 DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& opt) {
@@ -116,287 +560,11 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
     out.error = "seed ellipse is too small or invalid";
     return out;
   }
-  const double band0 = std::max(opt.band_min_px, opt.band_sigmas * opt.initial_blur_px + 1.0);
-  const double reach = std::max(seed.a_px, seed.b_px) * 1.15 + band0 + 3.0;
-  const int x_lo = static_cast<int>(std::floor(seed.center_px.x() - reach));
-  const int x_hi = static_cast<int>(std::ceil(seed.center_px.x() + reach));
-  const int y_lo = static_cast<int>(std::floor(seed.center_px.y() - reach));
-  const int y_hi = static_cast<int>(std::ceil(seed.center_px.y() + reach));
-  if (x_lo < 0 || y_lo < 0 || x_hi >= grey.cols || y_hi >= grey.rows) {
-    out.error = "is too close to the image border for a complete edge";
-    return out;
-  }
-  // The background ring beyond the edge band (clipped to the image): it pins the illumination gradient.
-  const double ring = std::max({0.0, opt.background_ring_min_px, opt.background_ring_radii * std::sqrt(seed.a_px * seed.b_px)});
-  const int X_lo = std::max(0, static_cast<int>(std::floor(x_lo - ring))), X_hi = std::min(grey.cols - 1, static_cast<int>(std::ceil(x_hi + ring)));
-  const int Y_lo = std::max(0, static_cast<int>(std::floor(y_lo - ring))), Y_hi = std::min(grey.rows - 1, static_cast<int>(std::ceil(y_hi + ring)));
-  // Neighbours' ellipses grown by the band's width, as (centre, unit major axis, 1/a^2, 1/b^2) (see RefineOptions).
-  struct Keepout {
-    Eigen::Vector2d c, u;
-    double ia2, ib2;
-  };
-  std::vector<Keepout> keepout;
-  for (const Ellipse& n : opt.neighbours) {
-    const double a = n.a_px + band0, b = n.b_px + band0;
-    const Eigen::Vector2d d = n.center_px - seed.center_px;
-    if (d.norm() > reach + ring + a) continue;  // cannot reach the window
-    keepout.push_back({n.center_px, {std::cos(n.angle_rad), std::sin(n.angle_rad)}, 1 / (a * a), 1 / (b * b)});
-  }
-  auto kept_out = [&](double x, double y) {
-    for (const Keepout& k : keepout) {
-      const Eigen::Vector2d d(x - k.c.x(), y - k.c.y());
-      const double along = d.dot(k.u), across = k.u.x() * d.y() - k.u.y() * d.x();
-      if (along * along * k.ia2 + across * across * k.ib2 <= 1) return true;
-    }
-    return false;
-  };
-  // Window pixels.
-  std::vector<Pixel> win;
-  win.reserve(static_cast<size_t>(X_hi - X_lo + 1) * (Y_hi - Y_lo + 1));
-  int clipped = 0, inner_count = 0;
-  for (int y = Y_lo; y <= Y_hi; ++y) {
-    for (int x = X_lo; x <= X_hi; ++x) {
-      const double v = grey.depth() == CV_8U ? grey.at<uint8_t>(y, x) : grey.at<uint16_t>(y, x);
-      if (x >= x_lo && x <= x_hi && y >= y_lo && y <= y_hi) {
-        ++inner_count;
-        if (v >= opt.full_scale - 0.5) ++clipped;
-      }
-      if (!keepout.empty() && kept_out(x, y)) continue;
-      win.push_back({static_cast<double>(x), static_cast<double>(y), v, (x - seed.center_px.x()) * kGradScale,
-                     (y - seed.center_px.y()) * kGradScale});
-    }
-  }
-  out.clipped_fraction = static_cast<double>(clipped) / inner_count;
-
-  const double x0 = seed.center_px.x(), y0 = seed.center_px.y();
+  Window win;
   Vec p;
-  {
-    const double c = std::cos(seed.angle_rad), s = std::sin(seed.angle_rad);
-    const double ia = 1 / (seed.a_px * seed.a_px), ib = 1 / (seed.b_px * seed.b_px);
-    p << x0, y0, c * c * ia + s * s * ib, c * s * (ia - ib), s * s * ia + c * c * ib, opt.initial_blur_px, 0, 0, 0, 0;
-    // grey levels outside and inside
-    double so = 0, si = 0;
-    int no = 0, ni = 0;
-    for (const auto& px : win) {
-      if (px.x < x_lo || px.x > x_hi || px.y < y_lo || px.y > y_hi) continue;
-      const double dx = px.x - x0, dy = px.y - y0;
-      const double F = p[2] * dx * dx + 2 * p[3] * dx * dy + p[4] * dy * dy;
-      if (F > 1.45 * 1.45) so += px.v, ++no;
-      else if (F < 0.6 * 0.6) si += px.v, ++ni;
-    }
-    if (no < 10 || ni < 3) {
-      out.error = "is too small to refine";
-      return out;
-    }
-    p[6] = so / no;
-    p[9] = 1 - (si / ni) / std::max(p[6], 1e-9);
-    if (!(p[6] > 0) || p[9] < 0.02) {
-      out.error = "has no contrast against its surroundings";
-      return out;
-    }
-  }
-
-  // The edge band (the full model), and the two plateaus beyond it where the model is exactly linear in the
-  // background: outside I = B(x), inside I = (1 - k) B(x), with B = b0 + bx u + by w, (u, w) = kGradScale (x - x0, y - y0).
-  // The plateaus enter the normal equations through their weighted moments, so they cost nothing per iteration.
-  std::vector<Pixel> band;
-  std::vector<double> wts;  // per band pixel weights 1 / var(I) of the noise model (empty: unweighted)
-  struct Plateau {
-    bool inside = false;
-    std::vector<Pixel> px;
-    std::vector<double> w;
-    Eigen::Matrix3d M = Eigen::Matrix3d::Zero();  // sum w a a^T, a = (1, u, w)
-    Eigen::Vector3d m = Eigen::Vector3d::Zero();  // sum w a v
-    double c = 0;                                  // sum w v^2
-  };
-  Plateau plateaus[2];
-  plateaus[1].inside = true;
-  auto regressor = [](const Pixel& px) { return Eigen::Vector3d(1, px.u, px.w); };
-  // The noise model var(I) = ab[0] + ab[1] I.
-  auto variance = [](const Eigen::Vector2d& ab, double I) { return ab[0] + ab[1] * std::max(I, 0.0); };
-  auto plateau_level = [](const Plateau& pl, const Vec& q, const Eigen::Vector3d& a) {
-    return (pl.inside ? 1 - q[9] : 1.0) * a.dot(q.segment<3>(6));
-  };
-  // noise: the variance model for the weights and the plateaus' outlier test (nullptr: unweighted, no test).
-  auto select_band = [&](const Vec& q, const Eigen::Vector2d* noise) {
-    band.clear();
-    Model m(q, x0, y0);
-    const double W = std::max(opt.band_min_px, opt.band_sigmas * q[5] + 1.0);
-    for (auto& pl : plateaus) {
-      const bool inside = pl.inside;
-      pl = Plateau();
-      pl.inside = inside;
-    }
-    // Classify by the normalised radius rho = sqrt(F) first (no square root): a point on rho E lies between (rho - 1) b
-    // and (rho - 1) a from the ellipse E (semi-axes a >= b), so only the band's candidates need the exact distance.
-    const double ia = std::sqrt(0.5 * (q[2] + q[4]) - std::hypot(0.5 * (q[2] - q[4]), q[3]));  // 1 / a
-    const double ib = std::sqrt(0.5 * (q[2] + q[4]) + std::hypot(0.5 * (q[2] - q[4]), q[3]));  // 1 / b
-    auto sq = [](double x) { return x * x; };
-    const double band_lo = sq(std::max(0.0, 1 - (W + 0.5) * ib)), band_hi = sq(1 + (W + 0.5) * ib);
-    const double out_lo = sq(1 + (W + 1) * ib), out_hi = sq(1 + (W + ring) * ia);
-    const double in_hi = 1 - (W + 1) * ib > 0 ? sq(1 - (W + 1) * ib) : -1.0;
-    double de, g1, g2;
-    for (const auto& px : win) {
-      const double dx = px.x - q[0], dy = px.y - q[1];
-      const double F = dx * (q[2] * dx + q[3] * dy) + dy * (q[3] * dx + q[4] * dy);
-      if (F >= band_lo && F <= band_hi) {
-        if (px.x >= x_lo && px.x <= x_hi && px.y >= y_lo && px.y <= y_hi && m.distance(px.x, px.y, de, g1, g2) && std::abs(de) <= W)
-          band.push_back(px);
-        continue;
-      }
-      const bool inside = F < in_hi;
-      if (ring <= 0 || !(inside || (F > out_lo && F <= out_hi))) continue;
-      if (px.v >= opt.full_scale - 0.5 || px.v <= 0) continue;  // clipped: not on the linear model
-      Plateau& pl = plateaus[inside ? 1 : 0];
-      const Eigen::Vector3d a = regressor(px);
-      double w = 1;
-      if (noise) {
-        const double I = plateau_level(pl, q, a), var = variance(*noise, I);
-        if (sq(px.v - I) > 25 * var) continue;  // a speck, a neighbour, a mark: not background
-        w = 1 / var;
-      }
-      pl.px.push_back(px);
-      pl.w.push_back(w);
-      pl.M += w * a * a.transpose();
-      pl.m += w * px.v * a;
-      pl.c += w * px.v * px.v;
-    }
-  };
-  // One pass: cost and (optionally) normal equations, weighted by `wts` when it is set.
-  auto pass = [&](const Vec& q, Mat* H, Vec* g) {
-    Model m(q, x0, y0);
-    double cost = 0;
-    double J[NP];
-    if (H) H->setZero(), g->setZero();
-    for (size_t i = 0; i < band.size(); ++i) {
-      const auto& px = band[i];
-      double I;
-      if (!m.eval(px.x, px.y, I, H ? J : nullptr)) return std::numeric_limits<double>::infinity();
-      const double r = px.v - I, w = wts.empty() ? 1.0 : wts[i];
-      cost += w * r * r;
-      if (H) {
-        Eigen::Map<const Vec> j(J);
-        H->selfadjointView<Eigen::Upper>().rankUpdate(j, w);
-        *g += j * (w * r);
-      }
-    }
-    if (H) *H = H->selfadjointView<Eigen::Upper>();
-    const Eigen::Vector3d beta = q.segment<3>(6);
-    for (const auto& pl : plateaus) {
-      if (pl.px.empty()) continue;
-      const double f = pl.inside ? 1 - q[9] : 1.0;
-      const Eigen::Vector3d Mb = pl.M * beta;
-      cost += pl.c - 2 * f * beta.dot(pl.m) + f * f * beta.dot(Mb);
-      if (!H) continue;
-      H->block<3, 3>(6, 6) += f * f * pl.M;
-      g->segment<3>(6) += f * (pl.m - f * Mb);
-      if (pl.inside) {  // dI/dk = -a.beta
-        H->block<3, 1>(6, 9) -= f * Mb;
-        H->block<1, 3>(9, 6) -= f * Mb.transpose();
-        (*H)(9, 9) += beta.dot(Mb);
-        (*g)[9] -= beta.dot(pl.m) - f * beta.dot(Mb);
-      }
-    }
-    return cost;
-  };
-  int total_it = 0;
-  // Levenberg-Marquardt on the current band (and weights) from p.
-  auto levenberg_marquardt = [&]() {
-    double lambda = 1e-3;
-    Mat H;
-    Vec g;
-    double cost = pass(p, &H, &g);
-    for (int it = 0; it < opt.max_iterations; ++it) {
-      ++total_it;
-      bool accepted = false;
-      Vec step;
-      for (int tries = 0; tries < 12; ++tries) {
-        Mat A = H;
-        A.diagonal() += lambda * H.diagonal().cwiseMax(1e-12);
-        step = A.ldlt().solve(g);
-        Vec q = p + step;
-        if (!params_valid(q)) {
-          lambda *= 10;
-          continue;
-        }
-        Mat Hn;
-        Vec gn;
-        const double cn = pass(q, &Hn, &gn);
-        if (cn <= cost) {
-          p = q, H = Hn, g = gn;
-          const double rel = (cost - cn) / std::max(cn, 1e-30);
-          cost = cn;
-          lambda = std::max(lambda * 0.2, 1e-9);
-          accepted = true;
-          if (step.head<2>().norm() < 1e-6 && rel < 1e-10) it = opt.max_iterations;  // converged
-          break;
-        }
-        lambda *= 10;
-      }
-      if (!accepted) break;  // no downhill step: at the minimum (to numerical precision)
-    }
-  };
-  // The noise model var(I) = a + b I at p, from the residuals: with weight_by_noise a regression of r^2 on the model's
-  // grey level over the band and the plateaus (which span the dark inside and the bright outside, so shot noise, which
-  // grows with intensity, shows as the slope b); otherwise flat (b = 0). False when there is too little to estimate it.
-  auto estimate_noise = [&](Eigen::Vector2d* ab) {
-    Model m(p, x0, y0);
-    Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
-    Eigen::Vector2d b = Eigen::Vector2d::Zero();
-    auto add = [&](double v, double I) {
-      const Eigen::Vector2d row(1, I);
-      A += row * row.transpose();
-      b += row * (v - I) * (v - I);
-    };
-    for (const auto& px : band) {
-      double I;
-      if (m.eval(px.x, px.y, I, nullptr)) add(px.v, I);
-    }
-    if (opt.weight_by_noise)
-      for (const auto& pl : plateaus)
-        for (const auto& px : pl.px) add(px.v, plateau_level(pl, p, regressor(px)));
-    const double n = A(0, 0);
-    if (n < 30) return false;
-    const double dof = n / std::max(n - NP, 1.0), mean_var = b[0] / n * dof;
-    *ab = {mean_var, 0.0};
-    if (opt.weight_by_noise) {
-      const Eigen::Vector2d fit = A.ldlt().solve(b) * dof;
-      // Kept positive: a negative slope (no shot noise, or a poor estimate) is flattened.
-      if (fit.allFinite()) *ab = {std::max(fit[0], 0.05 * mean_var), std::max(fit[1], 0.0)};
-    }
-    return (*ab)[0] > 0;
-  };
-  // Rounds of band selection and Levenberg-Marquardt. From the second on, the pixels are weighted by 1 / var(I) of the
-  // noise model estimated from the previous round's residuals, and plateau pixels far off the model (specks, marks,
-  // a neighbour) are left out.
-  Vec prev = p;
-  bool converged = false;
-  for (int outer = 0; outer < 6 && !converged; ++outer) {
-    Eigen::Vector2d ab;
-    if (outer > 0 && estimate_noise(&ab)) {
-      select_band(p, &ab);
-      Model m(p, x0, y0);
-      wts.assign(band.size(), 1.0 / ab[0]);
-      for (size_t i = 0; i < band.size(); ++i) {
-        double I;
-        if (m.eval(band[i].x, band[i].y, I, nullptr)) wts[i] = 1.0 / variance(ab, I);
-      }
-      if (opt.weight_by_noise) out.noise_variance_dn2 = ab[0], out.noise_variance_per_dn = ab[1];
-    } else {
-      select_band(p, nullptr);
-      wts.clear();
-    }
-    if (band.size() < 30) {
-      out.error = "has too few edge pixels to refine";
-      return out;
-    }
-    levenberg_marquardt();
-    const double moved = (p.head<2>() - prev.head<2>()).norm();
-    const double shape = std::abs(p[2] - prev[2]) / p[2] + std::abs(p[4] - prev[4]) / p[4];
-    converged = outer > 0 && moved < 1e-4 && shape < 1e-4;
-    prev = p;
-  }
-  out.iterations = total_it;
+  if (!make_window(grey, seed, opt, win, out) || !initial_params(win, seed, opt, p, out)) return out;
+  EdgeFit fit(win, opt, seed.center_px.x(), seed.center_px.y());
+  if (!fit_rounds(fit, p, out)) return out;
   if (!params_valid(p) || p[9] <= 0.02) {
     out.error = "fit did not converge to a dark dot";
     return out;
@@ -407,111 +575,8 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
     out.error = "fit moved far from the coarse blob";
     return out;
   }
-
-  // Final pass on the converged band: covariance (HC1 sandwich of the weighted fit), noise, sector offsets and blurs.
-  Model m(p, x0, y0);
-  Mat H = Mat::Zero(), meat = Mat::Zero();
-  const int S = std::max(opt.sectors, 4);
-  std::vector<Eigen::Matrix2d> sA(S, Eigen::Matrix2d::Zero());
-  std::vector<Eigen::Vector2d> sb(S, Eigen::Vector2d::Zero());
-  std::vector<double> sphi(S, 0.0);
-  std::vector<int> sn(S, 0);
-  double rss = 0;
-  std::vector<double> absres;
-  absres.reserve(band.size());
-  for (size_t i = 0; i < band.size(); ++i) {
-    const auto& px = band[i];
-    double I, J[NP], dIde, gg[2];
-    if (!m.eval(px.x, px.y, I, J, &dIde, gg)) continue;
-    const double r = px.v - I, w = wts.empty() ? 1.0 : wts[i];
-    rss += r * r;
-    absres.push_back(std::abs(r));
-    Eigen::Map<const Vec> j(J);
-    H.selfadjointView<Eigen::Upper>().rankUpdate(j, w);
-    meat.selfadjointView<Eigen::Upper>().rankUpdate(j, w * w * r * r);
-    const double ang = std::atan2(gg[1], gg[0]);
-    int k = static_cast<int>(std::floor((ang + M_PI) / (2 * M_PI) * S));
-    k = std::clamp(k, 0, S - 1);
-    const Eigen::Vector2d js(-dIde, J[5]);  // d I / d(edge offset outward), d I / d sigma
-    sA[k] += js * js.transpose();
-    sb[k] += js * r;
-    ++sn[k];
-  }
-  H = H.selfadjointView<Eigen::Upper>();
-  meat = meat.selfadjointView<Eigen::Upper>();
-  int plateau_pixels = 0;
-  for (const auto& pl : plateaus) {
-    const double f = pl.inside ? 1 - p[9] : 1.0;
-    for (size_t i = 0; i < pl.px.size(); ++i) {
-      const Eigen::Vector3d a = regressor(pl.px[i]);
-      Vec j = Vec::Zero();
-      j.segment<3>(6) = f * a;
-      if (pl.inside) j[9] = -a.dot(p.segment<3>(6));
-      const double r = pl.px[i].v - f * a.dot(p.segment<3>(6)), w = pl.w[i];
-      H += w * j * j.transpose();
-      meat += w * w * r * r * j * j.transpose();
-    }
-    plateau_pixels += static_cast<int>(pl.px.size());
-  }
-  const int N = static_cast<int>(band.size());
-  out.pixels = N;
-  out.noise = std::sqrt(rss / std::max(N - NP, 1));
-  // Robust noise level (median absolute residual), so a local defect does not hide itself by raising it.
-  std::nth_element(absres.begin(), absres.begin() + absres.size() / 2, absres.end());
-  const double robust_noise = std::min(out.noise, 1.4826 * absres[absres.size() / 2] * std::sqrt(double(N) / std::max(N - NP, 1)));
-  // Invert with Jacobi scaling (the parameters differ by many orders of magnitude).
-  const Vec dsc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Mat Hs = dsc.asDiagonal() * H * dsc.asDiagonal();
-  Eigen::LDLT<Mat> ldlt(Hs);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() < 1e-12) {
-    out.error = "fit is degenerate";
-    return out;
-  }
-  const Mat Hi = dsc.asDiagonal() * ldlt.solve(Mat::Identity()) * dsc.asDiagonal();
-  const int Nall = N + plateau_pixels;
-  const Mat cov = Hi * meat * Hi * (static_cast<double>(Nall) / std::max(Nall - NP, 1));
-  out.center_cov_px2 = cov.topLeftCorner<2, 2>();
-  {
-    // diameter 2 R = 2 D^(-1/4)
-    Vec gd = Vec::Zero();
-    const double D = m.D, R = m.R;
-    gd[2] = 2 * (-R * p[4] / (4 * D));
-    gd[3] = 2 * (R * p[3] / (2 * D));
-    gd[4] = 2 * (-R * p[2] / (4 * D));
-    out.diameter_px = 2 * R;
-    out.diameter_sigma_px = std::sqrt(std::max(0.0, gd.dot(cov * gd)));
-  }
-  out.blur_px = p[5];
-  out.background = p[6];
-  out.contrast = p[6] * p[9];
-  // Per sector: edge offset and blur from a linear least-squares step on the residuals.
-  double sum_d2 = 0, sum_var = 0;
-  int used = 0;
-  Eigen::Matrix3d An = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d bn = Eigen::Vector3d::Zero();
-  for (int k = 0; k < S; ++k) {
-    if (sn[k] < 8 || std::abs(sA[k].determinant()) < 1e-12 * sA[k].trace() * sA[k].trace()) continue;
-    const Eigen::Matrix2d Ai = sA[k].inverse();
-    const Eigen::Vector2d x = Ai * sb[k];
-    sum_d2 += x[0] * x[0];
-    sum_var += robust_noise * robust_noise * Ai(0, 0);
-    ++used;
-    const double phi = -M_PI + (k + 0.5) * 2 * M_PI / S;
-    const double sig = p[5] + x[1];
-    const Eigen::Vector3d row(1, std::cos(2 * phi), std::sin(2 * phi));
-    An += row * row.transpose();
-    bn += row * sig * sig;
-  }
-  if (used >= 4) {
-    out.residual_px = std::sqrt(sum_d2 / used);
-    out.residual_noise_px = std::sqrt(sum_var / used);
-    const Eigen::Vector3d c = An.ldlt().solve(bn);
-    const double amp = std::hypot(c[1], c[2]);
-    const double smax = std::sqrt(std::max(c[0] + amp, 1e-6)), smin = std::sqrt(std::max(c[0] - amp, 1e-6));
-    out.blur_anisotropy = smax / smin;
-    out.blur_direction_rad = 0.5 * std::atan2(c[2], c[1]);
-  }
   out.ok = true;
+  if (!final_statistics(fit, p, out)) out.ok = false;
   return out;
 }
 

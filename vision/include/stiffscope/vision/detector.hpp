@@ -22,6 +22,10 @@ struct DetectorOptions {
   double max_clipped_fraction = 0.01; // clipped pixels allowed in one circle's fit window
   double stray_blob_min_fraction = 0.5;  // extra blobs at least this x the smallest circle are "circle-like"
   int max_candidates = 16;
+  // Where to look first, in image pixels (e.g. search_region_around the previous detection, or the circles' projection
+  // from the expected pose); empty: the whole image. The coarse search runs inside it; if the target is not found
+  // there, the whole image is searched, so a wrong region costs time, never a detection.
+  cv::Rect search_region_px;
 };
 
 struct DetectedCircle {
@@ -43,6 +47,9 @@ std::string check_image_usable(const cv::Mat& grey, double full_scale);
 
 // Detects the target in an 8- or 16-bit grey image. Never throws for a bad image: returns !ok with a reason.
 Detection detect_target(const cv::Mat& grey, const Target& target, const DetectorOptions& opt = {});
+
+// The bounding box of a detection's circles grown by margin_px on every side (empty if it is not ok).
+cv::Rect search_region_around(const Detection& d, double margin_px);
 
 // Per-circle displacement between two detections of the same target (after - before) and its covariance.
 struct CircleDisplacement {
