@@ -61,12 +61,18 @@ static void BM_DetectImageInRegion(benchmark::State& state) {
   const auto full = vision::detect_target(img, t);
   o.search_region_px = vision::search_region_around(full, 40);
   size_t blobs = 0;
+  int iterations = 0, iterations_whole = 0;
+  for (const auto& c : full.circles) iterations_whole += c.fit.iterations;
   for (auto _ : state) {
     auto d = vision::detect_target(img, t, o);
     if (!d.ok) state.SkipWithError(d.error.c_str());
     blobs = d.blobs.size();
+    iterations = 0;
+    for (const auto& c : d.circles) iterations += c.fit.iterations;
     benchmark::DoNotOptimize(d);
   }
+  state.counters["iterations"] = iterations;
+  state.counters["iterations_whole_image"] = iterations_whole;
   state.counters["region_px"] = o.search_region_px.area();
   state.counters["blobs"] = static_cast<double>(blobs);
   state.counters["blobs_whole_image"] = static_cast<double>(full.blobs.size());
