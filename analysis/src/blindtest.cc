@@ -185,6 +185,15 @@ BlindVerdict read_verdict(const json& d) {
   v.heldout_after_m = d.at("how_far").at("heldout_rmse_after_mm").get<double>() * 1e-3;
   v.gap_closed = d.at("how_far").at("gap_closed");
   v.text = d.at("verdict").at("text");
+  if (d.contains("accounts"))
+    for (const json& a : d.at("accounts").at("reported")) {
+      BlindVerdict::ReportedAccount r;
+      r.probability = a.at("probability");
+      r.sets.emplace_back();
+      for (const json& e : a.at("effects")) r.sets.back().push_back(e.at("name"));
+      for (const json& eq : a.at("equivalents")) r.sets.push_back(eq.get<std::vector<std::string>>());
+      v.accounts.push_back(r);
+    }
   return v;
 }
 
@@ -228,7 +237,25 @@ json score_trial(const CampaignModel& base, const EquivalenceClasses& eq, const 
         }
     }
   }
+  // The truth's account among the reported ones (library and null truths): one of the sets an account stands for
+  // has the truth's classes (the null truth's account is the empty one).
+  json accounts = json::array();
+  bool truth_reported = false;
+  auto classes_of = [&](const std::vector<std::string>& names) {
+    std::vector<std::string> c;
+    for (const std::string& n : names) c.push_back(eq.of(n));
+    std::sort(c.begin(), c.end());
+    return c;
+  };
+  for (const auto& a : d.accounts) {
+    bool is_truth = false;
+    for (const auto& set : a.sets) is_truth = is_truth || classes_of(set) == ts;
+    truth_reported = truth_reported || is_truth;
+    accounts.push_back({{"probability", a.probability}, {"truth", is_truth}});
+  }
   return {{"attributed", attributed},
+          {"truth_account_reported", (library || tr.kind == "null") && truth_reported},
+          {"accounts", accounts},
           {"location_top1", top1},
           {"false_alarm", tr.kind == "null" && (!d.found.empty() || !d.explained)},
           {"outside_left_unexplained", tr.kind == "outside" && !d.explained},
@@ -239,7 +266,11 @@ json score_trial(const CampaignModel& base, const EquivalenceClasses& eq, const 
 }
 
 json blindtest_definitions() {
-  return {{"attribution_rate_1sigma", "library trials whose smallest effect is >= 1 sigma (rms over the campaign): found set == truth set up to exact equivalents (pairs the plan's audit calls not separable, which the verdict names) and explained"},
+  return {{"truth_account_reported_rate", "library trials whose truth's account (up to exact equivalents) is among the verdict's reported accounts (or their equivalents)"},
+          {"truth_account_reported_rate_null", "null trials whose reported accounts include the nominal account (no effect)"},
+          {"accounts_reported_median", "median number of reported accounts over library trials"},
+          {"account_probability_reliability", "library and null trials: every reported account binned by its stated probability; per bin the share that is the truth's account (calibrated: the share matches the stated probability)"},
+          {"attribution_rate_1sigma", "library trials whose smallest effect is >= 1 sigma (rms over the campaign): found set == truth set up to exact equivalents (pairs the plan's audit calls not separable, which the verdict names) and explained"},
           {"attribution_rate_2sigma", "the same for >= 2 sigma"},
           {"false_alarm_rate", "null trials with any effect attributed or the residual called unexplained"},
           {"location_top1_rate", "library trials whose first selected candidate is a true one (up to exact equivalents)"},
@@ -253,14 +284,29 @@ json blindtest_definitions() {
 
 json blindtest_summary(const std::vector<json>& records) {
   int n_lib = 0, n_1 = 0, ok_1 = 0, n_2 = 0, ok_2 = 0, n_null = 0, fa = 0, top1 = 0, n_out = 0, out_ok = 0, cov_n = 0, cov_in = 0;
-  int nw_null = 0, nw_out = 0, nw_lib = 0;
-  std::vector<double> heldout;
+  int nw_null = 0, nw_out = 0, nw_lib = 0, acc_lib = 0, acc_null = 0;
+  std::vector<double> heldout, n_accounts;
+  // Reliability of the accounts' probabilities (library and null trials): per bin of stated probability, how many
+  // accounts, their mean stated probability and how many were the truth's.
+  const std::vector<double> edges{0, 0.2, 0.4, 0.6, 0.8, 0.95, 1.0000001};
+  std::vector<int> bin_n(edges.size() - 1, 0), bin_true(edges.size() - 1, 0);
+  std::vector<double> bin_p(edges.size() - 1, 0);
+  auto tally_accounts = [&](const json& s) {
+    if (!s.contains("accounts")) return;
+    for (const json& a : s.at("accounts")) {
+      const double p = a.at("probability");
+      for (size_t b = 0; b + 1 < edges.size(); ++b)
+        if (p >= edges[b] && p < edges[b + 1]) ++bin_n[b], bin_p[b] += p, bin_true[b] += a.at("truth").get<bool>();
+    }
+  };
   for (const json& r : records) {
     const std::string kind = r.at("truth").at("kind");
     const json& s = r.at("scores");
     if (kind == "null") {
       ++n_null;
       fa += s.at("false_alarm").get<bool>();
+      acc_null += s.value("truth_account_reported", false);
+      tally_accounts(s);
       nw_null += s.at("residual_not_white").get<bool>();
     } else if (kind == "outside") {
       ++n_out;
@@ -274,6 +320,9 @@ json blindtest_summary(const std::vector<json>& records) {
       if (mmin >= 1) ++n_1, ok_1 += a;
       if (mmin >= 2) ++n_2, ok_2 += a;
       top1 += s.at("location_top1").get<bool>();
+      acc_lib += s.value("truth_account_reported", false);
+      if (s.contains("accounts")) n_accounts.push_back(static_cast<double>(s.at("accounts").size()));
+      tally_accounts(s);
       nw_lib += s.at("residual_not_white").get<bool>();
       if (a) heldout.push_back(s.at("heldout_rmse_over_sigma").get<double>());
       for (const json& p : s.at("params")) ++cov_n, cov_in += p.at("inside_90").get<bool>();
@@ -286,7 +335,17 @@ json blindtest_summary(const std::vector<json>& records) {
     return json::array({lo, hi});
   };
   std::sort(heldout.begin(), heldout.end());
-  return {{"attribution_rate_1sigma", rate(ok_1, n_1)},
+  std::sort(n_accounts.begin(), n_accounts.end());
+  json reliability = json::array();
+  for (size_t b = 0; b + 1 < edges.size(); ++b)
+    reliability.push_back({{"stated_probability", {edges[b], std::min(1.0, edges[b + 1])}}, {"accounts", bin_n[b]},
+                           {"mean_stated", bin_n[b] ? json(bin_p[b] / bin_n[b]) : json(nullptr)},
+                           {"truth_share", rate(bin_true[b], bin_n[b])}, {"truth_share_band_95", band(bin_true[b], bin_n[b])}});
+  return {{"truth_account_reported_rate", rate(acc_lib, n_lib)},
+          {"truth_account_reported_rate_null", rate(acc_null, n_null)},
+          {"accounts_reported_median", n_accounts.empty() ? json(nullptr) : json(n_accounts[n_accounts.size() / 2])},
+          {"account_probability_reliability", reliability},
+          {"attribution_rate_1sigma", rate(ok_1, n_1)},
           {"attribution_rate_2sigma", rate(ok_2, n_2)},
           {"false_alarm_rate", rate(fa, n_null)},
           {"location_top1_rate", rate(top1, n_lib)},
@@ -294,7 +353,9 @@ json blindtest_summary(const std::vector<json>& records) {
           {"interval_coverage_90", rate(cov_in, cov_n)},
           {"out_of_library_unexplained_rate", rate(out_ok, n_out)},
           {"residual_not_white_rate", {{"null", rate(nw_null, n_null)}, {"library", rate(nw_lib, n_lib)}, {"outside", rate(nw_out, n_out)}}},
-          {"bands_95", {{"attribution_rate_1sigma", band(ok_1, n_1)},
+          {"bands_95", {{"truth_account_reported_rate", band(acc_lib, n_lib)},
+                        {"truth_account_reported_rate_null", band(acc_null, n_null)},
+                        {"attribution_rate_1sigma", band(ok_1, n_1)},
                         {"attribution_rate_2sigma", band(ok_2, n_2)},
                         {"false_alarm_rate", band(fa, n_null)},
                         {"location_top1_rate", band(top1, n_lib)},

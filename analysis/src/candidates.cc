@@ -23,9 +23,12 @@ std::string dofs_text(const std::vector<int>& dofs) {
 }
 
 // A parameter p of a relative compliance increase (stiffness x 1/(1+p)): fit bound p >= -0.9 (ten times stiffer).
-CandidateParam compliance_increase(double plausible_factor_lo, double plausible_factor_hi) {
+CandidateParam compliance_increase(double plausible_factor_lo, double plausible_factor_hi, const std::string& reason) {
   // a stiffness factor f = 1/(1+p): plausible f in [lo, hi] <=> p in [1/hi - 1, 1/lo - 1]
-  return {"p", "1", 1, -0.9, kUnbounded, 1 / plausible_factor_hi - 1, 1 / plausible_factor_lo - 1};
+  CandidateParam q{"p", "1", 1, -0.9, kUnbounded, 1 / plausible_factor_hi - 1, 1 / plausible_factor_lo - 1};
+  q.prior = CandidateParam::Prior::LogStiffness;
+  q.prior_reason = reason;
+  return q;
 }
 
 // Three parameters of one kind along u1, u2, u3.
@@ -124,7 +127,9 @@ Candidate link_candidate(const LinkGroup& g, int prop, int leg) {
   // Plausible ranges: the base brackets' clamps are uncertain by factors; a torsion constant of a non-circular
   // section by a factor ~2; axial and bending constants of a known section by ~20-25 % (modulus, fillets).
   const bool clamp = g.segments[0] == Link::Wb1 || g.segments[0] == Link::Wb2;
-  c.params = {clamp ? compliance_increase(0.2, 5.0) : prop == 3 ? compliance_increase(0.5, 2.0) : compliance_increase(0.8, 1.25)};
+  c.params = {clamp ? compliance_increase(0.2, 5.0, "a clamped bracket's stiffness is uncertain by factors")
+              : prop == 3 ? compliance_increase(0.5, 2.0, "the torsion constant of a non-circular section is known to a factor ~2")
+                          : compliance_increase(0.8, 1.25, "a known section's axial and bending constants are known to ~20-25 %")};
   c.separation = "add nodes where this element's bending or torsion lever changes (more planes, all three directions)";
   const std::vector<Link> segs = g.segments;
   c.apply = [segs, prop, leg](const double* p, Effects& e) {
@@ -221,7 +226,9 @@ CandidateTable make_library() {
     c.drives = "modulus_scale x 1/(1+p)";
     c.structural = true;
     c.draw_positive = true;
-    c.params = {compliance_increase(0.9, 1.1)};  // aluminium's modulus is known to a few per cent
+    c.params = {compliance_increase(0.9, 1.1, "aluminium's modulus is known to a few per cent")};
+    c.params[0].prior = CandidateParam::Prior::Normal;
+    c.params[0].prior_sd = 0.03;
     c.separation = "add nodes where the links' share of the compliance differs from the joints' (all three directions)";
     c.apply = [](const double* p, Effects& e) { e.modulus_scale /= 1 + p[0]; };
     c.state = [](const double* p, const double* s, const std::vector<bool>& b, const StatementContext& ctx) {
@@ -238,7 +245,13 @@ CandidateTable make_library() {
     c.effect = "compliance_scale";
     c.drives = "compliance_scale x (1+p)";
     c.draw_positive = true;
-    c.params = {{"p", "1", 1, -0.95, kUnbounded}};
+    // One factor on every joint and link at once has no structural cause; what scales the whole response is the load
+    // itself (hung weights, weighed to about 1 g in 700 g) or a unit slip, which the loaders refuse.
+    c.params = {{"p", "1", 1, -0.95, kUnbounded, -0.1, 0.1}};
+    c.params[0].prior = CandidateParam::Prior::Normal;
+    c.params[0].prior_sd = 0.0015;
+    c.draw_cap = 0.0045;  // blind-test truths stay within 3 prior sd
+    c.params[0].prior_reason = "nothing structural scales every joint and link by one factor; the load does, and the hung weights are weighed to about 0.15 %";
     c.separation = "no load plan separates it from the camera scale: calibrate the camera-rig scale against a length reference";
     c.apply = [](const double* p, Effects& e) { e.compliance_scale *= 1 + p[0]; };
     c.state = scalar("whole-device compliance change", "%", 100);
@@ -252,6 +265,10 @@ CandidateTable make_library() {
     c.effect = "camera_scale";
     c.drives = "camera_scale x (1+p)";
     c.params = {{"p", "1", 1, -0.5, 0.5, -0.05, 0.05}};
+    c.params[0].prior = CandidateParam::Prior::Normal;
+    c.params[0].prior_sd = 0.001;
+    c.params[0].prior_reason = "the rig's scale is calibrated against the target and checked against the plate's circle spacing to about 0.1 %";
+    c.draw_cap = 0.003;  // blind-test truths stay within 3 prior sd
     c.separation = "calibrate the camera-rig scale against an independent length reference";
     c.apply = [](const double* p, Effects& e) { e.camera_scale *= 1 + p[0]; };
     c.state = scalar("camera-rig scale error", "%", 100);
@@ -420,7 +437,7 @@ Candidate joint_stiffness_candidate(const std::string& name, int joint, std::vec
   c.structural = true;
   c.needs_per_leg_model = leg >= 0;
   c.draw_positive = true;  // the thesis's device was stiffer than its model; truths soften
-  c.params = {compliance_increase(0.1, 10.0)};  // a joint's stiffness is uncertain by factors
+  c.params = {compliance_increase(0.1, 10.0, "a joint's stiffness is uncertain within decades (0.1-10 x)")};
   c.separation = "add nodes where the joints' levers differ (more planes, both load signs, all three directions)";
   if (dofs.size() == 1) {
     c.element = jn + " " + kDof[dofs[0]];
@@ -437,6 +454,60 @@ Candidate joint_stiffness_candidate(const std::string& name, int joint, std::vec
     return std::vector<DeviceStatement>{stiffness_statement(q, k0, p[0], s[0], b[0], unit, ctx.thesis_joints ? "thesis" : "nominal")};
   };
   return c;
+}
+
+namespace {
+// The soft edges of a flat prior: normal tails of this share of the range's width outside it.
+constexpr double kPriorTail = 0.05;
+double flat_with_tails(double u, double a, double b, double* curvature) {
+  const double w = b - a, tau = kPriorTail * w, d = u < a ? a - u : u > b ? u - b : 0;
+  if (curvature) *curvature = d > 0 ? 1 / (tau * tau) : 0;
+  return -std::log(w + std::sqrt(2 * M_PI) * tau) - 0.5 * (d / tau) * (d / tau);
+}
+}  // namespace
+
+double log_prior_density(const CandidateParam& q, double v, double* curvature) {
+  double a = q.plausible_lower, b = q.plausible_upper;
+  if (!(std::isfinite(a) && std::isfinite(b))) a = q.lower, b = q.upper;
+  const bool normal = q.prior == CandidateParam::Prior::Normal || !(std::isfinite(a) && std::isfinite(b) && b > a);
+  if (normal) {
+    const double sd = q.prior == CandidateParam::Prior::Normal && q.prior_sd > 0 ? q.prior_sd : 10;
+    if (curvature) *curvature = 1 / (sd * sd);
+    return -0.5 * (v / sd) * (v / sd) - std::log(sd * std::sqrt(2 * M_PI));
+  }
+  if (q.prior == CandidateParam::Prior::LogStiffness) {
+    // u = log(1 + p) flat over [log(1 + a), log(1 + b)]; p(v) = p_u(u) / (1 + v)
+    const double x = std::max(v, -1 + 1e-9), u = std::log1p(x);
+    double cu = 0;
+    const double lu = flat_with_tails(u, std::log1p(a), std::log1p(b), &cu);
+    // curvature -d2/dv2 [lu(u(v)) - log(1+v)] = (-lu'' + lu' - 1) / (1+v)^2; lu' = +-d/tau^2 in the tails, 0 inside
+    const double la = std::log1p(a), lb = std::log1p(b), tau = kPriorTail * (lb - la);
+    const double dlu = u < la ? (la - u) / (tau * tau) : u > lb ? -(u - lb) / (tau * tau) : 0;
+    if (curvature) *curvature = std::max(0.0, (cu + dlu - 1) / ((1 + x) * (1 + x)));
+    return lu - std::log1p(x);
+  }
+  return flat_with_tails(v, a, b, curvature);
+}
+
+std::string prior_text(const CandidateParam& q) {
+  char b[160];
+  double lo = q.plausible_lower, hi = q.plausible_upper;
+  if (!(std::isfinite(lo) && std::isfinite(hi))) lo = q.lower, hi = q.upper;
+  std::string what;
+  if (q.prior == CandidateParam::Prior::Normal && q.prior_sd > 0) {
+    std::snprintf(b, sizeof b, "normal, mean 0, sd %.3g %s", q.prior_sd, q.unit.c_str());
+    what = b;
+  } else if (!(std::isfinite(lo) && std::isfinite(hi) && hi > lo)) {
+    std::snprintf(b, sizeof b, "normal, mean 0, sd 10 %s (no plausible range in the table)", q.unit.c_str());
+    what = b;
+  } else if (q.prior == CandidateParam::Prior::LogStiffness) {
+    std::snprintf(b, sizeof b, "stiffness factor log-uniform over %.3g-%.3g x", 1 / (1 + hi), 1 / (1 + lo));
+    what = b;
+  } else {
+    std::snprintf(b, sizeof b, "uniform over %.3g to %.3g %s", lo, hi, q.unit.c_str());
+    what = b;
+  }
+  return q.prior_reason.empty() ? what : what + " (" + q.prior_reason + ")";
 }
 
 std::string DeviceStatement::text() const {

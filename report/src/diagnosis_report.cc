@@ -97,6 +97,11 @@ std::vector<std::string> diagnosis_summary(const CampaignModel& model, const Dia
           linearity_state_name(d.linearity.state) + ", across the workspace: " + trend_state_name(d.trend.state);
   s.push_back(head);
   for (const NamedEffect& e : v.effects) s.push_back("  " + e.name + ": " + statements_text(e));
+  if (d.accounts.reported.size() > 1) {
+    std::string list;
+    for (const Account& a : d.accounts.reported) list += (list.empty() ? "" : "; ") + a.names() + " " + fmt(100 * a.probability, 2) + " %";
+    s.push_back("accounts the data allow: " + list);
+  }
   auto axes = [](const Vec3& x) {
     std::string t;
     for (int a = 0; a < 3; ++a) t += (a ? "/" : "") + (std::isfinite(x[a]) ? fmt(x[a] * 1e3, 3) : std::string("-"));
@@ -138,6 +143,9 @@ Report diagnosis_report(const CampaignModel& model, const Diagnosis& d, const st
     headline += ". Residual " + std::string(whiteness_state_name(d.whiteness.state)) + ", chi2/dof " + fmt(u.reduced_chi2, 3) +
                 ", load dependence " + linearity_state_name(d.linearity.state) + ", across the workspace: " + trend_state_name(d.trend.state) + ".";
     s.items.push_back(Paragraph{headline, "verdict"});
+    if (!v.accounts.empty())
+      s.items.push_back(List{"The accounts the data allow, most probable first (probability given the candidate table's priors)",
+                             v.accounts, "accounts"});
     if (!v.effects.empty()) {
       Table t;
       t.title = "The named effects in the device's terms";

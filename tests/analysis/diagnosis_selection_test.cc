@@ -18,6 +18,7 @@ using namespace stiffscope::analysis;
 
 namespace {
 using stiffscope_test::ctx;
+using stiffscope_test::has;
 using stiffscope_test::dev;
 using stiffscope_test::plan;
 using stiffscope_test::sim;
@@ -80,7 +81,6 @@ Campaign campaign_of(const std::vector<std::string>& set, const std::vector<doub
   std::mt19937_64 rng(seed);
   return noisy_campaign(base, model.predict(stiffscope_test::candidate_indices(set), params.data()), 10e-6, rng);
 }
-bool has(const std::vector<std::string>& v, const std::string& n) { return std::find(v.begin(), v.end(), n) != v.end(); }
 }  // namespace
 
 // Two effects of ~3.8 sigma each, a whole-device compliance change and j5 ry on every leg: the best single choice is

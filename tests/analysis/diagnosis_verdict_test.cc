@@ -15,6 +15,7 @@ using namespace stiffscope::analysis;
 
 namespace {
 using stiffscope_test::ctx;
+using stiffscope_test::has;
 using stiffscope_test::dev;
 using stiffscope_test::sim;
 
@@ -23,7 +24,6 @@ std::vector<std::string> found(const Diagnosis& d) {
   for (int c : d.final_fit().candidates) n.push_back(candidate_library()[c].name);
   return n;
 }
-bool has(const std::vector<std::string>& v, const std::string& n) { return std::find(v.begin(), v.end(), n) != v.end(); }
 }  // namespace
 
 TEST(DiagnosisVerdict, OneJointAxisSoftenedOnEveryLegIsNamedAsThatAxis) {

@@ -2,6 +2,7 @@
 // executable), its thesis joint set, the shipped plans, a campaign simulated on the VJM twin with the thesis joints,
 // and the matching diagnosis context.
 #pragma once
+#include <algorithm>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -69,6 +70,9 @@ inline std::vector<int> candidate_indices(const std::vector<std::string>& names)
   for (const auto& n : names) s.push_back(stiffscope::analysis::find_candidate(n));
   return s;
 }
+
+// Whether `v` holds the name `n`.
+inline bool has(const std::vector<std::string>& v, const std::string& n) { return std::find(v.begin(), v.end(), n) != v.end(); }
 
 // The loader's message for campaign text `text` named `source` ("" if it loads).
 inline std::string campaign_error(const std::string& text, const std::string& source) {

@@ -13,11 +13,11 @@ namespace {
 using stiffscope_test::dev;
 using stiffscope_test::thesis;
 const Vec3 kNode(0.16, 0.22, 0.28);
-const Vec3 kLoad(0, 0, -6.867);
-Vec3 disp(const Effects& e, const Vec3& node = kNode, const Vec3& f = kLoad, double seconds_since_reference = 0) {
+const Vec3 kTwinTestLoad(0, 0, -6.867);
+Vec3 disp(const Effects& e, const Vec3& node = kNode, const Vec3& f = kTwinTestLoad, double seconds_since_reference = 0) {
   return twin_displacement(ModelKind::Vjm, apply_modulus(dev(), e.modulus_scale), thesis(), e, node, f, seconds_since_reference);
 }
-Vec3 nominal(const Vec3& node = kNode, const Vec3& f = kLoad) {
+Vec3 nominal(const Vec3& node = kNode, const Vec3& f = kTwinTestLoad) {
   const Mat6 k = wrist_stiffness(ModelKind::Vjm, dev(), inverse_kinematics(dev(), node), thesis());
   Vec6 w = Vec6::Zero();
   w.head<3>() = f;
@@ -34,7 +34,7 @@ TEST(Twin, NoEffectIsTheNominalModel) {
 TEST(Twin, CameraScaleScalesEveryDisplacementExactly) {
   Effects e;
   e.camera_scale = 1.01;
-  for (const Vec3& f : {Vec3(6.867, 0, 0), Vec3(0, 6.867, 0), kLoad}) {
+  for (const Vec3& f : {Vec3(6.867, 0, 0), Vec3(0, 6.867, 0), kTwinTestLoad}) {
     const Vec3 d = disp(e, kNode, f), d0 = nominal(kNode, f);
     EXPECT_LT((d - 1.01 * d0).norm(), 1e-12 * d0.norm());
   }
@@ -75,7 +75,7 @@ TEST(Twin, ScalingEveryJointAndTheModulusScalesComplianceExactly) {
     for (int j = 0; j < kJointsPerLeg; ++j)
       for (int q = 0; q < 6; ++q) e.joint_scales.push_back({j, q, leg, 0.5});
   e.modulus_scale = 0.5;
-  for (const Vec3& f : {Vec3(6.867, 0, 0), Vec3(0, 6.867, 0), kLoad}) {
+  for (const Vec3& f : {Vec3(6.867, 0, 0), Vec3(0, 6.867, 0), kTwinTestLoad}) {
     const Vec3 d = disp(e, kNode, f), d0 = nominal(kNode, f);
     EXPECT_LT((d - 2 * d0).norm(), 1e-8 * d0.norm());
   }
@@ -90,7 +90,7 @@ TEST(Twin, PerLegJointScaleAgreesWithAnEditedJointSet) {
   edited[0][5] *= 0.5;
   const Mat6 k = wrist_stiffness(ModelKind::Vjm, dev(), inverse_kinematics(dev(), kNode), edited);
   Vec6 w = Vec6::Zero();
-  w.head<3>() = kLoad;
+  w.head<3>() = kTwinTestLoad;
   const Vec3 expect = compliant_displacement(k, w).head<3>();
   EXPECT_LT((disp(e) - expect).norm(), 1e-9 * expect.norm());
   // a softer j1 on one leg only lies strictly between nominal and all legs
@@ -131,7 +131,7 @@ TEST(Twin, EncoderErrorMovesTheNodeByTheCrankOffset) {
 TEST(Twin, DriftGrowsLinearlyWithTheTimeSinceTheReferenceCapture) {
   Effects e;
   e.drift_m_per_s = Vec3(1e-7, 0, -2e-7);
-  EXPECT_LT((disp(e, kNode, kLoad, 40) - disp(e, kNode, kLoad, 0) - 40 * e.drift_m_per_s).norm(), 1e-15);
+  EXPECT_LT((disp(e, kNode, kTwinTestLoad, 40) - disp(e, kNode, kTwinTestLoad, 0) - 40 * e.drift_m_per_s).norm(), 1e-15);
 }
 
 TEST(Twin, SimulatedNoiseHasTheRequestedSigmaAndTheRightMean) {

@@ -14,6 +14,7 @@ void DiagnoseOptions::check() const {
   if (!(whiteness_alpha > 0 && whiteness_alpha < 1)) throw std::invalid_argument("whiteness_alpha must lie strictly between 0 and 1");
   if (!(linearity_alpha > 0 && linearity_alpha < 1)) throw std::invalid_argument("linearity_alpha must lie strictly between 0 and 1");
   if (!(trend_alpha > 0 && trend_alpha < 1)) throw std::invalid_argument("trend_alpha must lie strictly between 0 and 1");
+  accounts.check();
 }
 
 SelectionOptions DiagnoseOptions::selection() const {
@@ -39,6 +40,13 @@ Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt) {
   d.where = where_is_the_gap(model);                              // 2 where: maps, planes, load dimension
   d.audit = audit_identifiability(model, pool);                   // 3 what this plan can tell apart
   d.selection = select_effects(model, d.audit, pool, opt.selection());  // 4 which effects
+  d.accounts = weigh_accounts(model, d.audit, d.selection, opt.accounts);  // 4b every account the data allow
+  if (opt.name_most_probable && !d.accounts.selection_is_best && d.accounts.best()) {
+    // The most probable account is the one the verdict names; the selection's stays in d.selection.steps.
+    d.selection.fit = d.accounts.best()->fit;
+    for (Account& a : d.accounts.reported) a.selected = false;
+    d.accounts.reported.front().selected = true;
+  }
   d.result = quantify(model, d.selection, d.noise, d.where, opt.cross_validate, opt.exact_held_out);  // 5 how sure, how far
   const std::vector<Vec3> fitted = model.predict(d.result.fit.candidates, d.result.fit.params.data());
   d.whiteness = residual_whiteness(model, fitted, static_cast<int>(d.result.fit.params.size()), opt.whiteness_alpha);  // 6 what is left

@@ -33,10 +33,20 @@ ElementEvidence element_projections(const CampaignModel& model, const std::vecto
   const double rr = r.squaredNorm();
   std::vector<Eigen::VectorXd> white(el.size());
   for (size_t x = 0; x < el.size(); ++x) white[x] = model.whiten(sens[x]);
+  std::vector<bool> seen(el.size());
+  for (size_t x = 0; x < el.size(); ++x) {
+    const CandidateParam& q = table[el[x]].params[0];
+    const double reach = std::max(std::abs(q.plausible_lower), std::abs(q.plausible_upper));
+    seen[x] = white[x].norm() * (std::isfinite(reach) ? reach : 1.0) >= 1;
+  }
   for (size_t x = 0; x < el.size(); ++x) {
     const Candidate& c = table[el[x]];
     const Eigen::VectorXd& s = white[x];
     const double ss = s.squaredNorm(), sr = s.dot(r);
+    if (!seen[x]) {
+      ev.unseen.push_back(c.name);
+      continue;
+    }
     ElementProjection e;
     e.candidate = el[x];
     e.name = c.name;
@@ -59,7 +69,7 @@ ElementEvidence element_projections(const CampaignModel& model, const std::vecto
     if (!st.empty()) e.statement = st[0];
     for (size_t y = 0; y < el.size(); ++y) {
       const double ny = white[y].norm();
-      if (y == x || !(ss > 0) || !(ny > 0)) continue;
+      if (y == x || !seen[y] || !(ss > 0) || !(ny > 0)) continue;
       if (std::abs(s.dot(white[y])) / (std::sqrt(ss) * ny) > 0.999) e.equivalents.push_back(table[el[y]].name);
     }
     ev.ranked.push_back(e);

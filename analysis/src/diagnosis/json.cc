@@ -38,6 +38,42 @@ json test_json(const WhitenessTest& t) {
 }
 }  // namespace
 
+static json accounts_json(const CandidateTable& table, const Accounts& a) {
+  json j{{"rule", "every set fitted (selection, look-ahead, backward elimination, a search over the structural elements) "
+                  "weighed by ln Z = -chi2/2 + sum ln prior(theta) + k/2 ln 2pi - 1/2 ln det(J^T J + P) + (number of effects) "
+                  "ln(1/pool), priors from the candidate table; accounts the plan cannot tell apart (every principal "
+                  "cosine > 0.999, chi2 within 1) are one; reported: within report_ln of the best"},
+         {"report_ln", a.report_ln}, {"weighed", a.weighed}, {"log_odds_per_effect", a.log_odds_per_effect},
+         {"probability_reported", a.probability_reported}, {"reported", json::array()}, {"pairs", json::array()},
+         {"forward_selection", {{"account", a.selection_account}, {"probability", a.selection_probability},
+                                {"most_probable", a.selection_is_best}}}};
+  for (const Account& x : a.reported) {
+    json e{{"effects", json::array()}, {"probability", x.probability}, {"ln_evidence", x.log_evidence}, {"chi2", x.chi2},
+           {"parameters", x.n_params}, {"ln_prior", x.log_prior}, {"ln_occam", x.log_occam},
+           {"heldout_whitened_rms", x.heldout_rms}, {"selected", x.selected}, {"equivalents", json::array()}};
+    for (const auto& set : x.equivalent_sets) {
+      json names = json::array();
+      for (int c : set) names.push_back(table[c].name);
+      e["equivalents"].push_back(names);
+    }
+    size_t o = 0;
+    for (const NamedEffect& ne : x.effects) {
+      json ej{{"name", ne.name}, {"params", json::array()}, {"device_terms", json::array()}};
+      const Candidate& c = table[ne.candidate];
+      for (size_t q = 0; q < ne.params.size(); ++q, ++o)
+        ej["params"].push_back({{"name", c.params[q].name}, {"value", ne.params[q]}, {"unit", c.params[q].unit},
+                                {"sigma", num(ne.sigma[q])}, {"prior", prior_text(c.params[q])}});
+      for (const auto& st : ne.statements) ej["device_terms"].push_back(statement_json(st));
+      e["effects"].push_back(ej);
+    }
+    j["reported"].push_back(e);
+  }
+  for (const AccountPair& p : a.pairs)
+    j["pairs"].push_back({{"a", p.a}, {"b", p.b}, {"largest_principal_cos", p.max_cos}, {"smallest_principal_cos", p.min_cos},
+                          {"delta_chi2", p.delta_chi2}, {"delta_ln_evidence", p.delta_ln}, {"separable_by_this_plan", p.separable}});
+  return j;
+}
+
 std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
   const CandidateTable& table = model.table();
   const auto& ms = model.measurements();
@@ -60,9 +96,11 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
   }
   vj["confounded"] = json::array();
   for (const auto& x : v.confounded) vj["confounded"].push_back({{"a", x.a}, {"b", x.b}, {"principal_cos", x.cos}, {"what_separates", x.what_separates}});
+  vj["accounts"] = v.accounts;
   vj["equally_good"] = json::array();
-  for (const auto& [n, db] : v.equally_good) vj["equally_good"].push_back({{"name", n}, {"bic_difference", db}});
+  for (const auto& [n, dl] : v.equally_good) vj["equally_good"].push_back({{"account", n}, {"ln_evidence_below_best", dl}});
   j["verdict"] = vj;
+  j["accounts"] = accounts_json(table, d.accounts);
   j["explained"] = d.explained();
   j["chi2_consistent"] = d.result.chi2_consistent;
   j["reduced_chi2"] = d.result.reduced_chi2;
@@ -172,6 +210,7 @@ std::string diagnosis_to_json(const CampaignModel& model, const Diagnosis& d) {
   {
     json ej{{"model_too_soft", d.elements.model_too_soft}, {"ranked_by", "share of the whitened nominal residual explained with a plausible value"},
             {"elements", json::array()}};
+    ej["not_seen_by_this_plan"] = d.elements.unseen;
     ej["best_offered"] = d.elements.best_offered >= 0 ? json(d.elements.ranked[d.elements.best_offered].name) : json(nullptr);
     for (const auto& e : d.elements.ranked)
       ej["elements"].push_back({{"name", e.name}, {"kind", e.kind}, {"element", e.element}, {"location", e.location},

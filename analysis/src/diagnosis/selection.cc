@@ -10,48 +10,15 @@
 namespace stiffscope::analysis {
 namespace {
 
-struct Scored {
-  int candidate;
-  double bic;  // linear estimate
-  std::vector<double> warm;
-};
-
-// Every candidate's bounded linear step on top of `cur`, ranked by the BIC it would reach.
-std::vector<Scored> screen(const CampaignModel& model, const Identifiability& audit, const FitResult& cur,
-                           const std::vector<int>& candidates) {
-  const CandidateTable& table = model.table();
-  const Eigen::MatrixXd jc = cur.candidates.empty() ? Eigen::MatrixXd(3 * model.size(), 0)
-                                                    : model.jacobian(cur.candidates, cur.params);
-  const Eigen::VectorXd r = model.whitened_residual(model.predict(cur.candidates, cur.params.data()));
-  const double chi2 = r.squaredNorm(), ln = std::log(static_cast<double>(std::max(1, model.known_components())));
-  std::vector<Scored> out;
-  for (int c : candidates) {
-    const int k = table[c].nparams();
-    Eigen::MatrixXd ext;
-    const int ia = audit.index_of(c);
-    if (cur.candidates.empty() && ia >= 0) ext = audit.jacobian.middleCols(audit.first_column[ia], k);
-    else ext = model.extension_jacobian(cur.candidates, cur.params, c);
-    Eigen::MatrixXd j(jc.rows(), jc.cols() + k);
-    j << jc, ext;
-    std::vector<double> base = cur.params, lo = cur.lower, hi = cur.upper;
-    for (const CandidateParam& q : table[c].params) base.push_back(0), lo.push_back(q.lower), hi.push_back(q.upper);
-    for (size_t q = cur.params.size(); q < base.size(); ++q) base[q] = std::clamp(0.0, lo[q], hi[q]);
-    const LinearStep s = bounded_linear_step(j, r, base, lo, hi);
-    Scored x{c, chi2 - s.chi2_drop + (cur.params.size() + k) * ln, base};
-    for (size_t q = 0; q < base.size(); ++q) x.warm[q] = std::clamp(base[q] + s.delta[q], lo[q], hi[q]);
-    out.push_back(x);
-  }
-  std::sort(out.begin(), out.end(), [](const Scored& a, const Scored& b) { return a.bic < b.bic; });
-  return out;
-}
-
 // Full fits of the best `n` of a screen (each with the set `cur` + the candidate), best BIC first.
-std::vector<FitResult> fit_best(const CampaignModel& model, const FitResult& cur, const std::vector<Scored>& screened, int n) {
+std::vector<FitResult> fit_best(const CampaignModel& model, const FitResult& cur, const std::vector<RankedAddition>& screened,
+                                int n, std::vector<FitResult>* fitted) {
   std::vector<FitResult> fits;
   for (size_t t = 0; t < screened.size() && static_cast<int>(t) < n; ++t) {
     std::vector<int> s = cur.candidates;
     s.push_back(screened[t].candidate);
     fits.push_back(fit_candidates(model, s, {}, screened[t].warm, false));
+    if (fitted) fitted->push_back(fits.back());
   }
   std::sort(fits.begin(), fits.end(), [](const FitResult& a, const FitResult& b) { return a.bic < b.bic; });
   return fits;
@@ -102,6 +69,34 @@ bool parameters_identifiable(const CampaignModel& model, const FitResult& f) {
 
 }  // namespace
 
+std::vector<RankedAddition> rank_additions(const CampaignModel& model, const Identifiability& audit, const FitResult& cur,
+                           const std::vector<int>& candidates) {
+  const CandidateTable& table = model.table();
+  const Eigen::MatrixXd jc = cur.candidates.empty() ? Eigen::MatrixXd(3 * model.size(), 0)
+                                                    : model.jacobian(cur.candidates, cur.params);
+  const Eigen::VectorXd r = model.whitened_residual(model.predict(cur.candidates, cur.params.data()));
+  const double chi2 = r.squaredNorm(), ln = std::log(static_cast<double>(std::max(1, model.known_components())));
+  std::vector<RankedAddition> out;
+  for (int c : candidates) {
+    const int k = table[c].nparams();
+    Eigen::MatrixXd ext;
+    const int ia = audit.index_of(c);
+    if (cur.candidates.empty() && ia >= 0) ext = audit.jacobian.middleCols(audit.first_column[ia], k);
+    else ext = model.extension_jacobian(cur.candidates, cur.params, c);
+    Eigen::MatrixXd j(jc.rows(), jc.cols() + k);
+    j << jc, ext;
+    std::vector<double> base = cur.params, lo = cur.lower, hi = cur.upper;
+    for (const CandidateParam& q : table[c].params) base.push_back(0), lo.push_back(q.lower), hi.push_back(q.upper);
+    for (size_t q = cur.params.size(); q < base.size(); ++q) base[q] = std::clamp(0.0, lo[q], hi[q]);
+    const LinearStep s = bounded_linear_step(j, r, base, lo, hi);
+    RankedAddition x{c, chi2 - s.chi2_drop + (cur.params.size() + k) * ln, base};
+    for (size_t q = 0; q < base.size(); ++q) x.warm[q] = std::clamp(base[q] + s.delta[q], lo[q], hi[q]);
+    out.push_back(x);
+  }
+  std::sort(out.begin(), out.end(), [](const RankedAddition& a, const RankedAddition& b) { return a.bic < b.bic; });
+  return out;
+}
+
 double bic_threshold_for_pool(const SelectionOptions& opt, size_t pool) {
   if (opt.threshold_pool <= 0 || pool <= static_cast<size_t>(opt.threshold_pool)) return opt.bic_threshold;
   return opt.bic_threshold + 2 * std::log(static_cast<double>(pool) / opt.threshold_pool);
@@ -137,8 +132,8 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
   for (int step = 0; step < opt.max_effects; ++step) {
     const std::vector<int> remaining = outside(cur);
     if (remaining.empty()) break;
-    const std::vector<Scored> screened = screen(model, audit, cur, remaining);
-    std::vector<FitResult> trials = fit_best(model, cur, screened, std::max(1, opt.full_fits));
+    const std::vector<RankedAddition> screened = rank_additions(model, audit, cur, remaining);
+    std::vector<FitResult> trials = fit_best(model, cur, screened, std::max(1, opt.full_fits), &sel.fitted);
     // A set whose parameters the data cannot determine (singular normal matrix: every sigma infinite) explains
     // nothing, however low its chi2: such trials are not candidates for selection.
     trials.erase(std::remove_if(trials.begin(), trials.end(),
@@ -172,7 +167,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
         for (int d = 0; d < depth; ++d) {
           const std::vector<int> next = outside(at);
           if (next.empty()) break;
-          const std::vector<FitResult> cont = fit_best(model, at, screen(model, audit, at, next), 2);
+          const std::vector<FitResult> cont = fit_best(model, at, rank_additions(model, audit, at, next), 2, &sel.fitted);
           if (cont.empty() || cont[0].bic > at.bic - threshold) break;
           at = cont[0];
           score = std::min(score, at.bic);
@@ -240,6 +235,7 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
         o += np;
       }
       FitResult f = fit_candidates(model, s, {}, warm, false);
+      sel.fitted.push_back(f);
       const double loss = f.bic - cur.bic;
       if (loss < best_loss) best_loss = loss, best_without = f, drop = static_cast<int>(k);
     }

@@ -51,6 +51,19 @@ std::string separates(const DiagnosisStages& d, const std::string& a, const std:
   return advice;
 }
 
+// One account in one line: "j1_rz_all + j6_tilt_all: 71 % (chi2 240 on 252; held out 1.01; j1 rz ... N m/rad)".
+std::string account_line(const Account& a, int n_residuals) {
+  std::string s = a.names() + ": " + fmt(100 * a.probability, 2) + " % (chi2 " + fmt(a.chi2, 4) + " on " +
+                  std::to_string(n_residuals) + ", held-out whitened rms " + fmt(a.heldout_rms, 3);
+  for (const NamedEffect& e : a.effects) s += "; " + statements_text(e);
+  if (!a.equivalents.empty()) {
+    s += "; the plan cannot tell it from ";
+    for (size_t k = 0; k < a.equivalents.size() && k < 3; ++k) s += (k ? ", " : "") + a.equivalents[k];
+    if (a.equivalents.size() > 3) s += " and " + std::to_string(a.equivalents.size() - 3) + " more";
+  }
+  return s + ")";
+}
+
 }  // namespace
 
 const char* verdict_state_name(VerdictState s) {
@@ -81,8 +94,10 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
     }
   if (!named && v.state == VerdictState::NotExplained)
     for (const auto& p : d.audit.not_separable) v.confounded.push_back({p.a, p.b, p.cos, separates(d, p.a, p.b, p.advice)});
-  for (const auto& step : d.selection.runners_up)
-    for (const auto& [c, dbic] : step) v.equally_good.push_back({table[c].name, dbic});
+  const Accounts& acc = d.accounts;
+  for (const Account& a : acc.reported) v.accounts.push_back(account_line(a, model.known_components()));
+  for (size_t k = 1; k < acc.reported.size(); ++k)
+    v.equally_good.push_back({acc.reported[k].names(), acc.reported[0].log_evidence - acc.reported[k].log_evidence});
 
   // Warnings, each with its reason.
   for (const NamedEffect& e : v.effects) {
@@ -101,6 +116,10 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
                              fmt(p.plausible_upper, 3) + "): read it as where the gap is, not as a measured value");
     }
   }
+  if (!acc.selection_is_best && !acc.reported.empty())
+    v.warnings.push_back("the forward selection (BIC) would have named " + acc.selection_account + ", which given the "
+                         "candidate table's priors has probability " + fmt(100 * acc.selection_probability, 2) +
+                         " %; the verdict names the most probable account, " + acc.reported[0].names());
   if (d.whiteness.state == WhitenessState::NotTested)
     v.warnings.push_back("Residual whiteness not tested: " + d.whiteness.explanation.substr(d.whiteness.explanation.find(':') + 2) +
                          ", so structure left in the residual could go unnoticed");
@@ -123,6 +142,10 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
                          " element projections would need an implausible value (a negative compliance, or a stiffness outside "
                          "its plausible range in the candidate table) and are not offered as accounts");
 
+  if (!d.elements.unseen.empty())
+    v.warnings.push_back(std::to_string(d.elements.unseen.size()) + " structural elements are not ranked: over their whole "
+                         "plausible range they move the wrist by less than the noise on this plan (for example " +
+                         d.elements.unseen.front() + "), so the data say nothing about them");
   // The element account.
   const ElementEvidence& ev = d.elements;
   if (ev.best_offered >= 0) {
@@ -207,12 +230,19 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
   }
   for (const auto& c : v.confounded)
     t << " With this plan " << c.a << " cannot be told from " << c.b << " (principal cosine " << fmt(c.cos, 6) << "; " << c.what_separates << ").";
-  for (const auto& [n, db] : v.equally_good) t << " Nearly as good: " << n << " (BIC +" << fmt(db, 2) << ").";
+  for (const auto& [n, dl] : v.equally_good) t << " Nearly as probable: " << n << " (ln evidence " << fmt(dl, 2) << " below the best).";
   for (const auto& w : v.warnings) t << " " << w << ".";
   if (!v.element_account.empty()) t << " " << v.element_account << ".";
   if (v.state != VerdictState::NotExplained)
     for (const auto& m : v.next_measurements) t << " Next: " << m << ".";
   v.text = t.str();
+  if (v.accounts.size() > 1) {
+    std::string list;
+    for (size_t k = 0; k < v.accounts.size(); ++k) list += (k ? "; " : "") + v.accounts[k];
+    const size_t end = v.text.find(". ");
+    const std::string sentence = " The accounts the data allow, with their probability given the candidate table's priors: " + list + ".";
+    v.text.insert(end == std::string::npos ? v.text.size() : end + 1, sentence);
+  }
   return v;
 }
 

@@ -66,6 +66,13 @@ struct BlindVerdict {
   bool not_white = false;  // the whiteness state was "not white"
   double heldout_after_m = 0, gap_closed = 0;
   std::string text;
+  // The reported accounts (most probable first): each the sets of names it stands for (itself, then its equivalents),
+  // and its probability.
+  struct ReportedAccount {
+    std::vector<std::vector<std::string>> sets;
+    double probability = 0;
+  };
+  std::vector<ReportedAccount> accounts;
 };
 BlindVerdict read_verdict(const nlohmann::json& diagnosis);
 

@@ -23,7 +23,22 @@ struct CandidateParam {
   double lower = -kUnbounded, upper = kUnbounded;  // fit bounds: outside them the effect is not what it claims
   // The range a physical device plausibly has (element accounts outside it are not offered; ranking prefers inside).
   double plausible_lower = -kUnbounded, plausible_upper = kUnbounded;
+  // The prior of the accounts' evidence (diagnosis/accounts.hpp): how plausible a value is before the data.
+  //   Uniform: flat over [plausible_lower, plausible_upper], with normal tails of 5 % of the width outside it;
+  //   LogStiffness: p a relative compliance increase (stiffness x 1/(1+p)), the stiffness factor log-uniform over the
+  //     plausible range (a joint "anywhere within decades"), the same soft tails in log(1+p);
+  //   Normal: N(0, prior_sd) in fitted units (a modulus known to a few per cent).
+  // A Uniform prior over an unbounded range falls back to the fit bounds, then to N(0, 10 units) (prior_text says so).
+  enum class Prior { Uniform, LogStiffness, Normal };
+  Prior prior = Prior::Uniform;
+  double prior_sd = 0;
+  std::string prior_reason;  // why that prior, one phrase ("aluminium's modulus is known to a few per cent")
 };
+
+// The log prior density of value v (fitted units) and its curvature -d2/dv2 log p at v (the prior's share of the
+// Laplace Hessian); and the prior in words with its reason.
+double log_prior_density(const CandidateParam& q, double v, double* curvature = nullptr);
+std::string prior_text(const CandidateParam& q);
 
 // A value stated in the device's own terms: "j6 rx stiffness (all legs) 590 +- 7 N m/rad, 5.9 x the thesis's 99.25".
 struct DeviceStatement {

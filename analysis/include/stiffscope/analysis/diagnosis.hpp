@@ -2,6 +2,7 @@
 // as the stages of analysis/EFFECTS.md, each in its own header under diagnosis/:
 //   1 noise floor (noise_floor.hpp)            2 where: maps, planes, load dimension (where.hpp)
 //   3 identifiability audit (identifiability.hpp)   4 selection: BIC, held-out checks, look-ahead (selection.hpp)
+//   4b the accounts the data allow, weighed by evidence with physical priors (accounts.hpp)
 //   5 uncertainty and how far (uncertainty.hpp)     6 whiteness (whiteness.hpp), load linearity (linearity.hpp),
 //                                                     workspace trend (trend.hpp)
 //   7 element projections (elements.hpp)            8 design help (design.hpp)
@@ -13,6 +14,7 @@
 
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/candidates.hpp"
+#include "stiffscope/analysis/diagnosis/accounts.hpp"
 #include "stiffscope/analysis/diagnosis/design.hpp"
 #include "stiffscope/analysis/diagnosis/elements.hpp"
 #include "stiffscope/analysis/diagnosis/fit.hpp"
@@ -47,6 +49,8 @@ struct DiagnoseOptions {
   double linearity_alpha = 0.001; // family-wise false-alarm level of the load-linearity tests (a failure: not explained)
   double trend_alpha = 0.001;     // false-alarm level of the workspace-trend test (a failure: not explained)
   bool design = false;            // also run the design help on the campaign's plan
+  AccountsOptions accounts;       // stage 4b: which accounts are weighed and reported
+  bool name_most_probable = true; // the verdict names the most probable account (false: the forward selection's)
   // Throws std::invalid_argument naming the field when a value cannot be used.
   void check() const;
   SelectionOptions selection() const;
@@ -58,6 +62,7 @@ struct DiagnosisStages {
   Where where;
   Identifiability audit;
   Selection selection;
+  Accounts accounts;
   Uncertainty result;
   Whiteness whiteness;
   LoadLinearity linearity;

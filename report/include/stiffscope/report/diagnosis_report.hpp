@@ -24,7 +24,8 @@ Report diagnosis_report(const analysis::CampaignModel& model, const analysis::Di
                         const KeptTruth* truth = nullptr);
 
 // The verdict in a few lines (state and named effects, one line each in the device's terms; the held-out RMSE per
-// axis; what cannot be told apart; the first thing to measure next). At most 3 + number of effects + 1 lines.
+// axis; the accounts the data allow when there are several; what cannot be told apart; the first thing to measure
+// next). At most 4 + number of effects + 1 lines.
 std::vector<std::string> diagnosis_summary(const analysis::CampaignModel& model, const analysis::Diagnosis& d);
 
 }  // namespace stiffscope::report

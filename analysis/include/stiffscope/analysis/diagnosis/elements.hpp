@@ -6,7 +6,8 @@
 // best p is clamp(p*, lo, hi) and the share of the residual it explains is (2 p s.r - p^2 s.s) / r.r. Elements are
 // ranked by that plausible share, so an element that explains the residual with a plausible value comes first; an
 // account needing a value outside the range (a negative compliance, a link 4.6 x softer) is not offered. Where the
-// model is too soft, the elements whose plausible stiffening closes most of the gap are named.
+// model is too soft, the elements whose plausible stiffening closes most of the gap are named. Elements the plan
+// cannot see (below the noise over their whole plausible range) are left out of the ranking and listed as unseen.
 #pragma once
 #include <string>
 #include <vector>
@@ -38,6 +39,9 @@ struct ElementProjection {
 
 struct ElementEvidence {
   std::vector<ElementProjection> ranked;  // by plausible_share, best first
+  // Elements the plan cannot see: over their whole plausible range they move the whitened predictions by less than
+  // one sigma in all (|s| max(|lo|, |hi|) < 1), e.g. a section property in series with a free joint. Not ranked.
+  std::vector<std::string> unseen;
   bool model_too_soft = false;  // no element offers an account and the best plausible changes all stiffen
   std::vector<int> stiffen;     // (too soft) indices into ranked: the elements whose plausible stiffening helps most
   // The best offered account, grouped over the legs if one is and explains at least 90 % of the best per-leg share.

@@ -44,9 +44,22 @@ struct Selection {
   std::vector<SelectionStep> steps;
   // Per accepted effect: the other candidates whose full fit in that step came within 2 of its BIC.
   std::vector<std::vector<std::pair<int, double>>> runners_up;
+  // Every set fitted in full on the way (first choices, look-ahead continuations, backward elimination), each once:
+  // the accounts stage (accounts.hpp) weighs them all.
+  std::vector<FitResult> fitted;
 };
 Selection select_effects(const CampaignModel& model, const Identifiability& audit, const std::vector<int>& pool,
                          const SelectionOptions& opt);
+
+// Every candidate of `candidates` added to `cur` by its best bounded linear step, ranked by the BIC it would reach:
+// (candidate, linear BIC estimate, warm start for the full fit of cur + candidate).
+struct RankedAddition {
+  int candidate;
+  double bic;
+  std::vector<double> warm;
+};
+std::vector<RankedAddition> rank_additions(const CampaignModel& model, const Identifiability& audit, const FitResult& cur,
+                                           const std::vector<int>& candidates);
 
 // SelectionOptions::bic_threshold for a pool of `pool` candidates (the look-elsewhere correction, threshold_pool).
 double bic_threshold_for_pool(const SelectionOptions& opt, size_t pool);

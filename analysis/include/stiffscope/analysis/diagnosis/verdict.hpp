@@ -27,7 +27,11 @@ struct Verdict {
   VerdictState state = VerdictState::NotExplained;
   std::vector<NamedEffect> effects;
   std::vector<ConfoundedNote> confounded;
-  std::vector<std::pair<std::string, double>> equally_good;  // (name, BIC difference) within 2 of a named effect
+  // The accounts the data allow (stage 4b), most probable first, one line each: effects, probability, fit, held out.
+  std::vector<std::string> accounts;
+  // Every reported account but the most probable: (its effects, "a + b"; how much less its ln evidence is than the
+  // most probable account's, >= 0). Each account once.
+  std::vector<std::pair<std::string, double>> equally_good;
   std::vector<std::string> warnings;           // one explained sentence each
   std::string element_account;                 // one sentence ("" when there are no element candidates)
   std::vector<std::string> next_measurements;  // what to measure next (design help), most useful first
