@@ -40,6 +40,9 @@ struct Options {
   int trials = 20, threads = 2;
   std::uint64_t seed = 1;
   double sigma_mm = 0.01;
+  std::string shard_text;            // --shard K/N
+  Shard shard;                       // 1/1: every trial
+  std::vector<std::string> merge;    // --merge FILE...: the shards' outputs to combine
 };
 // The truth keys go to --keys, or beside --json FILE as FILE.keys.json, or nowhere (no file output asked for).
 std::string keys_path(const Options& o) {
@@ -132,16 +135,21 @@ int run(const Options& o, bool quiet) {
   }
   stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("blindtest", "trials");
   std::atomic<int> finished{0};
-  std::vector<json> records(o.trials);
-  std::vector<std::string> keys(o.trials);
+  std::vector<int> mine;  // this shard's trials (every trial unsharded)
+  for (int t = 0; t < o.trials; ++t)
+    if (o.shard.holds(t)) mine.push_back(t);
+  const int n_mine = static_cast<int>(mine.size());
+  std::vector<json> records(mine.size());
+  std::vector<std::string> keys(mine.size());
   std::atomic<int> next{0};
   std::mutex err_mu;
   std::string err;
   auto worker = [&] {
-    for (int t; (t = next++) < o.trials;) {
+    for (int i; (i = next++) < n_mine;) {
+      const int t = mine[static_cast<size_t>(i)];
       try {
-        records[t] = run_trial(t, o, sh, work, keys[t]);
-        progress.update(static_cast<size_t>(++finished), static_cast<size_t>(o.trials));
+        records[i] = run_trial(t, o, sh, work, keys[i]);
+        progress.update(static_cast<size_t>(++finished), static_cast<size_t>(n_mine));
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(err_mu);
         err = "trial " + std::to_string(t) + ": " + e.what();
@@ -169,10 +177,41 @@ int run(const Options& o, bool quiet) {
   for (const auto& p : sh.audit.not_separable) out["not_separable_with_this_plan"].push_back({{"a", p.a}, {"b", p.b}, {"add", p.advice}});
   out["summary"]["not_separable_pairs"] = sh.audit.not_separable.size();
   out["records"] = records;
+  if (o.shard.n > 1) out["shard"] = o.shard_text;
   json keyfile = json::array();
   for (const auto& k : keys) keyfile.push_back(json::parse(k));
   if (!keys_path(o).empty()) stiffscope::recordings::write_file_atomically(keys_path(o), keyfile.dump(1) + "\n");
   if (!o.json_out.empty()) stiffscope::recordings::write_file_atomically(o.json_out, out.dump(1) + "\n");
+  if (!quiet) std::cout << out["summary"].dump(1) << "\n";
+  return 0;
+}
+
+// --merge: the shards' outputs (and their keys files beside them, when every shard has one) combined into what one
+// unsharded run writes.
+int merge(const Options& o, bool quiet) {
+  std::vector<json> shards, keys;
+  bool all_keys = true;
+  for (const std::string& f : o.merge) {
+    try {
+      shards.push_back(json::parse(stiffscope::recordings::read_text_file(f)));
+    } catch (const json::exception&) {
+      throw stiffscope::app::RunError(f + " (--merge) is not a blind test's JSON output");
+    }
+    if (!shards.back().contains("records") || !shards.back().contains("trials"))
+      throw stiffscope::app::RunError(f + " (--merge) is not a blind test's JSON output (no records or trials)");
+    const std::string k = f + ".keys.json";
+    all_keys = all_keys && std::filesystem::is_regular_file(k);
+    if (all_keys) keys.push_back(json::parse(stiffscope::recordings::read_text_file(k)));
+  }
+  json merged_keys;
+  json out;
+  try {
+    out = merge_blindtest_shards(shards, o.merge, all_keys ? &keys : nullptr, all_keys ? &merged_keys : nullptr);
+  } catch (const std::runtime_error& e) {
+    throw stiffscope::app::RunError(e.what());
+  }
+  if (all_keys && !keys_path(o).empty()) stiffscope::recordings::write_file_atomically(keys_path(o), merged_keys.dump(1) + "\n");
+  stiffscope::recordings::write_file_atomically(o.json_out, out.dump(1) + "\n");
   if (!quiet) std::cout << out["summary"].dump(1) << "\n";
   return 0;
 }
@@ -194,9 +233,37 @@ stiffscope::app::Register reg(
       a::add_output_dir(app, io, "--work", o->work_dir,
                         "folder for the per-trial campaign and diagnosis files (default: a fresh temporary folder)");
       app.add_flag("--keep", o->keep, "keep the per-trial files (campaign.json, diagnosis.json)");
+      app.add_option("--shard", o->shard_text,
+                     "run only the K-th of N disjoint slices of the trial set (trial t in slice t mod N + 1; the same seed "
+                     "gives the same trials however it is sliced)")
+          ->type_name("K/N")
+          ->check([o](const std::string& v) {
+            try {
+              o->shard = parse_shard(v);
+            } catch (const std::invalid_argument& e) {
+              return std::string(e.what());
+            }
+            return std::string();
+          });
+      auto* m = app.add_option("--merge", o->merge, "combine the JSON outputs of the shards of one trial set into the "
+                               "output one run gives (their FILE.keys.json too, when every shard has one); needs --json")
+                    ->type_name("FILE...")
+                    ->expected(1, -1);
+      io.input("--merge", "shard output", [o] { return o->merge; });
       app.footer(a::examples({"stiffscope blindtest --trials 200 --seed 7 --plan extended --json blind.json",
-                              "stiffscope blindtest --trials 4 --plan thesis --keep --work trials --json blind.json"}));
-      return [o, &io] { return run(*o, io.stdout_taken()); };
+                              "stiffscope blindtest --trials 4 --plan thesis --keep --work trials --json blind.json",
+                              "parallel stiffscope blindtest --trials 10000 --seed 7 --shard {}/8 --json shard{}.json ::: 1 2 3 4 5 6 7 8",
+                              "stiffscope blindtest --merge shard1.json shard2.json shard3.json shard4.json shard5.json "
+                              "shard6.json shard7.json shard8.json --json blind.json"}));
+      return [o, m, &io] {
+        if (!m->empty()) {
+          if (o->json_out.empty() || o->json_out == "-")
+            throw CLI::ValidationError("--merge needs --json FILE (the merged output)");
+          if (!o->shard_text.empty()) throw CLI::ValidationError("--merge and --shard cannot be given together");
+          return merge(*o, io.stdout_taken());
+        }
+        return run(*o, io.stdout_taken());
+      };
     });
 
 }  // namespace

@@ -365,4 +365,59 @@ json blindtest_summary(const std::vector<json>& records) {
                       {"outside", n_out}, {"parameters", cov_n}}}};
 }
 
+void Shard::check() const {
+  if (n < 1 || n > 100000) throw std::invalid_argument("the number of shards N must be 1-100000");
+  if (k < 1 || k > n) throw std::invalid_argument("the shard K must be 1-" + std::to_string(n));
+}
+
+Shard parse_shard(const std::string& text) {
+  const size_t slash = text.find('/');
+  auto whole = [&](const std::string& part, const char* what) {
+    if (part.empty() || part.size() > 6 || part.find_first_not_of("0123456789") != std::string::npos)
+      throw std::invalid_argument(std::string("'") + text + "' is not K/N (" + what + " must be a whole number)");
+    return std::stoi(part);
+  };
+  if (slash == std::string::npos) throw std::invalid_argument("'" + text + "' is not K/N (for example 3/8)");
+  Shard s{whole(text.substr(0, slash), "K"), whole(text.substr(slash + 1), "N")};
+  s.check();
+  return s;
+}
+
+json merge_blindtest_shards(const std::vector<json>& shards, const std::vector<std::string>& sources, const std::vector<json>* keys,
+                            json* merged_keys) {
+  if (shards.empty()) throw std::runtime_error("no shard to merge");
+  const json& first = shards.front();
+  const int trials = first.at("trials");
+  std::vector<json> records(static_cast<size_t>(trials)), key_of(static_cast<size_t>(trials));
+  std::vector<int> from(static_cast<size_t>(trials), -1);
+  for (size_t i = 0; i < shards.size(); ++i) {
+    const json& s = shards[i];
+    for (const char* f : {"plan", "trials", "seed", "sigma_mm"})
+      if (s.at(f) != first.at(f))
+        throw std::runtime_error(sources[i] + " belongs to another trial set (its " + f + " is " + s.at(f).dump() + ", " +
+                                 sources[0] + "'s is " + first.at(f).dump() + ")");
+    for (const json& r : s.at("records")) {
+      const int t = r.at("trial");
+      if (t < 0 || t >= trials) throw std::runtime_error(sources[i] + " holds trial " + std::to_string(t) + ", outside 0-" + std::to_string(trials - 1));
+      if (from[t] >= 0)
+        throw std::runtime_error("trial " + std::to_string(t) + " is in both " + sources[from[t]] + " and " + sources[i]);
+      from[t] = static_cast<int>(i);
+      records[t] = r;
+    }
+    if (keys)
+      for (const json& k : (*keys)[i]) key_of[k.at("trial").get<int>()] = k;
+  }
+  for (int t = 0; t < trials; ++t)
+    if (from[t] < 0) throw std::runtime_error("trial " + std::to_string(t) + " of " + std::to_string(trials) + " is in none of the shards");
+  json out;
+  for (const char* f : {"plan", "trials", "seed", "sigma_mm"}) out[f] = first.at(f);
+  out["definitions"] = blindtest_definitions();
+  out["summary"] = blindtest_summary(records);
+  out["not_separable_with_this_plan"] = first.at("not_separable_with_this_plan");
+  out["summary"]["not_separable_pairs"] = first.at("summary").at("not_separable_pairs");
+  out["records"] = records;
+  if (merged_keys) *merged_keys = key_of;
+  return out;
+}
+
 }  // namespace stiffscope::analysis

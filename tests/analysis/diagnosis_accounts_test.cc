@@ -13,6 +13,7 @@ namespace {
 
 using namespace stiffscope::analysis;
 using namespace stiffscope_test;
+using stiffscope_test::has;
 
 std::vector<std::string> account_names(const Account& a) {
   std::vector<std::string> n;
@@ -94,8 +95,8 @@ TEST(AccountEvidence, LaplaceMatchesTheIntegralForALinearScaleAndANonLinearStiff
 
 // Three joints change (j1 rz 30 % stiffer, the wrist and elbow tilts 1.6 % stiffer): a whole-device or camera scale
 // of about -1.3 % plus j1 fits as well with one parameter less, and BIC takes it; the rig's scale prior (calibrated to
-// ~0.1 %) makes it improbable, so the accounts stage reports the three joints as the most probable account and the
-// verdict names them.
+// ~0.1 %) makes it improbable, so the accounts stage reports the three joints as the most probable account, the
+// verdict says so beside the selection's account, and with name_most_probable names them.
 TEST(DiagnosisAccounts, AScalePlusAJointThatMimicsThreeJointChangesIsWeighedAndNotNamed) {
   Effects none;
   none.noise_sigma_m = 0;
@@ -106,23 +107,24 @@ TEST(DiagnosisAccounts, AScalePlusAJointThatMimicsThreeJointChangesIsWeighedAndN
   std::mt19937_64 rng(1);
   const Campaign c = noisy_campaign(base, bm.predict(truth, p.data()), 10e-6, rng);
   const CampaignModel m(ctx(c));
-  DiagnoseOptions bic_only;
-  bic_only.name_most_probable = false;
-  const Diagnosis g = diagnose(m, bic_only);
+  const Diagnosis g = diagnose(m, DiagnoseOptions{});  // the default names the forward selection's account
   std::vector<std::string> picked;
   for (int ci : g.final_fit().candidates) picked.push_back(candidate_library()[ci].name);
-  std::sort(picked.begin(), picked.end());
-  const bool mimic = std::find(picked.begin(), picked.end(), "camera_scale") != picked.end() ||
-                     std::find(picked.begin(), picked.end(), "compliance_scale") != picked.end();
+  const bool mimic = has(picked, "camera_scale") || has(picked, "compliance_scale");
   EXPECT_TRUE(mimic) << "the forward selection no longer takes the scale: " << g.verdict.text;
-
-  const Diagnosis d = diagnose(m, DiagnoseOptions{});
-  ASSERT_FALSE(d.accounts.reported.empty());
   const std::vector<std::string> want{"j1_rz_all", "j5_tilt_all", "j6_tilt_all"};
-  EXPECT_EQ(account_names(d.accounts.reported.front()), want) << d.verdict.text;
-  EXPECT_GT(d.accounts.reported.front().probability, 0.5);
-  EXPECT_FALSE(d.accounts.selection_is_best);
-  EXPECT_LT(d.accounts.selection_probability, 0.05);  // the mimic, weighed: its probability is stated
+  ASSERT_FALSE(g.accounts.reported.empty());
+  EXPECT_EQ(account_names(g.accounts.reported.front()), want) << g.verdict.text;
+  EXPECT_GT(g.accounts.reported.front().probability, 0.5);
+  EXPECT_FALSE(g.accounts.selection_is_best);
+  EXPECT_LT(g.accounts.selection_probability, 0.05);  // the mimic, weighed: its probability is stated
+  EXPECT_NE(g.verdict.text.find("the most probable account is j1_rz_all + j5_tilt_all + j6_tilt_all"), std::string::npos)
+      << g.verdict.text;
+  EXPECT_NE(g.verdict.text.find("The accounts the data allow"), std::string::npos) << g.verdict.text;
+
+  DiagnoseOptions most_probable;
+  most_probable.name_most_probable = true;
+  const Diagnosis d = diagnose(m, most_probable);
   std::vector<std::string> named;
   for (const NamedEffect& ne : d.verdict.effects) named.push_back(ne.name);
   std::sort(named.begin(), named.end());

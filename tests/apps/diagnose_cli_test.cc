@@ -94,6 +94,34 @@ TEST_F(DiagnoseCli, BadCampaignsAreRejectedWithNothingWritten) {
   expect_rejected("metre", [](json& j) { j["measurements"][2]["displacement_mm"] = {0, 0, 1000}; }, "units cannot be right");
 }
 
+// Four shards of one trial set run by GNU parallel and merged give the unsharded run's output, byte for byte (the
+// records in trial order, the summary, the keys).
+TEST_F(DiagnoseCli, BlindtestShardsRunByGnuParallelMergeToTheUnshardedOutput) {
+  const std::string common = "--trials 8 --seed 5 --plan thesis --threads 1";
+  const CliRun whole = run("blindtest " + common + " --json " + p("whole.json"));
+  ASSERT_EQ(whole.code, 0) << whole.err;
+  const std::string cmd = "parallel --halt now,fail=1 " + std::string(STIFFSCOPE_BIN_DIR) + "/stiffscope blindtest " + common +
+                          " --shard {}/4 --json " + p("shard{}.json") + " ::: 1 2 3 4 2>" + p("parallel_err.txt");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(p("parallel_err.txt"));
+  for (int k = 1; k <= 4; ++k) {
+    const json s = json::parse(slurp(p("shard" + std::to_string(k) + ".json")));
+    EXPECT_EQ(s["records"].size(), 2u);  // trials k-1 and k+3
+    EXPECT_EQ(s["shard"], std::to_string(k) + "/4");
+  }
+  const CliRun merged = run("blindtest --merge " + p("shard3.json") + " " + p("shard1.json") + " " + p("shard4.json") + " " +
+                            p("shard2.json") + " --json " + p("merged.json"));
+  ASSERT_EQ(merged.code, 0) << merged.err;
+  EXPECT_EQ(slurp(p("merged.json")), slurp(p("whole.json")));
+  EXPECT_EQ(slurp(p("merged.json.keys.json")), slurp(p("whole.json.keys.json")));
+  // a shard missing, or one of another trial set, is refused naming it
+  const CliRun missing = run("blindtest --merge " + p("shard1.json") + " " + p("shard2.json") + " --json " + p("m2.json"));
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_NE(missing.err.find("is in none of the shards"), std::string::npos) << missing.err;
+  const CliRun twice = run("blindtest --merge " + p("shard1.json") + " " + p("shard1.json") + " --json " + p("m3.json"));
+  EXPECT_EQ(twice.code, 1);
+  EXPECT_NE(twice.err.find("is in both"), std::string::npos) << twice.err;
+}
+
 TEST_F(DiagnoseCli, BlindtestWritesSummaryAndASeparateKeyFile) {
   const CliRun r = run("blindtest --trials 4 --seed 4 --plan thesis --keep --work " + p("bt_work") + " --json " + p("bt.json"));
   ASSERT_EQ(r.code, 0) << r.err;

@@ -109,7 +109,7 @@ std::vector<Row> rows() {
         {"--seed", 0, kU64Max, kClosed, kClosed, kInteger, ""},
         {"--sigma-mm", 0, 0.999, kOpen, kClosed, kReal, "mm"},
         {"--threads", 1, threads, kClosed, kClosed, kInteger, ""}},
-       {{"--plan", {"no_such_plan"}}}},
+       {{"--plan", {"no_such_plan"}}, {"--shard", {"0/4", "5/4", "a/b", "3", "1/0", "-1/4"}}}},
       {"design",
        {"design", "--plan", "@plan.yaml", "--device", "@device.yaml", "--sigma-mm", "0.01", "--candidates", "j1_rz_all,clearance",
         "--json", "%des.json"},

@@ -116,10 +116,18 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
                              fmt(p.plausible_upper, 3) + "): read it as where the gap is, not as a measured value");
     }
   }
-  if (!acc.selection_is_best && !acc.reported.empty())
-    v.warnings.push_back("the forward selection (BIC) would have named " + acc.selection_account + ", which given the "
-                         "candidate table's priors has probability " + fmt(100 * acc.selection_probability, 2) +
-                         " %; the verdict names the most probable account, " + acc.reported[0].names());
+  if (!acc.selection_is_best && !acc.reported.empty()) {
+    const bool renamed = acc.reported[0].selected;  // DiagnoseOptions::name_most_probable moved the named effects
+    if (renamed)
+      v.warnings.push_back("the forward selection (BIC) would have named " + acc.selection_account + ", which given the "
+                           "candidate table's priors has probability " + fmt(100 * acc.selection_probability, 2) +
+                           " %; the verdict names the most probable account, " + acc.reported[0].names());
+    else
+      v.warnings.push_back("the named effects are the forward selection's (BIC) account, which given the candidate table's "
+                           "priors has probability " + fmt(100 * acc.selection_probability, 2) + " %; the most probable account is " +
+                           acc.reported[0].names() + " (" + fmt(100 * acc.reported[0].probability, 2) +
+                           " %): the data do not decide between them, the priors favour the latter");
+  }
   if (d.whiteness.state == WhitenessState::NotTested)
     v.warnings.push_back("Residual whiteness not tested: " + d.whiteness.explanation.substr(d.whiteness.explanation.find(':') + 2) +
                          ", so structure left in the residual could go unnoticed");

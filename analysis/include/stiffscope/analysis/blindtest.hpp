@@ -79,6 +79,21 @@ BlindVerdict read_verdict(const nlohmann::json& diagnosis);
 // One trial's scores (definitions in blindtest_definitions()).
 nlohmann::json score_trial(const CampaignModel& base, const EquivalenceClasses& eq, const BlindTruth& truth,
                            const std::vector<Vec3>& clean, const BlindVerdict& v, double sigma_m);
+// Slices of one trial set (blindtest --shard K/N): trial t belongs to shard t mod N + 1. Each trial draws from its own
+// generator (seed and trial index), so the trials are the same however the set is sliced.
+struct Shard {
+  int k = 1, n = 1;  // the K-th (1-based) of N
+  bool holds(int trial) const { return trial % n == k - 1; }
+  void check() const;  // throws std::invalid_argument: 1 <= K <= N <= 100000
+};
+Shard parse_shard(const std::string& text);  // "K/N"; throws std::invalid_argument naming what is wrong
+// Combines the outputs of the shards of one trial set (each a blindtest JSON) into the output one unsharded run gives:
+// the records in trial order and the summary over them. Throws std::runtime_error naming `sources[i]` when a shard
+// belongs to another trial set (plan, seed, sigma, trials), repeats a trial, or when a trial is missing. `keys` (one
+// per shard, each an array of truth keys) are merged the same way into *merged_keys when given.
+nlohmann::json merge_blindtest_shards(const std::vector<nlohmann::json>& shards, const std::vector<std::string>& sources,
+                                      const std::vector<nlohmann::json>* keys = nullptr, nlohmann::json* merged_keys = nullptr);
+
 // The summary rates over the trial records ({"truth": key, "scores": ...}).
 nlohmann::json blindtest_summary(const std::vector<nlohmann::json>& records);
 nlohmann::json blindtest_definitions();

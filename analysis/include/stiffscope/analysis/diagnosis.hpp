@@ -50,7 +50,10 @@ struct DiagnoseOptions {
   double trend_alpha = 0.001;     // false-alarm level of the workspace-trend test (a failure: not explained)
   bool design = false;            // also run the design help on the campaign's plan
   AccountsOptions accounts;       // stage 4b: which accounts are weighed and reported
-  bool name_most_probable = true; // the verdict names the most probable account (false: the forward selection's)
+  // The verdict names the forward selection's account (BIC, held-out checks) and reports every account with its
+  // probability; true: it names the most probable account instead (blind test, thesis plan, seed 7: attribution 0.936
+  // against 0.982 and one false alarm in 41 null trials, so not the default until the priors are calibrated).
+  bool name_most_probable = false;
   // Throws std::invalid_argument naming the field when a value cannot be used.
   void check() const;
   SelectionOptions selection() const;
