@@ -251,10 +251,10 @@ stiffscope::app::Register reg(
                     ->expected(1, -1);
       io.input("--merge", "shard output", [o] { return o->merge; });
       app.footer(a::examples({"stiffscope blindtest --trials 200 --seed 7 --plan extended --json blind.json",
-                              "stiffscope blindtest --trials 4 --plan thesis --keep --work trials --json blind.json",
-                              "parallel stiffscope blindtest --trials 10000 --seed 7 --shard {}/8 --json shard{}.json ::: 1 2 3 4 5 6 7 8",
-                              "stiffscope blindtest --merge shard1.json shard2.json shard3.json shard4.json shard5.json "
-                              "shard6.json shard7.json shard8.json --json blind.json"}));
+                              "stiffscope blindtest --merge shard1.json shard2.json shard3.json shard4.json --json blind.json"},
+                             "Shards on one machine with GNU parallel: parallel stiffscope blindtest --trials 10000 --seed 7 "
+                             "--shard {}/4 --json shard{}.json ::: 1 2 3 4 (then --merge as above); on a cluster, a Slurm job "
+                             "array (README). --keep --work DIR keeps each trial's campaign and diagnosis."));
       return [o, m, &io] {
         if (!m->empty()) {
           if (o->json_out.empty() || o->json_out == "-")

@@ -93,19 +93,25 @@ TEST(AccountEvidence, LaplaceMatchesTheIntegralForALinearScaleAndANonLinearStiff
   }
 }
 
-// Three joints change (j1 rz 30 % stiffer, the wrist and elbow tilts 1.6 % stiffer): a whole-device or camera scale
-// of about -1.3 % plus j1 fits as well with one parameter less, and BIC takes it; the rig's scale prior (calibrated to
-// ~0.1 %) makes it improbable, so the accounts stage reports the three joints as the most probable account, the
-// verdict says so beside the selection's account, and with name_most_probable names them.
-TEST(DiagnosisAccounts, AScalePlusAJointThatMimicsThreeJointChangesIsWeighedAndNotNamed) {
+// The thesis plan with j1 rz 30 % stiffer and the wrist and elbow tilts changed by `tilt_p` (relative compliance),
+// 10 um of noise (seed 1).
+Campaign three_joint_campaign(double tilt_p) {
   Effects none;
   none.noise_sigma_m = 0;
   const Campaign base = with_sigma_10um(sim(none, "thesis", 0));
   const CampaignModel bm(ctx(base));
   const std::vector<int> truth = candidate_indices({"j1_rz_all", "j5_tilt_all", "j6_tilt_all"});
-  const std::vector<double> p{-0.3, -0.016, -0.016};
+  const std::vector<double> p{-0.3, tilt_p, tilt_p};
   std::mt19937_64 rng(1);
-  const Campaign c = noisy_campaign(base, bm.predict(truth, p.data()), 10e-6, rng);
+  return noisy_campaign(base, bm.predict(truth, p.data()), 10e-6, rng);
+}
+
+// Three joints change (j1 rz 30 % stiffer, the wrist and elbow tilts 1.6 % stiffer): a whole-device or camera scale
+// of about -1.3 % plus j1 fits as well with one parameter less, and BIC takes it; the rig's scale prior (calibrated to
+// ~0.1 %) makes it improbable, so the accounts stage reports the three joints as the most probable account, the
+// verdict says so beside the selection's account, and with name_most_probable names them.
+TEST(DiagnosisAccounts, AScalePlusAJointThatMimicsThreeJointChangesIsWeighedAndNotNamed) {
+  const Campaign c = three_joint_campaign(-0.016);
   const CampaignModel m(ctx(c));
   const Diagnosis g = diagnose(m, DiagnoseOptions{});  // the default names the forward selection's account
   std::vector<std::string> picked;
@@ -164,14 +170,7 @@ TEST(DiagnosisAccounts, AnElementWithNoSensitivityAtTheWristIsNotRanked) {
 }
 
 TEST(DiagnosisAccounts, EquallyGoodHoldsEachAccountOnceBelowTheBest) {
-  Effects none;
-  none.noise_sigma_m = 0;
-  const Campaign base = with_sigma_10um(sim(none, "thesis", 0));
-  const CampaignModel bm(ctx(base));
-  const std::vector<int> truth = candidate_indices({"j1_rz_all", "j5_tilt_all", "j6_tilt_all"});
-  const std::vector<double> p{-0.3, -0.014, -0.014};
-  std::mt19937_64 rng(1);
-  const Campaign c = noisy_campaign(base, bm.predict(truth, p.data()), 10e-6, rng);
+  const Campaign c = three_joint_campaign(-0.014);
   const Diagnosis d = diagnose(ctx(c), DiagnoseOptions{});
   ASSERT_GE(d.accounts.reported.size(), 2u) << d.verdict.text;  // this campaign leaves several accounts
   std::set<std::string> seen;
