@@ -46,6 +46,11 @@ sections:
   l42: {L: 0.0672424, A: 0.000168, Iy: 2.744e-9,    Iz: 2.016e-9,   J: 4.76e-9}
   l43: {L: 0.0104433, A: 0.000168, Iy: 2.744e-9,    Iz: 2.016e-9,   J: 4.76e-9}
   l44: {L: 0.0555788, A: 0.000168, Iy: 2.744e-9,    Iz: 2.016e-9,   J: 4.76e-9}
+# chosen: Timoshenko links, shear area 5/6 A (a solid rectangle). The thesis's beams (eqs 2.4-2.5) are Euler-Bernoulli,
+# which leaves the links' shear deformation out: 0.2 % of the compliance, about 10 um at the centre under the thesis
+# load, which an independently built finite-element model of the device shows at 9 sigma over the thesis plan
+# (tests/analysis/fe_reality_test.cc). 0 (or no key) gives the thesis's Euler-Bernoulli links.
+shear_coefficient: 0.8333333333
 
 # Joint stiffness sets, in each joint's frame (z = axis, x = along the outgoing link): tx ty tz in N/m,
 # rx ry (tilts) and rz (about the axis) in N*m/rad; "rigid" or "free" are allowed. Anything not listed is

@@ -5,10 +5,13 @@ namespace stiffscope::analysis {
 Mat12 beam_stiffness_local(const Section& s, const Material& m) {
   const double L = s.length_m, E = m.youngs_modulus_pa, G = m.shear_modulus_pa;
   const double ea = E * s.area_m2 / L, gj = G * s.j_m4 / L;
-  const double z12 = 12 * E * s.iz_m4 / (L * L * L), z6 = 6 * E * s.iz_m4 / (L * L);
-  const double z4 = 4 * E * s.iz_m4 / L, z2 = 2 * E * s.iz_m4 / L;
-  const double y12 = 12 * E * s.iy_m4 / (L * L * L), y6 = 6 * E * s.iy_m4 / (L * L);
-  const double y4 = 4 * E * s.iy_m4 / L, y2 = 2 * E * s.iy_m4 / L;
+  // Timoshenko: phi = 12 E I / (G A_s L^2) per bending plane (0 without a shear area)
+  const double gas = G * s.shear_area_m2;
+  const double pz = gas > 0 ? 12 * E * s.iz_m4 / (gas * L * L) : 0, py = gas > 0 ? 12 * E * s.iy_m4 / (gas * L * L) : 0;
+  const double z12 = 12 * E * s.iz_m4 / (L * L * L) / (1 + pz), z6 = 6 * E * s.iz_m4 / (L * L) / (1 + pz);
+  const double z4 = (4 + pz) * E * s.iz_m4 / L / (1 + pz), z2 = (2 - pz) * E * s.iz_m4 / L / (1 + pz);
+  const double y12 = 12 * E * s.iy_m4 / (L * L * L) / (1 + py), y6 = 6 * E * s.iy_m4 / (L * L) / (1 + py);
+  const double y4 = (4 + py) * E * s.iy_m4 / L / (1 + py), y2 = (2 - py) * E * s.iy_m4 / L / (1 + py);
   Mat12 k = Mat12::Zero();
   auto set = [&k](int i, int j, double v) { k(i, j) = v; k(j, i) = v; };
   // axial u1,u7 and torsion
@@ -35,11 +38,12 @@ Mat6 cantilever_compliance_local(const Section& s, const Material& m) {
   c(0, 0) = L / (E * s.area_m2);
   c(3, 3) = L / (G * s.j_m4);
   // x-y plane (I_z): v = F L^3/3EI + M L^2/2EI, theta_z = F L^2/2EI + M L/EI
-  c(1, 1) = L * L * L / (3 * E * s.iz_m4);
+  const double shear = s.shear_area_m2 > 0 ? L / (G * s.shear_area_m2) : 0;  // Timoshenko: F L / (G A_s) more
+  c(1, 1) = L * L * L / (3 * E * s.iz_m4) + shear;
   c(5, 5) = L / (E * s.iz_m4);
   c(1, 5) = c(5, 1) = L * L / (2 * E * s.iz_m4);
   // x-z plane (I_y): w under F_z, theta_y = -dw/dx
-  c(2, 2) = L * L * L / (3 * E * s.iy_m4);
+  c(2, 2) = L * L * L / (3 * E * s.iy_m4) + shear;
   c(4, 4) = L / (E * s.iy_m4);
   c(2, 4) = c(4, 2) = -L * L / (2 * E * s.iy_m4);
   return c;

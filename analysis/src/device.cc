@@ -151,6 +151,12 @@ DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
     S.iz_m4 = r.ranged(s, "Iz", f + ".Iz", 1e-15, 1e-4, "m^4", "second moments are in m^4, not mm^4");
     S.j_m4 = r.ranged(s, "J", f + ".J", 1e-15, 1e-4, "m^4", "torsion constants are in m^4, not mm^4");
   }
+  // Optional: the shear coefficient kappa of every section (A_s = kappa A, Timoshenko links); absent or 0: none.
+  if (root["shear_coefficient"]) {
+    const double kappa = r.ranged(root, "shear_coefficient", "shear_coefficient", 0.0, 1.0, "1",
+                                  "a dimensionless factor of the area (5/6 for a solid rectangle)");
+    for (Section& S : d.sections) S.shear_area_m2 = kappa * S.area_m2;
+  }
   // The crank length in the geometry is the section length of l11 (both are the thesis's 65 mm).
   if (std::abs(d.section(Link::l11).length_m - G.crank_length_m) > 1e-9 ||
       std::abs(d.section(Link::l12).length_m - G.crank_length_m) > 1e-9)

@@ -177,7 +177,16 @@ TEST(DiagnosisAccounts, EquallyGoodHoldsEachAccountOnceBelowTheBest) {
   for (const auto& [name, below] : d.verdict.equally_good) {
     EXPECT_TRUE(seen.insert(name).second) << name << " twice";
     EXPECT_GE(below, 0) << name;
-    EXPECT_LE(below, d.accounts.report_ln) << name;
+  }
+  for (size_t k = 1; k < d.accounts.reported.size(); ++k) {  // within report_ln, or not resolved from the best
+    const Account& a = d.accounts.reported[k];
+    const double below = d.accounts.reported[0].log_evidence - a.log_evidence;
+    if (a.unresolved) {
+      EXPECT_GT(below, d.accounts.report_ln) << a.names();
+      EXPECT_LE(below, 2 * a.noise_ln) << a.names();
+    } else {
+      EXPECT_LE(below, d.accounts.report_ln) << a.names();
+    }
   }
   EXPECT_EQ(d.verdict.equally_good.size() + 1, d.accounts.reported.size());
   double total = 0;

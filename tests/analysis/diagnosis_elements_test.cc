@@ -28,10 +28,14 @@ std::vector<Vec3> nominal_residual(const Campaign& c) {
 TEST(DiagnosisElements, SensitivitiesSumToTheNominalDisplacement) {
   // Euler: the compliance is homogeneous of degree -1 in all spring stiffnesses together, so softening every finite
   // joint DoF and every link by 1/(1+p) gives (1+p) C, i.e. the sensitivities sum to C F, the nominal displacement.
+  // The links' shear (the device file's Timoshenko shear_coefficient) is no element candidate, so the identity is
+  // checked on Euler-Bernoulli links.
+  DeviceModel eb = dev();
+  for (Section& x : eb.sections) x.shear_area_m2 = 0;
   Effects none;
   none.noise_sigma_m = 0;
-  const Campaign c = sim(none, "thesis", 1);
-  const DiagnosisContext cx = ctx(c);
+  const Campaign c = simulate(ModelKind::Vjm, eb, stiffscope_test::thesis(), none, stiffscope_test::plan("thesis"), 1);
+  const DiagnosisContext cx{ModelKind::Vjm, &eb, stiffscope_test::thesis(), &c};
   const CampaignModel model(cx);
   std::vector<int> el;
   const auto s = element_sensitivities(model, &el);

@@ -52,7 +52,11 @@ TEST(DiagnosisIdentifiability, ExactEquivalentsAndTheConditionNumberAreExplained
   EXPECT_TRUE(has_pair(a, "j1_rz_all", "Wb1_GJ_all"));
   EXPECT_FALSE(has_pair(a, "j1_rz_all", "j6_rx_all"));
   EXPECT_TRUE(!std::isfinite(a.condition_number) || a.condition_number > 1e3) << a.condition_number;
-  EXPECT_NE(a.condition_explained.find("barely changes the predictions"), std::string::npos) << a.condition_explained;
+  // the words that go with the number: exact (infinite) or nearly exact equivalents
+  EXPECT_NE(a.condition_explained.find(std::isfinite(a.condition_number) ? "barely changes the predictions"
+                                                                         : "leaves every prediction unchanged"),
+            std::string::npos)
+      << a.condition_number << ": " << a.condition_explained;
   // without the equivalents, a finite number and its plain meaning
   const Identifiability b = audit_identifiability(ctx(c), {find_candidate("j1_rz_all"), find_candidate("j6_rx_all")});
   EXPECT_TRUE(std::isfinite(b.condition_number));

@@ -69,6 +69,7 @@ std::vector<FitResult> distinct_fits(const CampaignModel& model, const Selection
 
 void AccountsOptions::check() const {
   if (!(report_ln > 0)) throw std::invalid_argument("accounts.report_ln must be a positive difference in ln evidence");
+  if (max_unresolved < 0 || max_unresolved > 20) throw std::invalid_argument("accounts.max_unresolved must be 0..20");
   if (search_depth < 0 || search_depth > 10) throw std::invalid_argument("accounts.search_depth must be 0-10");
   if (search_width < 1 || search_width > 20) throw std::invalid_argument("accounts.search_width must be 1-20");
 }
@@ -180,6 +181,7 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
   const CandidateTable& table = model.table();
   Accounts out;
   out.report_ln = opt.report_ln;
+  out.max_unresolved = opt.max_unresolved;
   std::set<int> offered(sel.pool.begin(), sel.pool.end());
   for (int c : table.elements())
     if (model.applicable(c) && !audit.is_insensitive(table[c].name)) offered.insert(c);
@@ -245,9 +247,24 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
   int n_nodes = 0;
   const std::vector<int> by_node = node_groups(model, &n_nodes);
   std::vector<Eigen::MatrixXd> reported_bases;
+  // The noise in an evidence difference: between two accounts whose fitted predictions differ by delta (whitened),
+  // the data's noise moves chi2_b - chi2_a by 2 delta.n, so ln Z_a - ln Z_b has a standard deviation |delta| whichever
+  // of them (if either) is true. Below the best by less than twice that, an account is not resolved by this plan.
+  const Eigen::VectorXd best_residual =
+      kept.empty() ? Eigen::VectorXd() : model.whitened_residual(model.predict(kept[0].fit.candidates, kept[0].fit.params.data()));
+  int unresolved = 0;
   for (size_t k = 0; k < kept.size(); ++k) {
-    if (kept[k].log_evidence < top - opt.report_ln) continue;
     Account& a = kept[k];
+    const double below = top - a.log_evidence;
+    if (below > opt.report_ln) {
+      if (unresolved >= opt.max_unresolved) continue;
+      a.noise_ln = (model.whitened_residual(model.predict(a.fit.candidates, a.fit.params.data())) - best_residual).norm();
+      if (below > 2 * a.noise_ln) continue;
+      a.unresolved = true;
+      ++unresolved;
+    } else if (k > 0) {
+      a.noise_ln = (model.whitened_residual(model.predict(a.fit.candidates, a.fit.params.data())) - best_residual).norm();
+    }
     a.effects = named_effects(model, a.fit);
     try {
       a.heldout_rms = held_out_rms(model, a.fit, by_node, n_nodes, false);

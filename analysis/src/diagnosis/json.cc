@@ -42,7 +42,10 @@ static json accounts_json(const CandidateTable& table, const Accounts& a) {
   json j{{"rule", "every set fitted (selection, look-ahead, backward elimination, a search over the structural elements) "
                   "weighed by ln Z = -chi2/2 + sum ln prior(theta) + k/2 ln 2pi - 1/2 ln det(J^T J + P) + (number of effects) "
                   "ln(1/pool), priors from the candidate table; accounts the plan cannot tell apart (every principal "
-                  "cosine > 0.999, chi2 within 1) are one; reported: within report_ln of the best"},
+                  "cosine > 0.999, chi2 within 1) are one; reported: within report_ln of the best, and up to max_unresolved more "
+                  "that this plan does not resolve from it (below it by less than 2 noise_ln, the standard deviation "
+                  "noise alone gives that difference: the whitened distance between the two accounts' predictions)"},
+         {"max_unresolved", a.max_unresolved},
          {"report_ln", a.report_ln}, {"weighed", a.weighed}, {"log_odds_per_effect", a.log_odds_per_effect},
          {"probability_reported", a.probability_reported}, {"reported", json::array()}, {"pairs", json::array()},
          {"forward_selection", {{"account", a.selection_account}, {"probability", a.selection_probability},
@@ -50,7 +53,8 @@ static json accounts_json(const CandidateTable& table, const Accounts& a) {
   for (const Account& x : a.reported) {
     json e{{"effects", json::array()}, {"probability", x.probability}, {"ln_evidence", x.log_evidence}, {"chi2", x.chi2},
            {"parameters", x.n_params}, {"ln_prior", x.log_prior}, {"ln_occam", x.log_occam},
-           {"heldout_whitened_rms", x.heldout_rms}, {"selected", x.selected}, {"equivalents", json::array()}};
+           {"heldout_whitened_rms", x.heldout_rms}, {"selected", x.selected}, {"equivalents", json::array()},
+           {"noise_ln", x.noise_ln}, {"unresolved", x.unresolved}};
     for (const auto& set : x.equivalent_sets) {
       json names = json::array();
       for (int c : set) names.push_back(table[c].name);

@@ -52,9 +52,12 @@ std::string separates(const DiagnosisStages& d, const std::string& a, const std:
 }
 
 // One account in one line: "j1_rz_all + j6_tilt_all: 71 % (chi2 240 on 252; held out 1.01; j1 rz ... N m/rad)".
-std::string account_line(const Account& a, int n_residuals) {
+std::string account_line(const Account& a, const Account& best, int n_residuals) {
   std::string s = a.names() + ": " + fmt(100 * a.probability, 2) + " % (chi2 " + fmt(a.chi2, 4) + " on " +
                   std::to_string(n_residuals) + ", held-out whitened rms " + fmt(a.heldout_rms, 3);
+  if (a.unresolved)
+    s += "; not resolved by this plan: its ln evidence is " + fmt(best.log_evidence - a.log_evidence, 2) +
+         " below the best's, less than twice the " + fmt(a.noise_ln, 2) + " that noise alone moves it by";
   for (const NamedEffect& e : a.effects) s += "; " + statements_text(e);
   if (!a.equivalents.empty()) {
     s += "; the plan cannot tell it from ";
@@ -95,7 +98,7 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
   if (!named && v.state == VerdictState::NotExplained)
     for (const auto& p : d.audit.not_separable) v.confounded.push_back({p.a, p.b, p.cos, separates(d, p.a, p.b, p.advice)});
   const Accounts& acc = d.accounts;
-  for (const Account& a : acc.reported) v.accounts.push_back(account_line(a, model.known_components()));
+  for (const Account& a : acc.reported) v.accounts.push_back(account_line(a, acc.reported.front(), model.known_components()));
   for (size_t k = 1; k < acc.reported.size(); ++k)
     v.equally_good.push_back({acc.reported[k].names(), acc.reported[0].log_evidence - acc.reported[k].log_evidence});
 

@@ -1,4 +1,6 @@
-// analysis/beam.hpp - Euler-Bernoulli 3-D frame element (thesis eqs 2.4-2.5; McGuire, Gallagher & Ziemian).
+// analysis/beam.hpp - 3-D frame element (thesis eqs 2.4-2.5; McGuire, Gallagher & Ziemian): Euler-Bernoulli as in the
+// thesis, or Timoshenko where the section has a shear area (Przemieniecki, Theory of Matrix Structural Analysis, 4.4:
+// the bending terms with phi = 12 E I / (G A_s L^2); the cantilever's tip moves F L / (G A_s) more under a force).
 // Local frame: x along the beam from node 1 to node 2; I_z resists bending in the local x-y plane,
 // I_y bending in the local x-z plane. DoF order per node: u, v, w, theta_x, theta_y, theta_z.
 #pragma once
@@ -14,6 +16,7 @@ struct Section {
   double iy_m4 = 0;
   double iz_m4 = 0;
   double j_m4 = 0;  // torsion constant
+  double shear_area_m2 = 0;  // A_s = kappa A for the shear deformation; 0: none (Euler-Bernoulli)
 };
 
 struct Material {

@@ -9,7 +9,8 @@
 // ln Z = -chi2_0 / 2. Probabilities are exp(ln Z) normalised over every account weighed. Accounts that this plan
 // cannot tell apart at all (every principal angle between their whitened sensitivity subspaces below 2.6 degrees,
 // cos > 0.999, and chi2 within 1) are one account in different guises: the most probable is reported, the others as its
-// equivalents. Reported: the accounts within `report_ln` of the best in ln Z, most probable first; for each pair of
+// equivalents. Reported: the accounts within `report_ln` of the best in ln Z, and those the plan does not resolve
+// from the best (below it by less than twice the noise of the difference), most probable first; for each pair of
 // them the principal cosines of their subspaces and the chi2 difference say whether the plan can tell them apart.
 #pragma once
 #include <string>
@@ -22,6 +23,11 @@ namespace stiffscope::analysis {
 
 struct AccountsOptions {
   double report_ln = 3;          // report accounts within this of the best ln Z (an evidence ratio of e^3 ~ 20)
+  // ... and, beyond it, up to this many accounts this plan does not resolve from the best: below it by less than twice
+  // the noise of that difference (Account::noise_ln). Their evidence ratio is what this campaign's noise happened to
+  // give; another campaign of the same plan would often reverse it (an independent structural reality,
+  // tests/analysis/fe_reality_test.cc, gave a wrong account 98 % that way).
+  int max_unresolved = 4;
   int search_depth = 4;  // the beam search over the pool and the structural elements adds up to this many effects
   int search_width = 3;  // ... continuing the best few (BIC) of every step, each by its best few additions
   // Throws std::invalid_argument naming the field when a value cannot be used.
@@ -40,6 +46,10 @@ struct Account {
   double probability = 0;                   // among every account weighed, its equivalents' share included
   double heldout_rms = 0;                   // whitened leave-one-node-out rms
   bool selected = false;                    // the selection's account (the verdict's named effects)
+  // The standard deviation of ln Z_best - ln Z of this account that the campaign's noise alone gives: the whitened
+  // distance between the two accounts' fitted predictions (0 for the best).
+  double noise_ln = 0;
+  bool unresolved = false;                  // reported because it is below the best by less than 2 noise_ln
   std::vector<std::string> equivalents;     // accounts this plan cannot tell from it ("a + b")
   std::vector<std::vector<int>> equivalent_sets;  // the same, as table indices
   std::string names() const;                // "j1_rz_all + j6_tilt_all", "(no effect)"
@@ -60,6 +70,7 @@ struct Accounts {
   int weighed = 0;                 // distinct accounts weighed
   double log_odds_per_effect = 0;  // ln(1 / pool size)
   double report_ln = 0;
+  int max_unresolved = 0;
   double probability_reported = 0;  // the reported accounts' total probability
   // The forward selection's account (BIC, held-out checks) as weighed here: its probability, and whether it is the
   // most probable account (when it is not, the verdict names the most probable one, DiagnoseOptions::name_most_probable).
