@@ -14,20 +14,32 @@ namespace an = stiffscope::analysis;
 
 double rel(const Vec6& a, const Vec6& b) { return (a - b).norm() / b.norm(); }
 
+struct ExactCall {
+  std::array<double, 3> crank;
+  Vec6 wrench;
+};
+
+// n random crank triples over +-1.1 rad (some unreachable) and wrenches up to 10 N and 0.5 N m per axis.
+std::vector<ExactCall> exact_calls(std::uint64_t seed, int n) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> th(-1.1, 1.1), f(-10, 10);
+  std::vector<ExactCall> v(n);
+  for (ExactCall& x : v) {
+    x.crank = {th(rng), th(rng), th(rng)};
+    x.wrench << f(rng), f(rng), f(rng), 0.05 * f(rng), 0.05 * f(rng), 0.05 * f(rng);
+  }
+  return v;
+}
+
 TEST(CompensationExact, TheDisplacementIsAnalysisVjmAndSmaToOneInABillion) {
   const an::DeviceModel m = an::load_device(an::default_device_path());
   for (an::ModelKind kind : {an::ModelKind::Vjm, an::ModelKind::Sma}) {
     CompensatorOptions o;
     o.model = kind;
     const Compensator c(m, o);
-    std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> th(-1.1, 1.1), f(-10, 10);
     int n = 0;
     double worst = 0;
-    for (int i = 0; i < (kind == an::ModelKind::Vjm ? 3000 : 300); ++i) {
-      const std::array<double, 3> crank{th(rng), th(rng), th(rng)};
-      Vec6 w;
-      w << f(rng), f(rng), f(rng), 0.05 * f(rng), 0.05 * f(rng), 0.05 * f(rng);
+    for (const auto& [crank, w] : exact_calls(11, kind == an::ModelKind::Vjm ? 3000 : 300)) {
       const Compensation r = c.compensate_exact(crank, w);
       if (r.flags & kUnreachable) continue;
       const Vec3 wrist = an::wrist_from_actuators(m, crank);
@@ -42,6 +54,40 @@ TEST(CompensationExact, TheDisplacementIsAnalysisVjmAndSmaToOneInABillion) {
     EXPECT_GT(n, 100);
     EXPECT_LT(worst, 1e-9) << an::model_name(kind);
     std::printf("%s: %d poses, worst relative difference to analysis %.2e\n", an::model_name(kind), n, worst);
+  }
+}
+
+// The evaluator's projection forms (branch b's two parallel passive axes, the chain's three) hold for the joint sets
+// whose free directions are the joints' own axes; any other set takes the general condensation. Every form against the
+// literal reference, analysis::vjm_stiffness (the chain in base coordinates, eq 2.35 through its KKT system).
+TEST(CompensationExact, EveryFormOfTheEvaluatorIsAnalysisVjmForItsJointSet) {
+  an::DeviceModel m = an::load_device(an::default_device_path());
+  an::JointSet b_spring = m.joint_set("thesis"), chain_spring = b_spring, both = b_spring;
+  b_spring[3][5] = 40.0;      // j4 about its axis: branch b keeps one passive joint (general form)
+  chain_spring[5][5] = 25.0;  // j6 about its axis: the chain keeps two (general form)
+  both[1][5] = 60.0;
+  both[6][2] = 2e5;           // j7 along its axis: a translational spring in the chain
+  both[6][5] = 15.0;
+  m.joint_sets["b_spring"] = b_spring;
+  m.joint_sets["chain_spring"] = chain_spring;
+  m.joint_sets["both"] = both;
+  for (const char* set : {"thesis", "rigid", "b_spring", "chain_spring", "both"}) {
+    CompensatorOptions o;
+    o.joints = set;
+    const Compensator c(m, o);
+    int n = 0;
+    double worst = 0;
+    for (const auto& [crank, w] : exact_calls(21, 500)) {
+      const Compensation r = c.compensate_exact(crank, w);
+      if (r.flags & kUnreachable) continue;
+      const an::DevicePose pose = an::inverse_kinematics(m, an::wrist_from_actuators(m, crank));
+      const Vec6 truth = an::compliant_displacement(an::vjm_stiffness(m, pose, m.joint_set(set)), w);
+      worst = std::max(worst, rel(r.displacement, truth));
+      ++n;
+    }
+    EXPECT_GT(n, 100) << set;
+    EXPECT_LT(worst, 1e-9) << set;
+    std::printf("joint set %s: %d poses, worst relative difference to analysis's VJM %.2e\n", set, n, worst);
   }
 }
 
