@@ -15,6 +15,7 @@
 #include "stiffscope/acquisition/calibration_views.hpp"
 #include "stiffscope/acquisition/capture_session.hpp"
 #include "stiffscope/acquisition/twin_bench.hpp"
+#include "stiffscope/analysis/device_writer.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/statistics.hpp"
@@ -24,9 +25,11 @@
 #include "stiffscope/calibration/encoder_report.hpp"
 #include "stiffscope/calibration/encoder_sim.hpp"
 #include "stiffscope/calibration/targets.hpp"
+#include "stiffscope/compensation/contact_scenario.hpp"
 #include "stiffscope/processing/process.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/recordings/session.hpp"
+#include "stiffscope/report/compensation_section.hpp"
 #include "stiffscope/report/diagnosis_report.hpp"
 #include "stiffscope/vision/rig.hpp"
 #include "stiffscope/vision/target.hpp"
@@ -36,6 +39,7 @@ namespace fs = std::filesystem;
 namespace an = stiffscope::analysis;
 namespace cal = stiffscope::calibration;
 namespace acq = stiffscope::acquisition;
+namespace comp = stiffscope::compensation;
 
 namespace {
 
@@ -81,7 +85,7 @@ std::string DemoOptions::check() const {
 
 std::vector<std::string> demo_outputs() {
   return {"calibration.json", "encoders/run.csv", "encoders.json", "rig.yaml", "campaign.json", "prediction.json",
-          "diagnosis.json", "measurement.csv", "report.html", "summary.txt", "truth/effects.yaml", "truth/rig_sim.yaml",
+          "diagnosis.json", "identified_device.yaml", "measurement.csv", "report.html", "summary.txt", "truth/effects.yaml", "truth/rig_sim.yaml",
           "truth/displacements.csv"};
 }
 
@@ -280,7 +284,32 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   res.verdict = report::diagnosis_summary(model, d);
   res.stage_seconds.push_back({"diagnosis", clock.lap()});
 
-  // 8. The report: the diagnosis, and the measurement chain after its verdict.
+  // 8. Compensation (issue 23): the diagnosis's corrected model as a device file (diagnose --device-out) with the fitted
+  // clearance's dead band, and the thesis's device file, on the twin's held-out haptic-contact scenario.
+  const fs::path identified_path = dir / "identified_device.yaml";
+  recordings::write_file_atomically(identified_path, an::corrected_device_file(device, joints, model.table(), d.final_fit(), "stiffscope demo").yaml);
+  comp::CompensatorOptions dead_band;
+  dead_band.clearance_m = comp::fitted_clearance_m(model.table(), d.final_fit());
+  const comp::Compensator identified = comp::Compensator::from_file(identified_path.string(), dead_band);
+  const comp::Compensator thesis_file(device);
+  const comp::TwinTruth twin(an::ModelKind::Vjm, device, joints, effects);
+  const std::vector<comp::ContactResult> contact = comp::compare_on_contact_scenario(twin, {&identified, &thesis_file});
+  report::CompensationSummary cs{contact[0].samples, comp::ContactScenarioOptions{}.paths, contact[0].max_force_n,
+                                 device.default_force_n, {}, contact[0].path_before_um, contact[0].path_after_um,
+                                 "identified device file", ""};
+  auto line = [](const std::string& name, const comp::AxisError& e) {
+    return report::CompensationLine{name, {e.rms_um[0], e.rms_um[1], e.rms_um[2]}, {e.max_um[0], e.max_um[1], e.max_um[2]}};
+  };
+  cs.lines = {line("none", contact[0].uncompensated), line("thesis device file (joints thesis)", contact[1].compensated),
+              line("identified device file (identified_device.yaml) + clearance dead band", contact[0].compensated)};
+  cs.note = "The identified file is the diagnosis's corrected model (what diagnose --device-out writes); its dead band is the "
+            "fitted clearance, " + triple_text(dead_band.clearance_m * 1e6, 1) + " um per axis. The thesis's joints are "
+            "5-6 times too soft on this twin, so they over-compensate: that is why the lab measures. Camera effects and the "
+            "residual the diagnosis left unexplained cannot be compensated (compensation/README.md).";
+  res.compensation_rms_um = {contact[0].uncompensated.rms_um, contact[1].compensated.rms_um, contact[0].compensated.rms_um};
+  res.stage_seconds.push_back({"compensation", clock.lap()});
+
+  // 9. The report: the diagnosis, and the measurement chain after its verdict.
   report::KeptTruth kept;
   kept.source = "truth/effects.yaml";
   kept.text = recordings::read_text_file(o.effects);
@@ -336,6 +365,7 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
     chain.items.push_back(per);
   }
   rep.sections.insert(rep.sections.begin() + std::min<size_t>(1, rep.sections.size()), chain);
+  rep.sections.push_back(report::compensation_section(cs));
   res.report = dir / "report.html";
   write_report(rep, res.report);
   res.stage_seconds.push_back({"report", clock.lap()});

@@ -11,6 +11,7 @@
 //      measured against true per measurement) and a summary of at most ten lines.
 // Every number the summary prints is computed here from the run.
 #pragma once
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -53,6 +54,9 @@ struct DemoResult {
   double normalised_sd = 0;                                      // of (measured - true) whitened by its covariance
   // 7. diagnosis
   std::vector<std::string> verdict;  // the diagnosis summary lines
+  // 8. compensation on the twin's contact scenario: W_r's RMS tracking error per axis, um: none, the thesis's device
+  // file, the identified device file with the clearance's dead band
+  std::array<Eigen::Vector3d, 3> compensation_rms_um{};
   std::filesystem::path report;
   double seconds = 0;
   std::vector<std::pair<std::string, double>> stage_seconds;

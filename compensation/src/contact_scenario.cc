@@ -118,6 +118,15 @@ ContactResult run_contact_scenario(const Compensator& c, const TwinTruth& twin, 
   return tracking_error(c, samples, twin.translations_m(samples), use_map);
 }
 
+std::vector<ContactResult> compare_on_contact_scenario(const TwinTruth& twin, const std::vector<const Compensator*>& compensators,
+                                                       const ContactScenarioOptions& o) {
+  const std::vector<ContactSample> samples = contact_scenario(twin.device, o);
+  const std::vector<Vec3> truth = twin.translations_m(samples);
+  std::vector<ContactResult> r;
+  for (const Compensator* c : compensators) r.push_back(tracking_error(*c, samples, truth));
+  return r;
+}
+
 Vec3 fitted_clearance_m(const an::CandidateTable& table, const an::FitResult& fit) {
   an::Effects fitted;
   int o = 0;

@@ -17,6 +17,7 @@
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
+#include "stiffscope/compensation/contact_scenario.hpp"
 
 namespace fs = std::filesystem;
 namespace an = stiffscope::analysis;
@@ -69,7 +70,7 @@ void QuickDemoRunsTheChainAndSummarisesItInTenLines() {
   EXPECT_LE(std::count(d.out.begin(), d.out.end(), '\n'), 10) << d.out;  // the summary; progress went to stderr
   EXPECT_NE(d.err.find("demo captures:"), std::string::npos) << d.err;
   for (const char* f : {"calibration.json", "rig.yaml", "encoders.json", "encoders/run.csv", "campaign.json", "prediction.json",
-                        "diagnosis.json", "measurement.csv", "report.html", "summary.txt", "session/session.json",
+                        "diagnosis.json", "identified_device.yaml", "measurement.csv", "report.html", "summary.txt", "session/session.json",
                         "truth/effects.yaml", "truth/displacements.csv"})
     EXPECT_TRUE(fs::exists(d.dir / f)) << f;
   EXPECT_EQ(slurp(d.dir / "summary.txt"), d.out);
@@ -162,9 +163,59 @@ void QuickDemoReportInHeadlessChromium() {
     }
   }
   EXPECT_TRUE(chain) << "no measurement-chain section: " << r["sections"].dump();
+  bool compensation = false;
+  for (const auto& s : r["sections"])
+    if (s["id"] == "compensation") {
+      compensation = true;
+      EXPECT_GE(s["svgs"].get<int>(), 1) << "the error along a path before and after";
+      EXPECT_GE(s["table_rows"].get<int>(), 3) << "none, the thesis's device file, the identified one";
+    }
+  EXPECT_TRUE(compensation) << "no Compensation section: " << r["sections"].dump();
   const std::string html = slurp(d.dir / "report.html");
   for (const char* s : {"Calibration of the stereo rig", "Displacement noise floor", "Measured against true displacement"})
     EXPECT_NE(html.find(s), std::string::npos) << s;
+}
+
+// The report's Compensation rows (um, u1 u2 u3 RMS) of one compensation.
+Eigen::Vector3d compensation_rms(const std::string& html, const std::string& name) {
+  const std::size_t at = html.find("<td>" + name + "</td>");
+  Eigen::Vector3d v = Eigen::Vector3d::Constant(std::nan(""));
+  if (at == std::string::npos) return v;
+  std::size_t p = at + name.size() + 9;
+  for (int a = 0; a < 3; ++a) {
+    p = html.find("<td>", p) + 4;
+    v[a] = std::stod(html.substr(p));
+  }
+  return v;
+}
+
+// Issue 23 on the demo: the device file its diagnosis identified from the images, with the fitted clearance's dead band,
+// against the twin's truth on the held-out contact scenario; and that file's stiffness alone, recomputed here from the
+// file the demo wrote, leaves about the twin's 30 um clearance while the thesis's file is worse than no compensation.
+void QuickDemoCompensatesTheHeldOutContactScenario() {
+  const DemoRun& d = demo();
+  ASSERT_EQ(d.rc, 0) << d.err;
+  const std::string html = slurp(d.dir / "report.html");
+  const Eigen::Vector3d none = compensation_rms(html, "none"),
+                        thesis = compensation_rms(html, "thesis device file (joints thesis)"),
+                        ident = compensation_rms(html, "identified device file (identified_device.yaml) + clearance dead band");
+  std::printf("[ demo ] compensation RMS u1/u2/u3: none %.1f / %.1f / %.1f, thesis file %.1f / %.1f / %.1f, identified %.3f / %.3f / %.3f um\n",
+              none[0], none[1], none[2], thesis[0], thesis[1], thesis[2], ident[0], ident[1], ident[2]);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LE(ident[a], 0.05 * none[a]) << "u" << a + 1;
+    EXPECT_LE(ident[a], 5.0) << "u" << a + 1;
+    EXPECT_GT(thesis[a], none[a]) << "u" << a + 1 << ": the thesis's too soft joints over-compensate";
+  }
+  namespace comp = stiffscope::compensation;
+  const an::DeviceModel m = an::load_device(an::default_device_path());
+  const comp::TwinTruth twin(an::ModelKind::Vjm, m, m.joint_set("thesis"), an::load_effects((d.dir / "truth" / "effects.yaml").string()));
+  const comp::Compensator stiffness_only = comp::Compensator::from_file((d.dir / "identified_device.yaml").string());
+  const comp::ContactResult r = comp::run_contact_scenario(stiffness_only, twin);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(r.uncompensated.rms_um[a], none[a], 0.01 * none[a]) << "u" << a + 1;
+    EXPECT_GT(r.compensated.rms_um[a], 20.0) << "u" << a + 1;  // the gap remains without its dead band
+    EXPECT_LT(r.compensated.rms_um[a], 40.0) << "u" << a + 1;
+  }
 }
 
 }  // namespace
@@ -187,5 +238,9 @@ TEST(DemoCli, QuickDemoEndToEnd) {
   {
     SCOPED_TRACE("report in headless Chromium");
     QuickDemoReportInHeadlessChromium();
+  }
+  {
+    SCOPED_TRACE("compensation on the held-out contact scenario");
+    QuickDemoCompensatesTheHeldOutContactScenario();
   }
 }

@@ -70,6 +70,10 @@ ContactResult tracking_error(const Compensator& c, const std::vector<ContactSamp
 ContactResult run_contact_scenario(const Compensator& c, const TwinTruth& twin, const ContactScenarioOptions& o = {},
                                    bool use_map = false);
 
+// Several compensators on one scenario (the samples and the twin's truth computed once), in the order given.
+std::vector<ContactResult> compare_on_contact_scenario(const TwinTruth& twin, const std::vector<const Compensator*>& compensators,
+                                                       const ContactScenarioOptions& o = {});
+
 // The half-gaps (m) of a fit's "clearance" candidate, zero if the fit has none: the dead band's c_a
 // (CompensatorOptions::clearance_m) from the diagnosis of the same campaign as the device file.
 Vec3 fitted_clearance_m(const analysis::CandidateTable& table, const analysis::FitResult& fit);
