@@ -1,142 +1,189 @@
-// The acceptance test's figures (calibration/verify.hpp) against moves with a known truth: a true rig passes with its
-// scale error within its own uncertainty of 0; a 0.1 % scale error (a baseline or target spacing off by 0.1 %) and a
-// 0.2 mrad rotation read back by a pure translation fail, each naming its cause.
+// The acceptance test (calibration/verify.hpp, acquisition/verify_twin.hpp) against an independent truth.
+// Synthetic positions with known noise: a true rig passes with its scale error within its own u of 0; a 0.1 % stereo
+// scale fails naming it. On the twin (the plate moved by the device over a 100 mm cube, rendered, detected): the true
+// rig passes and its measured lengths agree with the twin's true lengths within the u it states; a rig file whose
+// baseline is 0.1 % long, a camera tilted by 0.2 mrad since calibration and a target file whose circle spacing is
+// 0.1 % wide each fail with their own cause, told apart by physics (see verify.hpp).
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "plate_study.hpp"
+#include "stiffscope/acquisition/verify_twin.hpp"
+#include "stiffscope/analysis/device.hpp"
 #include "stiffscope/calibration/verify.hpp"
 
 namespace verify_test {
 
 using namespace stiffscope::calibration;
 
-// 24 moves of 3-20 mm in random directions, measured with `scale` and 0.3 um of noise per component.
-std::vector<VerifyMove> moves(double scale, double rotation_rad, uint32_t seed) {
+// 15 positions on a 100 mm cube about 0.5 m in front of the rig, measured with `scale` and 0.5 um of noise per
+// component, predicted with 10 um (the encoders' counts).
+std::vector<VerifyPosition> positions(double scale, uint32_t seed) {
   std::mt19937 g(seed);
   std::normal_distribution<double> n(0, 1);
-  std::uniform_real_distribution<double> u(0.003, 0.020);
-  std::vector<VerifyMove> out;
-  for (int k = 0; k < 24; ++k) {
-    VerifyMove m;
-    m.predicted_m = Eigen::Vector3d(n(g), n(g), n(g)).normalized() * u(g);
-    m.measured_m = scale * m.predicted_m + 0.3e-6 * Eigen::Vector3d(n(g), n(g), n(g));
-    m.rotation_rad = Eigen::Vector3d(0, rotation_rad, 0) + 5e-6 * Eigen::Vector3d(n(g), n(g), n(g));
-    out.push_back(m);
+  stiffscope::acquisition::TwinVerifyOptions o;
+  o.centre_m = {0, 0, 0.5};
+  std::vector<VerifyPosition> out;
+  for (const Eigen::Vector3d& t : stiffscope::acquisition::verify_wrist_positions(o)) {
+    VerifyPosition p;
+    p.predicted_m = t + 10e-6 * Eigen::Vector3d(n(g), n(g), n(g));
+    p.predicted_cov_m2 = Eigen::Matrix3d::Identity() * 1e-10;
+    p.measured_m = scale * t + 0.5e-6 * Eigen::Vector3d(n(g), n(g), n(g));
+    p.measured_cov_m2 = Eigen::Matrix3d::Identity() * 0.25e-12;
+    p.measured_R = stiffscope::vision::rotation_from_vector(20e-6 * Eigen::Vector3d(n(g), n(g), n(g)));
+    p.rotation_cov_rad2 = Eigen::Matrix3d::Identity() * 4e-10;
+    out.push_back(p);
   }
   return out;
 }
 
-TEST(VerifyMoves, ATrueRigPassesWithItsScaleErrorWithinItsUncertainty) {
-  const VerifyResult r = verify_moves(moves(1.0, 0, 3), VerifyLimits{});
-  std::printf("true rig: length error max %.2f um, RMS %.2f um, scale %.1f +- %.1f ppm, rotation %.3f mrad\n", r.max_length_error_m * 1e6,
-              r.rms_length_error_m * 1e6, r.scale_error_ppm, r.scale_sigma_ppm, r.max_rotation_rad * 1e3);
+TEST(VerifyPositions, ATrueRigPassesWithItsScaleErrorWithinItsUncertainty) {
+  const VerifyResult r = verify_positions(positions(1.0, 3), VerifyLimits{}, Eigen::Vector3d::UnitZ());
+  std::printf("synthetic true rig: length error max %.2f +- %.2f um, RMS %.2f um, scale %.1f +- %.1f ppm\n", r.max_length_error_m.value * 1e6,
+              r.max_length_error_m.sigma * 1e6, r.rms_length_error_m * 1e6, r.scale_error_ppm.value, r.scale_error_ppm.sigma);
   EXPECT_TRUE(r.pass) << (r.causes.empty() ? "" : r.causes[0]);
-  EXPECT_EQ(r.moves, 24);
-  EXPECT_LT(std::abs(r.scale_error_ppm), 3 * r.scale_sigma_ppm);
-  EXPECT_GT(r.scale_sigma_ppm, 0);
-  // the noise is 0.3 um per component, so the length error is about that (RMS of the component along the move)
-  EXPECT_NEAR(r.rms_length_error_m, 0.3e-6, 0.15e-6);
+  EXPECT_EQ(r.positions, 15);
+  EXPECT_EQ(r.moves, 21);
+  // the scale's u from the covariances: 14 um per position over lengths of ~50-87 mm from the centre: tens of ppm
+  EXPECT_GT(r.scale_error_ppm.sigma, 10);
+  EXPECT_LT(r.scale_error_ppm.sigma, 200);
+  EXPECT_LT(std::abs(r.scale_error_ppm.value), 3 * r.scale_error_ppm.sigma);
+  // chi2 of the positions' fit near its dof: the stated covariances are the noise's
+  EXPECT_NEAR(r.positions_chi2 / r.positions_dof, 1.0, 0.6);
 }
 
-TEST(VerifyMoves, AScaleErrorOfATenthOfAPercentFailsNamingTheScale) {
-  const VerifyResult r = verify_moves(moves(1.001, 0, 4), VerifyLimits{});
+TEST(VerifyPositions, AStereoScaleOfATenthOfAPercentFailsNamingTheScale) {
+  const VerifyResult r = verify_positions(positions(1.001, 4), VerifyLimits{}, Eigen::Vector3d::UnitZ());
   EXPECT_FALSE(r.pass);
-  EXPECT_NEAR(r.scale_error_ppm, 1000, 3 * r.scale_sigma_ppm);
+  EXPECT_NEAR(r.scale_error_ppm.value, 1000, 3 * r.scale_error_ppm.sigma);
+  EXPECT_NEAR(r.along_minus_across_ppm.value, 0, 3 * r.along_minus_across_ppm.sigma);
   ASSERT_FALSE(r.causes.empty());
-  bool named = false;
-  for (const auto& c : r.causes) named |= c.find("scale error") != std::string::npos && c.find("longer") != std::string::npos;
-  EXPECT_TRUE(named) << r.causes[0];
-  // a 20 mm move read 1000 ppm long is 20 um long: the length error names it too
-  EXPECT_GT(r.max_length_error_m, 10e-6);
+  EXPECT_NE(r.causes[0].find("stereo scale"), std::string::npos) << r.causes[0];
 }
 
-TEST(VerifyMoves, ARotationReadBackByAPureTranslationFailsNamingTheCamerasPose) {
-  const VerifyResult r = verify_moves(moves(1.0, 0.2e-3 + 0.1e-3, 5), VerifyLimits{});  // 0.3 mrad, limit 0.2 mrad
-  EXPECT_FALSE(r.pass);
-  ASSERT_EQ(r.causes.size(), 1u);
-  EXPECT_NE(r.causes[0].find("rotation"), std::string::npos) << r.causes[0];
-  EXPECT_NEAR(r.max_rotation_rad, 0.3e-3, 0.03e-3);
-}
-
-TEST(VerifyMoves, RefusesUnusableLimitsAndMovesNamingTheField) {
+TEST(VerifyPositions, RefusesUnusableLimitsAndPositionsNamingTheField) {
   VerifyLimits l;
-  l.max_length_error_m = 0;
+  l.max_length_error_m = 0.0;
   try {
-    verify_moves(moves(1.0, 0, 6), l);
+    verify_positions(positions(1.0, 6), l, Eigen::Vector3d::UnitZ());
     FAIL() << "no throw";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("max_length_error_m"), std::string::npos) << e.what();
   }
-  auto m = moves(1.0, 0, 7);
-  m[2].predicted_m.setZero();
-  EXPECT_THROW(verify_moves(m, VerifyLimits{}), std::invalid_argument);
+  auto p = positions(1.0, 7);
+  p[3].predicted_m = p[0].predicted_m;
+  EXPECT_THROW(verify_positions(p, VerifyLimits{}, Eigen::Vector3d::UnitZ()), std::invalid_argument);
+  p = positions(1.0, 7);
+  p.resize(3);
+  EXPECT_THROW(verify_positions(p, VerifyLimits{}, Eigen::Vector3d::UnitZ()), std::invalid_argument);
 }
 
 }  // namespace verify_test
 
-// On the twin: the unloaded plate moved by 15 mm from the centre node along +-u1, +-u2, +-u3 and four diagonals (the
-// encoders' moves, exact here), rendered by the twin's cameras and measured with the rig as calibrated. The true
-// rig passes; the rig file's baseline 0.1 % long reads every length 0.1 % long and fails naming the scale.
 namespace verify_twin_test {
 
 using namespace stiffscope;
-using stiffscope::calibration::VerifyMove;
+namespace cal = stiffscope::calibration;
+namespace acq = stiffscope::acquisition;
 
-std::vector<VerifyMove> twin_moves(const vision::StereoRig& truth, const vision::StereoRig& used) {
-  const vision::Target tgt = vision::hiphad_four_circle_target();
-  const Eigen::Vector3d node = stiffscope_test::centre_node_m();
-  auto capture = [&](const Eigen::Vector3d& wrist, uint64_t seed) {
-    std::vector<vision::Detection> d;
-    const vision::Rigid3 dp = vision::device_from_plate(*truth.plate, wrist);
-    for (size_t c = 0; c < truth.cameras.size(); ++c)
-      d.push_back(vision::detect_target(
-          acquisition::render(tgt, vision::cam_from_plate(truth, static_cast<int>(c), dp), truth.cameras[c].model,
-                              stiffscope_test::study_render_options(seed * 7 + c)).image, tgt));
-    return d;
-  };
-  const Eigen::Matrix3d rig_from_device = truth.device->device_from_rig.R.transpose();
-  calibration::PlatePose ref = calibration::estimate_plate_pose(used, tgt, capture(node, 1));
-  ref.capture = 0;
-  const double a = 0.015, b = a / std::sqrt(3.0);
-  const Eigen::Vector3d moves[10] = {{a, 0, 0}, {-a, 0, 0}, {0, a, 0}, {0, -a, 0}, {0, 0, a}, {0, 0, -a}, {b, b, b}, {-b, b, -b}, {b, -b, -b}, {-b, -b, b}};
-  std::vector<VerifyMove> out;
-  for (int k = 0; k < 10; ++k) {
-    calibration::PlatePose p = calibration::estimate_plate_pose(used, tgt, capture(node + moves[k], 10 + k));
-    p.capture = k + 1;
-    const calibration::PlateDisplacement d = calibration::plate_displacement(used, ref, p);
-    out.push_back({rig_from_device * moves[k], d.plate.translation_m, d.plate.rotation_rad});
-  }
-  return out;
+acq::TwinVerifyCaptures twin_captures(const vision::StereoRig& truth) {
+  acq::TwinVerifyOptions o;
+  o.render.illumination_gradient = {0.08, -0.05};
+  o.threads = 2;
+  return acq::twin_verify_captures(analysis::load_device(analysis::default_device_path()), truth, vision::hiphad_four_circle_target(), o);
 }
 
-TEST(VerifyOnTheTwin, TheTrueRigPassesAndABaselineOffByATenthOfAPercentFailsNamingTheScale) {
-  const vision::StereoRig truth = vision::load_default_sim_rig();
-  const calibration::VerifyResult ok = calibration::verify_moves(twin_moves(truth, truth), {});
-  std::printf("twin, true rig: length error max %.2f um, RMS %.2f um, scale %.0f +- %.0f ppm, rotation %.3f mrad: %s\n",
-              ok.max_length_error_m * 1e6, ok.rms_length_error_m * 1e6, ok.scale_error_ppm, ok.scale_sigma_ppm,
-              ok.max_rotation_rad * 1e3, ok.pass ? "pass" : ok.causes[0].c_str());
-  EXPECT_TRUE(ok.pass);
-  EXPECT_LT(std::abs(ok.scale_error_ppm), 3 * ok.scale_sigma_ppm + 20);
-  vision::StereoRig long_baseline = truth;
-  long_baseline.cameras[1].cam_from_rig.t_m *= 1.001;
-  const calibration::VerifyResult bad = calibration::verify_moves(twin_moves(truth, long_baseline), {});
-  std::printf("twin, baseline 0.1 %% long: length error max %.2f um, scale %.0f +- %.0f ppm: %s\n", bad.max_length_error_m * 1e6,
-              bad.scale_error_ppm, bad.scale_sigma_ppm, bad.pass ? "pass" : bad.causes[0].c_str());
-  EXPECT_FALSE(bad.pass);
-  EXPECT_NEAR(bad.scale_error_ppm, 1000, 3 * bad.scale_sigma_ppm + 50);
-  bool named = false;
-  for (const auto& c : bad.causes) named |= c.find("scale error") != std::string::npos;
-  EXPECT_TRUE(named);
-  // A camera turned by 0.2 mrad since calibration: what these figures make of it is printed, not yet held (issue 22
-  // asks verify to fail naming it; the moves alone may not show it: the rigid-motion and bias-growth checks are next).
-  vision::StereoRig turned = truth;
-  turned.cameras[1].cam_from_rig.R = vision::rotation_from_vector({0, 0.2e-3, 0}) * turned.cameras[1].cam_from_rig.R;
-  const calibration::VerifyResult moved = calibration::verify_moves(twin_moves(truth, turned), {});
-  std::printf("twin, camera 1 turned 0.2 mrad: length error max %.2f um, scale %.0f +- %.0f ppm, rotation %.3f mrad, direction %.3f mrad: %s\n",
-              moved.max_length_error_m * 1e6, moved.scale_error_ppm, moved.scale_sigma_ppm, moved.max_rotation_rad * 1e3,
-              moved.direction_error_rad * 1e3, moved.pass ? "pass" : moved.causes[0].c_str());
+// The true rig's captures, shared by the tests that judge other files against them.
+const acq::TwinVerifyCaptures& true_captures() {
+  static const acq::TwinVerifyCaptures c = twin_captures(vision::load_default_sim_rig());
+  return c;
+}
+
+void print(const char* what, const cal::VerifyResult& r) {
+  std::printf("%s: length error max %.2f +- %.2f um (limit %.2f), RMS %.2f um; moves' scale %.0f +- %.0f ppm, along-across %.0f +- %.0f ppm, "
+              "direction %.4f +- %.4f mrad, rotation %.4f +- %.4f mrad; circles' scale %.0f +- %.0f ppm, max %.2f +- %.2f um; rays %.4f px "
+              "(detector %.4f px); %s\n",
+              what, r.max_length_error_m.value * 1e6, r.max_length_error_m.sigma * 1e6, r.max_length_error_m.limit * 1e6,
+              r.rms_length_error_m * 1e6, r.scale_error_ppm.value, r.scale_error_ppm.sigma, r.along_minus_across_ppm.value,
+              r.along_minus_across_ppm.sigma, r.direction_error_rad.value * 1e3, r.direction_error_rad.sigma * 1e3,
+              r.max_rotation_rad.value * 1e3, r.max_rotation_rad.sigma * 1e3, r.artefact_scale_ppm.value, r.artefact_scale_ppm.sigma,
+              r.max_artefact_error_m.value * 1e6, r.max_artefact_error_m.sigma * 1e6, r.ray_residual_px.value, r.ray_residual_px.sigma,
+              r.pass ? "PASS" : r.causes[0].c_str());
+}
+
+TEST(VerifyOnTheTwin, TheTrueRigPassesAndItsLengthsAgreeWithTheTruthWithinTheirStatedUncertainty) {
+  const vision::StereoRig rig = vision::load_default_sim_rig();
+  const vision::Target tgt = vision::hiphad_four_circle_target();
+  const auto& tc = true_captures();
+  const cal::VerifyResult r = cal::verify_captures(rig, tgt, tc.captures, {});
+  print("twin, true rig", r);
+  EXPECT_TRUE(r.pass) << (r.causes.empty() ? "" : r.causes[0]);
+  EXPECT_EQ(r.positions, 15);
+  EXPECT_EQ(r.moves, 21);
+  EXPECT_EQ(r.distances, 90);
+  // Against the twin's truth: each move's stereo-measured length minus its true length, in units of the stereo part
+  // of the u the test states (the measured positions' covariances alone; the encoders are not in this comparison).
+  std::vector<cal::PlatePose> poses;
+  for (const auto& c : tc.captures) poses.push_back(cal::estimate_plate_pose(rig, tgt, c.detections));
+  double sum_z2 = 0, worst_um = 0;
+  for (const auto& [a, b] : r.move_pairs) {
+    const Eigen::Vector3d truth = tc.true_wrist_m[b] - tc.true_wrist_m[a];
+    const Eigen::Vector3d meas = poses[b].rig_from_plate.t_m - poses[a].rig_from_plate.t_m;
+    const Eigen::Vector3d n = meas.normalized();
+    const Eigen::Matrix3d cov = poses[a].covariance_pixels.bottomRightCorner<3, 3>() + poses[b].covariance_pixels.bottomRightCorner<3, 3>();
+    const double e = meas.norm() - truth.norm(), u = std::sqrt(n.dot(cov * n));
+    sum_z2 += e * e / (u * u);
+    worst_um = std::max(worst_um, std::abs(e) * 1e6);
+    EXPECT_LT(std::abs(e), 4 * u) << "move " << a << " -> " << b << ": " << e * 1e6 << " um against u " << u * 1e6 << " um";
+  }
+  const double rms_z = std::sqrt(sum_z2 / r.moves);
+  std::printf("twin, true rig against the truth: worst |measured - true length| %.2f um, RMS of (error / stated u) %.2f\n", worst_um, rms_z);
+  EXPECT_LT(rms_z, 2.0);
+  // The reported length errors (against the encoders) within the u they state, which the encoders' counts dominate.
+  for (size_t m = 0; m < r.length_error_m.size(); ++m) EXPECT_LT(std::abs(r.length_error_m[m]), 4 * r.length_sigma_m[m]);
+  EXPECT_LT(std::abs(r.artefact_scale_ppm.value), 3 * r.artefact_scale_ppm.sigma + 1);
+}
+
+bool has(const cal::VerifyResult& r, const std::string& words) {
+  return !r.causes.empty() && r.causes[0].find(words) != std::string::npos;
+}
+
+TEST(VerifyOnTheTwin, ABaselineOffByATenthOfAPercentFailsNamingTheStereoScale) {
+  vision::StereoRig rig = vision::load_default_sim_rig();
+  rig.cameras[1].cam_from_rig.t_m *= 1.001;
+  const cal::VerifyResult r = cal::verify_captures(rig, vision::hiphad_four_circle_target(), true_captures().captures, {});
+  print("twin, baseline 0.1 % long", r);
+  EXPECT_FALSE(r.pass);
+  EXPECT_TRUE(has(r, "stereo scale")) << (r.causes.empty() ? "" : r.causes[0]);
+  // a similarity about camera 0: both artefacts read 1000 ppm long, the rays still meet
+  EXPECT_NEAR(r.scale_error_ppm.value, 1000, 4 * r.scale_error_ppm.sigma);
+  EXPECT_NEAR(r.artefact_scale_ppm.value, 1000, 4 * r.artefact_scale_ppm.sigma + 20);
+  EXPECT_FALSE(r.ray_residual_px.exceeded);
+}
+
+TEST(VerifyOnTheTwin, ATargetFileWhoseSpacingIsATenthOfAPercentWideFailsNamingTheTargetFile) {
+  vision::Target wide = vision::hiphad_four_circle_target();
+  for (auto& c : wide.circles) c.center_m *= 1.001;
+  const cal::VerifyResult r = cal::verify_captures(vision::load_default_sim_rig(), wide, true_captures().captures, {});
+  print("twin, target spacing 0.1 % wide", r);
+  EXPECT_FALSE(r.pass);
+  EXPECT_TRUE(has(r, "target file's circle spacing")) << (r.causes.empty() ? "" : r.causes[0]);
+  // the circles read 1000 ppm short of the file's; the moves, through the same poses, do not see the spacing
+  EXPECT_NEAR(r.artefact_scale_ppm.value, -1000 / 1.001, 4 * r.artefact_scale_ppm.sigma + 20);
+  EXPECT_FALSE(r.scale_error_ppm.exceeded);
+}
+
+TEST(VerifyOnTheTwin, ACameraTiltedByTwoTenthsOfAMilliradianFailsNamingTheMovedCamera) {
+  // The twin's right camera turned by 0.2 mrad about its x axis since calibration; the rig file still says where it was.
+  vision::StereoRig moved = vision::load_default_sim_rig();
+  moved.cameras[1].cam_from_rig.R = vision::rotation_from_vector({0.2e-3, 0, 0}) * moved.cameras[1].cam_from_rig.R;
+  moved.cameras[1].cam_from_rig.t_m = vision::rotation_from_vector({0.2e-3, 0, 0}) * moved.cameras[1].cam_from_rig.t_m;
+  const cal::VerifyResult r = cal::verify_captures(vision::load_default_sim_rig(), vision::hiphad_four_circle_target(),
+                                                   twin_captures(moved).captures, {});
+  print("twin, right camera tilted 0.2 mrad", r);
+  EXPECT_FALSE(r.pass);
+  EXPECT_TRUE(has(r, "camera has moved")) << (r.causes.empty() ? "" : r.causes[0]);
+  EXPECT_TRUE(r.ray_residual_px.exceeded);
 }
 
 }  // namespace verify_twin_test
