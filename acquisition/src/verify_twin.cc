@@ -24,9 +24,15 @@ std::vector<Eigen::Vector3d> verify_wrist_positions(const TwinVerifyOptions& o) 
   const double a = o.half_span_m;
   // Three face centres and four corners; their opposites follow in the same order.
   const Eigen::Vector3d half[7] = {{a, 0, 0}, {0, a, 0}, {0, 0, a}, {a, a, a}, {-a, a, a}, {a, -a, a}, {a, a, -a}};
+  // Each position off the cube's grid by up to 8 % of the half side (a fixed pattern): on the grid, the positions that
+  // share a coordinate would share its encoder's quantisation error, which then reads as a per-axis scale; off it,
+  // every reading's error is its own (the positions' errors independent, as the fit assumes).
+  auto jitter = [a](int k) -> Eigen::Vector3d {
+    return Eigen::Vector3d(std::sin(2.1 * k + 0.3), std::sin(3.7 * k + 1.1), std::sin(5.3 * k + 2.3)) * 0.08 * a;
+  };
   std::vector<Eigen::Vector3d> out{o.centre_m};
-  for (const auto& h : half) out.push_back(o.centre_m + h);
-  for (const auto& h : half) out.push_back(o.centre_m - h);
+  for (int k = 0; k < 7; ++k) out.push_back(o.centre_m + half[k] + jitter(k + 1));
+  for (int k = 0; k < 7; ++k) out.push_back(o.centre_m - half[k] + jitter(k + 8));
   return out;
 }
 

@@ -30,7 +30,7 @@ double sigma_along(const Eigen::Vector3d& x, const Eigen::Matrix3d& cov) {
 }
 
 // The moves' lengths (verify_move_pairs): E = |measured| - |predicted| and u(E) along the move.
-void move_lengths(const std::vector<VerifyPosition>& p, VerifyResult& r) {
+void move_lengths(const std::vector<VerifyPosition>& p, const Eigen::MatrixXd& rig_cov, VerifyResult& r) {
   r.move_pairs = verify_move_pairs(static_cast<int>(p.size()));
   double sum_e2 = 0;
   size_t worst = 0;
@@ -40,10 +40,15 @@ void move_lengths(const std::vector<VerifyPosition>& p, VerifyResult& r) {
     if (!(len > 0)) throw std::invalid_argument("verify: the move from position " + std::to_string(a) + " to " + std::to_string(b) + " has no predicted length.");
     const Eigen::Vector3d n = pred / len;
     const Eigen::Matrix3d cov = p[a].predicted_cov_m2 + p[b].predicted_cov_m2 + p[a].measured_cov_m2 + p[b].measured_cov_m2;
+    double var_rig = 0;
+    if (rig_cov.size() > 0 && p[a].measured_jacobian_rig.size() > 0 && p[b].measured_jacobian_rig.size() > 0) {
+      const Eigen::RowVectorXd g = n.transpose() * (p[b].measured_jacobian_rig - p[a].measured_jacobian_rig);
+      var_rig = g * rig_cov * g.transpose();
+    }
     const double e = meas.norm() - len;
     r.length_m.push_back(len);
     r.length_error_m.push_back(e);
-    r.length_sigma_m.push_back(std::sqrt(n.dot(cov * n)));
+    r.length_sigma_m.push_back(std::sqrt(n.dot(cov * n) + var_rig));
     if (std::abs(e) >= std::abs(r.length_error_m[worst])) worst = r.length_error_m.size() - 1;
     sum_e2 += e * e;
   }
@@ -54,18 +59,22 @@ void move_lengths(const std::vector<VerifyPosition>& p, VerifyResult& r) {
 }
 
 // The largest rotation a move reads back, with that move's u (the two poses' rotation covariances).
-void move_rotations(const std::vector<VerifyPosition>& p, VerifyResult& r) {
+void move_rotations(const std::vector<VerifyPosition>& p, const Eigen::MatrixXd& rig_cov, VerifyResult& r) {
   double worst_z = -1;
   for (const auto& [a, b] : r.move_pairs) {
     const Eigen::Vector3d rot = vision::Rigid3{p[b].measured_R * p[a].measured_R.transpose(), Eigen::Vector3d::Zero()}.rotation_vector();
-    const Eigen::Matrix3d cov = p[a].rotation_cov_rad2 + p[b].rotation_cov_rad2;
+    Eigen::Matrix3d cov = p[a].rotation_cov_rad2 + p[b].rotation_cov_rad2;
+    if (rig_cov.size() > 0 && p[a].rotation_jacobian_rig.cols() == rig_cov.rows() && p[b].rotation_jacobian_rig.cols() == rig_cov.rows()) {
+      const Eigen::MatrixXd d = p[b].rotation_jacobian_rig - p[a].rotation_jacobian_rig;
+      cov += d * rig_cov * d.transpose();
+    }
     const double s = sigma_along(rot, cov), z = s > 0 ? rot.norm() / s : rot.norm();
     if (z > worst_z) worst_z = z, r.max_rotation_rad.value = rot.norm(), r.max_rotation_rad.sigma = s;
   }
 }
 
 // measured - predicted = c + s d + D v (v . d) + omega x d over the positions (generalised least squares).
-void fit_positions(const std::vector<VerifyPosition>& p, const Eigen::Vector3d& v, VerifyResult& r) {
+void fit_positions(const std::vector<VerifyPosition>& p, const Eigen::Vector3d& v, const Eigen::MatrixXd& rig_cov, VerifyResult& r) {
   Eigen::Matrix<double, 8, 8> A = Eigen::Matrix<double, 8, 8>::Zero();
   Eigen::Matrix<double, 8, 1> b = Eigen::Matrix<double, 8, 1>::Zero();
   std::vector<Eigen::Matrix<double, 3, 8>> Js;
@@ -85,8 +94,17 @@ void fit_positions(const std::vector<VerifyPosition>& p, const Eigen::Vector3d& 
   }
   Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
   if (!lu.isInvertible()) throw std::invalid_argument("verify: the positions do not span the volume (the scale and direction fit is singular).");
-  const Eigen::Matrix<double, 8, 8> cov = lu.inverse();
+  Eigen::Matrix<double, 8, 8> cov = lu.inverse();
   const Eigen::Matrix<double, 8, 1> x = cov * b;
+  // The rig's calibration, shared by every position: x moves by cov sum_k J_k^T W_k (d measured_k / d rig).
+  bool jacobians = rig_cov.size() > 0;
+  for (const auto& q : p) jacobians = jacobians && q.measured_jacobian_rig.rows() == 3 && q.measured_jacobian_rig.cols() == rig_cov.rows();
+  if (jacobians) {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(8, rig_cov.rows());
+    for (size_t k = 0; k < p.size(); ++k) M += Js[k].transpose() * Ws[k] * p[k].measured_jacobian_rig;
+    const Eigen::MatrixXd G = cov * M;
+    cov += G * rig_cov * G.transpose();
+  }
   r.positions_chi2 = 0;
   for (size_t k = 0; k < p.size(); ++k) {
     const Eigen::Vector3d e = p[k].measured_m - p[k].predicted_m - Js[k] * x;
@@ -130,15 +148,15 @@ std::vector<std::pair<int, int>> verify_move_pairs(int positions) {
 }
 
 VerifyResult verify_positions(const std::vector<VerifyPosition>& positions, const VerifyLimits& limits,
-                              const Eigen::Vector3d& viewing_direction) {
+                              const Eigen::Vector3d& viewing_direction, const Eigen::MatrixXd& rig_covariance) {
   const std::string why = limits.check();
   if (!why.empty()) throw std::invalid_argument("verify limits: " + why);
   if (positions.size() < 4) throw std::invalid_argument("verify: at least 4 positions are needed, " + std::to_string(positions.size()) + " given.");
   VerifyResult r;
   r.positions = static_cast<int>(positions.size());
-  move_lengths(positions, r);
-  move_rotations(positions, r);
-  fit_positions(positions, viewing_direction.normalized(), r);
+  move_lengths(positions, rig_covariance, r);
+  move_rotations(positions, rig_covariance, r);
+  fit_positions(positions, viewing_direction.normalized(), rig_covariance, r);
   const double k = limits.k_sigma;
   judge(r.max_length_error_m, limits.max_length_error_m, k);
   judge(r.scale_error_ppm, limits.max_scale_error_ppm, k);
@@ -166,8 +184,9 @@ std::vector<std::string> verify_causes(const VerifyResult& r, double k_sigma) {
                     "but depth reads %.0f +- %.0f ppm against the scale across the view (limit %.0f ppm).",
                     r.along_minus_across_ppm.value, r.along_minus_across_ppm.sigma, r.along_minus_across_ppm.limit));
   else if (!rays && moves && (!have_artefact || (art && std::abs(s - sa) <= k_sigma * u_diff)))
-    c.push_back(fmt(have_artefact ? "The rig's stereo scale is off (the rig file's baseline): the encoders' moves read %.0f +- %.0f ppm and the "
-                                    "plate's circle spacing %.0f +- %.0f ppm, the same in every direction, and the rays meet."
+    c.push_back(fmt(have_artefact ? "The rig's stereo scale is off (the rig file's baseline, or a camera turned in the baseline's plane, "
+                                    "which the rays cannot show): the encoders' moves read %.0f +- %.0f ppm and the plate's circle "
+                                    "spacing %.0f +- %.0f ppm, and the rays meet."
                                   : "The rig's stereo scale is off (the rig file's baseline, or the encoders): the moves read %.0f +- %.0f ppm.",
                     s, r.scale_error_ppm.sigma, sa, r.artefact_scale_ppm.sigma));
   else if (!rays && art && !moves)
@@ -187,8 +206,8 @@ std::vector<std::string> verify_causes(const VerifyResult& r, double k_sigma) {
                     "the device since its axes were measured (device-axes fit, or a camera moved).",
                     r.direction_error_rad.value * 1e3, r.direction_error_rad.sigma * 1e3, r.direction_error_rad.limit * 1e3));
   if (r.max_rotation_rad.exceeded)
-    c.push_back(fmt("A pure translation reads back a rotation of %.3f +- %.3f mrad (limit %.3f mrad): the cameras' relative pose or the "
-                    "plate's mount is off.",
+    c.push_back(fmt("A pure translation reads back a rotation of %.3f +- %.3f mrad (limit %.3f mrad): the pose fit cannot reconcile the "
+                    "target file with the cameras' geometry (any cause above), or the plate is not rigid on its mount.",
                     r.max_rotation_rad.value * 1e3, r.max_rotation_rad.sigma * 1e3, r.max_rotation_rad.limit * 1e3));
   if (r.max_artefact_error_m.exceeded && !art && !rays)
     c.push_back(fmt("A circle distance reads %.2f +- %.2f um from the target file's (limit %.2f um) with no common scale: one circle is "
@@ -247,15 +266,16 @@ CircleArtefact circle_artefact(const vision::StereoRig& rig, const vision::Targe
 namespace {
 
 // The circle artefact's figures over every capture: the weighted mean scale, the largest distance error, the rays.
-void artefact_figures(const std::vector<CircleArtefact>& a, VerifyResult& r) {
+// u_rig: the scale's u from the rig's calibration (0 without a covariance), a common scale of every distance.
+void artefact_figures(const std::vector<CircleArtefact>& a, double u_rig, VerifyResult& r) {
   double sw = 0, swe = 0, chi2 = 0, px2 = 0, expected = 0, worst_z = -1;
   int residuals = 0;
   for (const auto& ca : a) {
     for (const auto& d : ca.distances) {
       const double e = d.measured_m / d.nominal_m - 1, s = d.sigma_m / d.nominal_m;
       sw += 1 / (s * s), swe += e / (s * s);
-      const double err = d.measured_m - d.nominal_m;
-      if (std::abs(err) / d.sigma_m > worst_z) worst_z = std::abs(err) / d.sigma_m, r.max_artefact_error_m = {std::abs(err), d.sigma_m};
+      const double err = d.measured_m - d.nominal_m, u = std::hypot(d.sigma_m, u_rig * d.nominal_m);
+      if (std::abs(err) / u > worst_z) worst_z = std::abs(err) / u, r.max_artefact_error_m = {std::abs(err), u};
       r.artefact.push_back(d);
     }
     chi2 += ca.chi2, px2 += ca.sum_px2, expected += ca.expected_px2, residuals += ca.residuals;
@@ -267,9 +287,39 @@ void artefact_figures(const std::vector<CircleArtefact>& a, VerifyResult& r) {
   const double mean = swe / sw;
   for (const auto& d : r.artefact) scatter += std::pow((d.measured_m / d.nominal_m - 1 - mean) / (d.sigma_m / d.nominal_m), 2);
   const double birge = r.distances > 1 ? std::max(1.0, std::sqrt(scatter / (r.distances - 1))) : 1.0;
-  r.artefact_scale_ppm = {mean * 1e6, birge / std::sqrt(sw) * 1e6};
+  r.artefact_scale_ppm = {mean * 1e6, std::hypot(birge / std::sqrt(sw), u_rig) * 1e6};
   r.ray_residual_px = {std::sqrt(px2 / residuals), std::sqrt(expected / residuals)};
   (void)chi2;
+}
+
+// The circles' weighted mean scale over every capture, triangulated with `rig`.
+double artefact_scale(const vision::StereoRig& rig, const vision::Target& target, const std::vector<VerifyCapture>& captures,
+                      const std::vector<PlatePose>& poses) {
+  double sw = 0, swe = 0;
+  for (size_t k = 0; k < captures.size(); ++k)
+    for (const auto& d : circle_artefact(rig, target, poses[k], captures[k].detections, static_cast<int>(k)).distances) {
+      const double s = d.sigma_m / d.nominal_m;
+      sw += 1 / (s * s), swe += (d.measured_m / d.nominal_m - 1) / (s * s);
+    }
+  return swe / sw;
+}
+
+// The u the rig's calibration gives the circles' scale: its gradient in the rig's parameters (central differences,
+// each parameter moved by its own sd), through the rig's covariance.
+double artefact_scale_rig_sigma(const vision::StereoRig& rig, const vision::Target& target, const std::vector<VerifyCapture>& captures,
+                                const std::vector<PlatePose>& poses) {
+  const Eigen::VectorXd theta = rig.parameter_vector();
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(theta.size());
+  for (int j = 0; j < theta.size(); ++j) {
+    const double h = std::sqrt(std::max(0.0, rig.covariance(j, j)));
+    if (!(h > 0)) continue;
+    vision::StereoRig plus = rig, minus = rig;
+    Eigen::VectorXd t = theta;
+    t[j] += h, plus.set_parameter_vector(t);
+    t[j] -= 2 * h, minus.set_parameter_vector(t);
+    g[j] = (artefact_scale(plus, target, captures, poses) - artefact_scale(minus, target, captures, poses)) / (2 * h);
+  }
+  return std::sqrt(std::max(0.0, g.dot(rig.covariance * g)));
 }
 
 }  // namespace
@@ -280,8 +330,15 @@ VerifyResult verify_captures(const vision::StereoRig& rig, const vision::Target&
     throw std::invalid_argument("verify: the rig " + rig.source + " does not know its device axes and plate mount (run the device-axes fit first).");
   if (captures.size() < 4) throw std::invalid_argument("verify: at least 4 positions are needed, " + std::to_string(captures.size()) + " given.");
   const vision::Rigid3 rig_from_device = rig.device->device_from_rig.inverse();
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& c : target.circles) centroid += Eigen::Vector3d(c.center_m.x(), c.center_m.y(), 0) / static_cast<double>(target.circles.size());
+  // The plate's axes in the device: the mount's when the rig knows them, else those of the first pose (the platform
+  // only translates, so they are the same at every position).
+  Eigen::Matrix3d plate_R = rig.plate->device_from_plate_R ? *rig.plate->device_from_plate_R : Eigen::Matrix3d::Identity();
+  bool plate_R_known = rig.plate->device_from_plate_R.has_value();
   std::vector<VerifyPosition> positions;
   std::vector<CircleArtefact> artefacts;
+  std::vector<PlatePose> poses;
   for (size_t k = 0; k < captures.size(); ++k) {
     PlatePose pose;
     try {
@@ -289,20 +346,29 @@ VerifyResult verify_captures(const vision::StereoRig& rig, const vision::Target&
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("verify: position " + std::to_string(k) + ": " + e.what());
     }
+    // The point followed is the circles' centroid, the pose's best-determined point (a rotation error of the fit moves
+    // circle 0, 18 mm off it, by 18 um per mrad): measured R c + t, predicted W - mount + R_device_from_plate c.
+    const Eigen::Vector3d rc = pose.rig_from_plate.R * centroid;
+    Eigen::Matrix<double, 3, 6> G;  // d point / d local pose coordinates (d_rot, d_t)
+    G << -skew(rc), Eigen::Matrix3d::Identity();
+    if (!plate_R_known) plate_R = rig.device->device_from_rig.R * pose.rig_from_plate.R, plate_R_known = true;
     VerifyPosition p;
-    p.predicted_m = rig_from_device * (captures[k].encoder_wrist_m - rig.plate->wrist_from_plate_m);
+    p.predicted_m = rig_from_device * (captures[k].encoder_wrist_m - rig.plate->wrist_from_plate_m) + rig_from_device.R * plate_R * centroid;
     p.predicted_cov_m2 = rig_from_device.R * captures[k].encoder_cov_m2 * rig_from_device.R.transpose();
-    p.measured_m = pose.rig_from_plate.t_m;
-    p.measured_cov_m2 = pose.covariance_pixels.bottomRightCorner<3, 3>();
+    p.measured_m = rc + pose.rig_from_plate.t_m;
+    p.measured_cov_m2 = G * pose.covariance_pixels * G.transpose();
     p.measured_R = pose.rig_from_plate.R;
     p.rotation_cov_rad2 = pose.covariance_pixels.topLeftCorner<3, 3>();
+    if (rig.covariance.size() > 0 && pose.jacobian_rig.rows() == 6)
+      p.measured_jacobian_rig = G * pose.jacobian_rig, p.rotation_jacobian_rig = pose.jacobian_rig.topRows(3);
     positions.push_back(p);
+    poses.push_back(pose);
     artefacts.push_back(circle_artefact(rig, target, pose, captures[k].detections, static_cast<int>(k)));
   }
   Eigen::Vector3d view = Eigen::Vector3d::Zero();
   for (const auto& c : rig.cameras) view += c.cam_from_rig.R.transpose().col(2);
-  VerifyResult r = verify_positions(positions, limits, view.normalized());
-  artefact_figures(artefacts, r);
+  VerifyResult r = verify_positions(positions, limits, view.normalized(), rig.covariance);
+  artefact_figures(artefacts, rig.covariance.size() > 0 ? artefact_scale_rig_sigma(rig, target, captures, poses) : 0.0, r);
   judge(r.artefact_scale_ppm, limits.max_scale_error_ppm, limits.k_sigma);
   judge(r.max_artefact_error_m, limits.max_artefact_error_m, limits.k_sigma);
   judge(r.ray_residual_px, limits.max_ray_residual_px, limits.k_sigma);

@@ -11,6 +11,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "stiffscope/analysis/device.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/recordings/sha256.hpp"
@@ -205,6 +207,24 @@ std::string num(double v) {
 
 }  // namespace
 
+// How the rig stood that day: the acceptance test recorded in the session before its capture (`stiffscope verify
+// --session`, recordings/FORMAT.md), when there is one: its SHA-256, pass and first cause. An unreadable record is
+// said so, not fatal (the images are what is processed).
+static void add_verify_provenance(const std::filesystem::path& session_dir, std::map<std::string, std::string>& m) {
+  const std::filesystem::path f = session_dir / recordings::kVerifyRecord;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(std::filesystem::symlink_status(f, ec))) return;
+  try {
+    const std::string text = recordings::read_text_file(f);
+    m["verify.sha256"] = recordings::sha256_hex(text);
+    const nlohmann::json j = nlohmann::json::parse(text);
+    m["verify.pass"] = j.at("pass").get<bool>() ? "true" : "false";
+    if (!j.at("causes").empty()) m["verify.cause"] = j.at("causes").at(0).get<std::string>();
+  } catch (const std::exception&) {
+    m["verify.unreadable"] = "verify/verify.json is not an acceptance test's record";
+  }
+}
+
 std::map<std::string, std::string> processing_provenance(const ProcessOptions& o, const vision::Target& target) {
   std::map<std::string, std::string> m;
   m["algorithm"] = kAlgorithmVersion;
@@ -315,6 +335,7 @@ ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_f
   if (!res.rig_as_recorded) c.provenance.session_rig_sha256 = session.manifest().input("rig").copy.sha256;
   c.provenance.session_sha256 = file_sha256(session.dir() / "session.json");
   c.provenance.processing = processing_provenance(options, target);
+  add_verify_provenance(session.dir(), c.provenance.processing);
   std::map<int, std::vector<int>> by_reference;  // reference capture -> measurement indices
   std::vector<const calibration::Displacement*> wrist;
   for (size_t k = 0; k < n; ++k) {

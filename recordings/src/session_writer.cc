@@ -51,12 +51,30 @@ void check_info(const fs::path& dir, const SessionInfo& info) {
 
 bool starts_with(const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; }
 
+// A verify/ folder of regular files (the acceptance test's record, written before the session; kVerifyFolder).
+bool is_verify_folder(const fs::directory_entry& e) {
+  std::error_code ec;
+  if (e.path().filename() != kVerifyFolder || e.is_symlink(ec) || !e.is_directory(ec)) return false;
+  for (const auto& f : fs::directory_iterator(e.path(), ec))
+    if (f.is_symlink(ec) || !f.is_regular_file(ec)) return false;
+  return !ec;
+}
+
+// True if `dir` holds nothing but a verify/ record written before the session (or nothing at all).
+bool only_verify_record(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (!is_verify_folder(e)) return false;
+  return !ec;
+}
+
 // True if `dir` holds nothing but what an interrupted creation leaves (inputs/ with input copies or their temporary
-// files, an empty captures/, temporary manifests): no capture can have been taken.
+// files, an empty captures/, temporary manifests) and the acceptance test's verify/: no capture can have been taken.
 bool only_creation_leftovers(const fs::path& dir) {
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();
+    if (is_verify_folder(e)) continue;
     if (e.is_symlink(ec)) return false;
     if (n == "captures" && e.is_directory(ec) && fs::is_empty(e.path(), ec)) continue;
     if (starts_with(n, ".session.json.tmp") && e.is_regular_file(ec)) continue;
@@ -131,7 +149,7 @@ SessionWriter SessionWriter::create(const fs::path& dir, const SessionInfo& info
   if (fs::exists(fs::symlink_status(dir, ec))) {
     if (!fs::is_directory(dir, ec)) refuse(dir, "exists and is not a folder");
     if (fs::exists(dir / "session.json", ec)) refuse(dir, "already holds a session: resume it, or choose another folder");
-    if (!fs::is_empty(dir, ec)) {
+    if (!only_verify_record(dir)) {
       if (!only_creation_leftovers(dir)) refuse(dir, "is not empty and holds no session: choose an empty or a new folder");
       remove_creation_leftovers(dir);
     }
@@ -144,7 +162,7 @@ SessionWriter SessionWriter::create(const fs::path& dir, const SessionInfo& info
   SessionWriter w;
   w.dir_ = dir;
   w.lock();
-  if (!fs::is_empty(dir, ec)) refuse(dir, "changed while the session was being started");
+  if (!only_verify_record(dir)) refuse(dir, "changed while the session was being started");
   SessionManifest& m = w.m_;
   m.created_utc = utc_now(&w.start_unix_s_);
   m.operator_name = info.operator_name;
@@ -311,6 +329,35 @@ int SessionWriter::append(const Capture& c) {
     throw;
   }
   return k;
+}
+
+void check_verify_target(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(dir, ec))) {
+    if (!fs::is_directory(dir, ec)) refuse(dir, "exists and is not a folder");
+    if (fs::exists(fs::symlink_status(dir / "session.json", ec)))
+      refuse(dir, "already holds a session: the acceptance test is written into a session folder before its capture");
+    if (fs::exists(fs::symlink_status(dir / kVerifyRecord, ec))) refuse(dir, "already holds an acceptance test's record (verify/verify.json)");
+    if (fs::exists(fs::symlink_status(dir / kVerifyFolder, ec)) && !fs::is_directory(fs::symlink_status(dir / kVerifyFolder, ec)))
+      refuse(dir, "holds a verify that is not a folder");
+  } else {
+    const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
+    if (!fs::is_directory(parent, ec)) refuse(dir, "cannot be created: its parent folder " + parent.string() + " does not exist");
+  }
+}
+
+void write_verify_record(const fs::path& dir, const std::string& json_text) {
+  check_verify_target(dir);
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) {
+    make_folder(dir);
+    sync_folder(dir.has_parent_path() ? dir.parent_path() : fs::path("."));
+  }
+  if (!fs::exists(dir / kVerifyFolder, ec)) {
+    make_folder(dir / kVerifyFolder);
+    sync_folder(dir);
+  }
+  write_file_durably(dir / kVerifyRecord, json_text);
 }
 
 }  // namespace stiffscope::recordings

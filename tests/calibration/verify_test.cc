@@ -139,6 +139,16 @@ TEST(VerifyOnTheTwin, TheTrueRigPassesAndItsLengthsAgreeWithTheTruthWithinTheirS
   const double rms_z = std::sqrt(sum_z2 / r.moves);
   std::printf("twin, true rig against the truth: worst |measured - true length| %.2f um, RMS of (error / stated u) %.2f\n", worst_um, rms_z);
   EXPECT_LT(rms_z, 2.0);
+  // The encoders' stated covariance against the truth: chi2 of (encoder W_r - true W_r) over the positions.
+  double enc_chi2 = 0, enc_worst_um = 0;
+  for (size_t k = 0; k < tc.captures.size(); ++k) {
+    const Eigen::Vector3d e = tc.captures[k].encoder_wrist_m - tc.true_wrist_m[k];
+    enc_chi2 += e.dot(tc.captures[k].encoder_cov_m2.inverse() * e);
+    enc_worst_um = std::max(enc_worst_um, e.cwiseAbs().maxCoeff() * 1e6);
+  }
+  const int enc_dof = 3 * static_cast<int>(tc.captures.size());
+  std::printf("twin, encoders against the truth: chi2 %.1f for %d dof, worst axis error %.1f um\n", enc_chi2, enc_dof, enc_worst_um);
+  EXPECT_LT(enc_chi2, enc_dof + 4 * std::sqrt(2.0 * enc_dof));
   // The reported length errors (against the encoders) within the u they state, which the encoders' counts dominate.
   for (size_t m = 0; m < r.length_error_m.size(); ++m) EXPECT_LT(std::abs(r.length_error_m[m]), 4 * r.length_sigma_m[m]);
   EXPECT_LT(std::abs(r.artefact_scale_ppm.value), 3 * r.artefact_scale_ppm.sigma + 1);
@@ -159,6 +169,18 @@ TEST(VerifyOnTheTwin, ABaselineOffByATenthOfAPercentFailsNamingTheStereoScale) {
   EXPECT_NEAR(r.scale_error_ppm.value, 1000, 4 * r.scale_error_ppm.sigma);
   EXPECT_NEAR(r.artefact_scale_ppm.value, 1000, 4 * r.artefact_scale_ppm.sigma + 20);
   EXPECT_FALSE(r.ray_residual_px.exceeded);
+  // The same rig file stating a calibration that knows its baseline only to 0.15 % (right.tx_m sd 0.41 mm): the
+  // figures' u follow the stated uncertainty, so the 0.1 % is within it and the scale figures pass.
+  vision::StereoRig loose = rig;
+  loose.covariance = Eigen::MatrixXd::Zero(rig.parameter_count(), rig.parameter_count());
+  const int tx = rig.pose_offset(1) + 3;
+  loose.covariance(tx, tx) = std::pow(0.0015 * 275e-3, 2);
+  const cal::VerifyResult l = cal::verify_captures(loose, vision::hiphad_four_circle_target(), true_captures().captures, {});
+  print("twin, baseline 0.1 % long, stated sd 0.15 %", l);
+  EXPECT_GT(l.artefact_scale_ppm.sigma, 500);
+  EXPECT_GT(l.scale_error_ppm.sigma, 500);
+  EXPECT_FALSE(l.artefact_scale_ppm.exceeded);
+  EXPECT_FALSE(l.scale_error_ppm.exceeded);
 }
 
 TEST(VerifyOnTheTwin, ATargetFileWhoseSpacingIsATenthOfAPercentWideFailsNamingTheTargetFile) {
@@ -187,3 +209,25 @@ TEST(VerifyOnTheTwin, ACameraTiltedByTwoTenthsOfAMilliradianFailsNamingTheMovedC
 }
 
 }  // namespace verify_twin_test
+
+namespace verify_twin_pan_test {
+
+using namespace stiffscope;
+namespace cal = stiffscope::calibration;
+
+// The right camera turned by 0.2 mrad about its own y axis (nearly the normal of the epipolar plane: the convergence).
+// What it does is printed, and it must fail with some cause: the rays barely miss (the turn is in their plane), so it
+// shows as a stereo scale of a few hundred ppm, depth against the view reading about twice the scale across.
+TEST(VerifyOnTheTwin, ACameraTurnedInTheBaselinesPlaneFailsOnTheScaleItMakes) {
+  vision::StereoRig moved = vision::load_default_sim_rig();
+  const Eigen::Matrix3d turn = vision::rotation_from_vector({0, 0.2e-3, 0});
+  moved.cameras[1].cam_from_rig.R = turn * moved.cameras[1].cam_from_rig.R;
+  moved.cameras[1].cam_from_rig.t_m = turn * moved.cameras[1].cam_from_rig.t_m;
+  const cal::VerifyResult r = cal::verify_captures(vision::load_default_sim_rig(), vision::hiphad_four_circle_target(),
+                                                   verify_twin_test::twin_captures(moved).captures, {});
+  verify_twin_test::print("twin, right camera panned 0.2 mrad", r);
+  EXPECT_FALSE(r.pass);
+  EXPECT_TRUE(r.scale_error_ppm.exceeded || r.artefact_scale_ppm.exceeded || r.ray_residual_px.exceeded);
+}
+
+}  // namespace verify_twin_pan_test

@@ -195,6 +195,33 @@ TEST(Session, WriterRefusesFoldersThatAreNotItsOwn) {
   fs::remove_all(root);
 }
 
+TEST(Session, TheAcceptanceTestsRecordGoesBeforeTheCaptureAndIsNeverWrittenOver) {
+  const fs::path root = fresh_dir("session_verify_record");
+  const SessionInfo info = test_inputs(root);
+  std::string msg;
+  // verify --session into a new folder, then the session starts in it and keeps the record; a reader ignores it.
+  write_verify_record(root / "s", "{\"format\": \"stiffscope-verify-1\", \"pass\": true, \"causes\": []}\n");
+  ASSERT_TRUE(fs::is_regular_file(root / "s" / kVerifyRecord));
+  SessionWriter w = SessionWriter::create(root / "s", info);
+  EXPECT_EQ(w.append(synthetic_capture(0)), 0);
+  EXPECT_EQ(SessionReader::open(root / "s", Check::images).captures().size(), 1u);
+  EXPECT_NE(read_text_file(root / "s" / kVerifyRecord).find("stiffscope-verify-1"), std::string::npos);
+  // Not into a session that holds captures, not over a record, not beside other files, not without a parent.
+  EXPECT_EQ(kind_of([&] { write_verify_record(root / "s", "{}"); }, &msg), SessionError::Kind::refused);
+  EXPECT_NE(msg.find("already holds a session"), std::string::npos) << msg;
+  write_verify_record(root / "v", "{}");
+  EXPECT_EQ(kind_of([&] { write_verify_record(root / "v", "{\"x\": 1}"); }, &msg), SessionError::Kind::refused);
+  EXPECT_NE(msg.find("already holds an acceptance test's record"), std::string::npos) << msg;
+  EXPECT_EQ(read_text_file(root / "v" / kVerifyRecord), "{}");
+  EXPECT_EQ(kind_of([&] { write_verify_record(root / "no" / "such", "{}"); }, &msg), SessionError::Kind::refused);
+  EXPECT_FALSE(fs::exists(root / "no"));
+  // A verify/ folder beside other files does not make a folder the writer's.
+  fs::create_directories(root / "other" / "verify");
+  write_text(root / "other" / "notes.txt", "mine");
+  EXPECT_EQ(kind_of([&] { SessionWriter::create(root / "other", info); }, &msg), SessionError::Kind::refused);
+  fs::remove_all(root);
+}
+
 TEST(Session, ResumeRefusesAnotherPlan) {
   const fs::path root = fresh_dir("session_other_plan");
   SessionInfo info;

@@ -30,7 +30,8 @@ struct TwinVerifyOptions {
   std::string check() const;                            // empty when usable, else one sentence naming the field
 };
 
-// W_r at each position (device frame): the centre, then seven positions, then their opposites through the centre.
+// W_r at each position (device frame): the centre, then seven positions (three face centres, four corners), then their
+// opposites through the centre, each moved off the cube's grid by up to 8 % of the half side (a fixed pattern).
 std::vector<Eigen::Vector3d> verify_wrist_positions(const TwinVerifyOptions& o);
 
 struct TwinVerifyCaptures {

@@ -43,6 +43,10 @@ struct VerifyPosition {
   Eigen::Matrix3d measured_cov_m2 = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d measured_R = Eigen::Matrix3d::Identity();  // rig_from_plate's rotation
   Eigen::Matrix3d rotation_cov_rad2 = Eigen::Matrix3d::Zero();  // its covariance (rotation about the rig's axes)
+  // d measured_m / d rig parameters (3 x rig.parameter_count(); empty: the rig's calibration is not propagated). The
+  // calibration is shared by every position, so its part enters the figures through these, not measured_cov_m2.
+  Eigen::MatrixXd measured_jacobian_rig;
+  Eigen::MatrixXd rotation_jacobian_rig;  // the same for the plate's rotation (3 x parameters)
 };
 
 // One distance between two circle centres triangulated one by one, against the target file's.
@@ -101,8 +105,10 @@ std::vector<std::pair<int, int>> verify_move_pairs(int positions);
 // The figures from the positions alone (lengths, scale, anisotropy, direction, rotation) and the causes they show;
 // the artefact and ray figures are left at 0 and not judged. Throws std::invalid_argument naming the field for
 // unusable limits, fewer than 4 positions, a move with no predicted length, or covariances that leave the fit singular.
+// `rig_covariance` (the rig's, in the order of its parameters; empty: none) adds the calibration's part to the u of
+// the lengths and of the fit, through the positions' measured_jacobian_rig.
 VerifyResult verify_positions(const std::vector<VerifyPosition>& positions, const VerifyLimits& limits,
-                              const Eigen::Vector3d& viewing_direction);
+                              const Eigen::Vector3d& viewing_direction, const Eigen::MatrixXd& rig_covariance = {});
 
 // One position of the plate: what each camera of the rig saw and where the encoders put the wrist.
 struct VerifyCapture {
@@ -113,7 +119,9 @@ struct VerifyCapture {
 
 // The whole test: the plate's pose at every capture (estimate_plate_pose with the target file), its origin against the
 // encoders' (W_r minus the plate mount, device axes mapped into the rig), the circle
-// artefact and the ray residual, then the causes. The rig must know its device axes and plate mount. Throws
+// artefact and the ray residual, then the causes. The rig's calibration covariance, when it has one, is in the u of
+// every scale and length figure (through the poses' Jacobians, and by re-triangulating the circles with each
+// parameter moved). The rig must know its device axes and plate mount. Throws
 // std::invalid_argument with one sentence (a capture whose plate is not seen by two cameras, fewer than 4 captures,
 // a rig without axes).
 VerifyResult verify_captures(const vision::StereoRig& rig, const vision::Target& target, const std::vector<VerifyCapture>& captures,

@@ -17,6 +17,10 @@ namespace stiffscope::recordings {
 inline constexpr const char* kSessionFormat = "stiffscope-session-1";
 inline constexpr const char* kCaptureFormat = "stiffscope-capture-1";
 inline constexpr int kMaxCaptures = 100000;  // captures/NNNNN
+// The acceptance test's record written into the session folder before the capture (`stiffscope verify --session`,
+// FORMAT.md "The rig's acceptance test"): the writer starts a session in a folder that holds only this folder.
+inline constexpr const char* kVerifyFolder = "verify";
+inline constexpr const char* kVerifyRecord = "verify/verify.json";
 
 // "stiffscope <version>" of this build (the manifest's software_version by default).
 std::string software_version();
@@ -218,5 +222,13 @@ class SessionWriter {
   double start_unix_s_ = 0;
   bool broken_ = false;  // a write failed: the folder is as a crash leaves it, resume() first
 };
+
+// The acceptance test's record before a session (`stiffscope verify --session DIR`, FORMAT.md): check_verify_target
+// throws SessionError (one sentence naming the folder) when DIR cannot take it: DIR is not a folder, already holds a
+// session (the record belongs before the capture) or a record (never written over), or its parent is missing.
+// write_verify_record checks the same, creates DIR if missing and DIR/verify/, and writes verify/verify.json durably
+// (complete or not at all). The session writer then starts the session in that folder (SessionWriter::create).
+void check_verify_target(const std::filesystem::path& dir);
+void write_verify_record(const std::filesystem::path& dir, const std::string& json_text);
 
 }  // namespace stiffscope::recordings
