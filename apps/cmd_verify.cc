@@ -106,7 +106,7 @@ int run(const Options& o) {
   cal::VerifyResult r;
   try {
     const acq::TwinVerifyCaptures c = acq::twin_verify_captures(device, v::load_default_sim_rig(), v::hiphad_four_circle_target(), t);
-    r = cal::verify_captures(rig, target, c.captures, limits_of(o));
+    r = cal::verify_captures(rig, target, c.captures, cal::verify_limits_of(rig, limits_of(o)));
   } catch (const std::invalid_argument& e) {
     throw a::RunError(e.what());
   }
@@ -141,7 +141,7 @@ stiffscope::app::Register reg(
       a::add_real(app, "--half-span-mm", o->half_span_mm, {0, 100, true, false, "mm"},
                   "half side of the cube of positions about the centre node (default 50 mm)");
       a::add_real(app, "--count-step", o->count_step, {0, 1000, true, false, ""}, "the encoders' resolution, counts (default 1)");
-      const char* k = " (default: 4 x the figure's own stated uncertainty)";
+      const char* k = " (default: the rig file's verify block, else 4 x the figure's own stated uncertainty)";
       a::add_real(app, "--max-length-error-um", o->max_length_error_um, {0, 10000, true, true, "um"},
                   std::string("limit on any move's length measurement error") + k);
       a::add_real(app, "--max-scale-error-ppm", o->max_scale_error_ppm, {0, 100000, true, true, "ppm"},

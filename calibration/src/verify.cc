@@ -137,6 +137,22 @@ std::string VerifyLimits::check() const {
   return "";
 }
 
+VerifyLimits verify_limits_of(const vision::StereoRig& rig, const VerifyLimits& given) {
+  VerifyLimits l = given;
+  if (!rig.verify_limits) return l;
+  const vision::RigVerifyLimits& f = *rig.verify_limits;
+  auto pick = [](std::optional<double>& out, const std::optional<double>& file, double unit) {
+    if (!out && file) out = *file * unit;
+  };
+  pick(l.max_length_error_m, f.max_length_error_um, 1e-6);
+  pick(l.max_scale_error_ppm, f.max_scale_error_ppm, 1);
+  pick(l.max_direction_error_rad, f.max_direction_error_mrad, 1e-3);
+  pick(l.max_rotation_rad, f.max_rotation_mrad, 1e-3);
+  pick(l.max_ray_residual_px, f.max_ray_residual_px, 1);
+  pick(l.max_artefact_error_m, f.max_artefact_error_um, 1e-6);
+  return l;
+}
+
 std::vector<std::pair<int, int>> verify_move_pairs(int positions) {
   std::vector<std::pair<int, int>> out;
   for (int k = 1; k < positions; ++k) out.emplace_back(0, k);

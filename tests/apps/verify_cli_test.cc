@@ -72,4 +72,21 @@ TEST(VerifyCli, ARigFileWhoseBaselineIsATenthOfAPercentLongFailsWithTheCauseInOn
   EXPECT_NEAR(j["figures"]["artefact_scale_ppm"]["value"].get<double>(), 1000, 30);
 }
 
+TEST(VerifyCli, TheLabsLimitsInTheRigFileAreUsedAndTheCommandLineWins) {
+  fs::create_directories(kDir);
+  // The baseline 0.1 % long again, with a lab's limits that allow it (maximum permissible errors, not 4 u).
+  std::string text = std::regex_replace(stiffscope_test::slurp(kRig), std::regex("translation_mm: \\[-275, 0, 73.6860279185587\\]"),
+                                        "translation_mm: [-275.275, 0, 73.7597139464772]");
+  text += "verify:\n  max_length_error_um: 400\n  max_scale_error_ppm: 2000\n  max_rotation_mrad: 5\n  max_artefact_error_um: 60\n"
+          "  max_direction_error_mrad: 1\n";
+  std::ofstream(p("loose.yaml")) << text;
+  const auto ok = run("verify --rig " + p("loose.yaml") + " --threads 2 --json " + p("loose.json"));
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  const json j = json::parse(stiffscope_test::slurp(p("loose.json")));
+  EXPECT_DOUBLE_EQ(j["figures"]["scale_error_ppm"]["limit"].get<double>(), 2000);
+  const auto tight = run("verify --rig " + p("loose.yaml") + " --threads 2 --max-scale-error-ppm 300");
+  EXPECT_EQ(tight.code, 1);
+  EXPECT_NE(tight.err.find("stereo scale"), std::string::npos) << tight.err;
+}
+
 }  // namespace

@@ -78,6 +78,20 @@ TEST(VerifyPositions, RefusesUnusableLimitsAndPositionsNamingTheField) {
   EXPECT_THROW(verify_positions(p, VerifyLimits{}, Eigen::Vector3d::UnitZ()), std::invalid_argument);
 }
 
+TEST(VerifyPositions, LimitsComeFromTheCommandLineElseTheRigFile) {
+  stiffscope::vision::StereoRig rig = stiffscope::vision::load_default_sim_rig();
+  EXPECT_FALSE(verify_limits_of(rig, {}).max_length_error_m);
+  rig.verify_limits = stiffscope::vision::RigVerifyLimits{};
+  rig.verify_limits->max_length_error_um = 120;
+  rig.verify_limits->max_scale_error_ppm = 300;
+  VerifyLimits given;
+  given.max_scale_error_ppm = 50;
+  const VerifyLimits l = verify_limits_of(rig, given);
+  EXPECT_DOUBLE_EQ(*l.max_length_error_m, 120e-6);  // the rig file's, in SI
+  EXPECT_DOUBLE_EQ(*l.max_scale_error_ppm, 50);     // the command line wins
+  EXPECT_FALSE(l.max_rotation_rad);                 // neither: 4 u
+}
+
 }  // namespace verify_test
 
 namespace verify_twin_test {

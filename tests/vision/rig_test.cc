@@ -98,6 +98,25 @@ TEST(RigFile, WritesAndReadsBackTheSameRig) {
   EXPECT_EQ(back.name, rig.name);
 }
 
+TEST(RigFile, TheAcceptanceTestsLimitsAreReadCheckedAndWrittenBack) {
+  const std::string with = sim_rig_text() + "verify:\n  max_length_error_um: 120\n  max_scale_error_ppm: 300\n";
+  const StereoRig rig = parse_rig(with, "rig.yaml");
+  ASSERT_TRUE(rig.verify_limits);
+  EXPECT_EQ(*rig.verify_limits->max_length_error_um, 120);
+  EXPECT_EQ(*rig.verify_limits->max_scale_error_ppm, 300);
+  EXPECT_FALSE(rig.verify_limits->max_rotation_mrad);
+  const StereoRig back = parse_rig(rig_to_yaml(rig), "back.yaml");
+  ASSERT_TRUE(back.verify_limits);
+  EXPECT_EQ(*back.verify_limits->max_length_error_um, 120);
+  EXPECT_FALSE(back.verify_limits->max_ray_residual_px);
+  EXPECT_FALSE(parse_rig(sim_rig_text(), "rig.yaml").verify_limits);
+  const std::string slip = refusal(sim_rig_text() + "verify:\n  max_length_error_mm: 0.12\n");
+  EXPECT_NE(slip.find("verify.max_length_error_mm"), std::string::npos) << slip;
+  const std::string zero = refusal(sim_rig_text() + "verify:\n  max_scale_error_ppm: 0\n");
+  EXPECT_NE(zero.find("verify.max_scale_error_ppm"), std::string::npos) << zero;
+  EXPECT_NE(zero.find("above 0"), std::string::npos) << zero;
+}
+
 TEST(RigFile, RefusesBadFilesWithOneSentenceNamingTheField) {
   const std::string ok = sim_rig_text();
   ASSERT_EQ(refusal(ok), "");

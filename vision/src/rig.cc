@@ -110,6 +110,26 @@ bool is_ipv4(const std::string& s) {
   return parts == 4 && s.back() != '.';
 }
 
+// The `verify:` block: each limit above 0 and below the command line's bound (calibration/verify.hpp's check()).
+RigVerifyLimits read_verify_limits(const Reader& r, const YAML::Node& v) {
+  r.refuse_keys(v, "verify", {"max_length_error_um", "max_scale_error_ppm", "max_direction_error_mrad", "max_rotation_mrad",
+                              "max_ray_residual_px", "max_artefact_error_um"});
+  RigVerifyLimits l;
+  auto get = [&](const char* key, double max, std::optional<double>& out) {
+    if (!v[key]) return;
+    const double x = r.number(v[key], std::string("verify.") + key);
+    if (!(x > 0 && x < max)) r.fail(std::string("verify.") + key, "must be above 0 and below " + std::to_string(static_cast<long>(max)));
+    out = x;
+  };
+  get("max_length_error_um", 10000, l.max_length_error_um);
+  get("max_scale_error_ppm", 100000, l.max_scale_error_ppm);
+  get("max_direction_error_mrad", 100, l.max_direction_error_mrad);
+  get("max_rotation_mrad", 100, l.max_rotation_mrad);
+  get("max_ray_residual_px", 100, l.max_ray_residual_px);
+  get("max_artefact_error_um", 10000, l.max_artefact_error_um);
+  return l;
+}
+
 RigCamera read_camera(const Reader& r, const YAML::Node& n, int i) {
   const std::string w = "cameras[" + std::to_string(i) + "]";
   r.refuse_keys(n, w, {"name", "connection", "image_size_px", "pixel_pitch_um", "intrinsics", "distortion", "cam_from_rig"});
@@ -260,7 +280,7 @@ StereoRig parse_rig(const std::string& text, const std::string& source) {
     throw std::runtime_error(source + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ").");
   }
   if (!root.IsMap()) throw std::runtime_error(source + ": the rig file is not a YAML mapping.");
-  r.refuse_keys(root, "", {"format", "name", "cameras", "covariance", "device", "plate"});
+  r.refuse_keys(root, "", {"format", "name", "cameras", "covariance", "device", "plate", "verify"});
   const std::string format = r.text(r.need(root, "format", ""), "format");
   if (format != kRigFormat)
     r.fail("format", "is '" + format + "', and this version of stiffscope reads " + std::string(kRigFormat));
@@ -331,6 +351,7 @@ StereoRig parse_rig(const std::string& text, const std::string& source) {
     if (p["note"]) m.note = r.text(p["note"], "plate.note");
     rig.plate = m;
   }
+  if (const YAML::Node v = root["verify"]) rig.verify_limits = read_verify_limits(r, v);
   const std::string why = rig.check();
   if (!why.empty()) throw std::runtime_error(source + ": " + why + ".");
   return rig;
@@ -443,6 +464,18 @@ std::string rig_to_yaml(const StereoRig& rig) {
       e << YAML::DoubleQuoted << rig.plate->note;
       o << "  note: " << e.c_str() << "\n";
     }
+  }
+  if (rig.verify_limits) {
+    const RigVerifyLimits& l = *rig.verify_limits;
+    o << "verify:\n";
+    const std::pair<const char*, const std::optional<double>*> fields[] = {
+        {"max_length_error_um", &l.max_length_error_um}, {"max_scale_error_ppm", &l.max_scale_error_ppm},
+        {"max_direction_error_mrad", &l.max_direction_error_mrad}, {"max_rotation_mrad", &l.max_rotation_mrad},
+        {"max_ray_residual_px", &l.max_ray_residual_px}, {"max_artefact_error_um", &l.max_artefact_error_um}};
+    bool any = false;
+    for (const auto& [k, x] : fields)
+      if (*x) o << "  " << k << ": " << **x << "\n", any = true;
+    if (!any) o << "  {}\n";
   }
   return o.str();
 }

@@ -68,6 +68,10 @@ struct VerifyLimits {
   std::string check() const;
 };
 
+// The limits a test is judged by: each one given (the command line) if set, else the rig file's (its `verify:`
+// block, vision::RigVerifyLimits), else none (k_sigma x the figure's u).
+VerifyLimits verify_limits_of(const vision::StereoRig& rig, const VerifyLimits& given);
+
 // A figure, its stated standard uncertainty and the limit it was judged against (same unit).
 struct VerifyFigure {
   double value = 0, sigma = 0, limit = 0;

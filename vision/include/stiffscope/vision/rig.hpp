@@ -44,6 +44,13 @@ struct PlateMount {
   std::string note;                                             // e.g. "chosen: ..." until measured
 };
 
+// The lab's limits for the rig's acceptance test (`stiffscope verify`, calibration/verify.hpp), the rig file's
+// optional `verify:` block, in the units of their names; one not given: 4 x that figure's own stated uncertainty.
+struct RigVerifyLimits {
+  std::optional<double> max_length_error_um, max_scale_error_ppm, max_direction_error_mrad, max_rotation_mrad, max_ray_residual_px,
+      max_artefact_error_um;
+};
+
 struct StereoRig {
   std::string name;
   std::string source;  // the file it was read from (messages only)
@@ -53,6 +60,7 @@ struct StereoRig {
   Eigen::MatrixXd covariance;
   std::optional<DeviceAxes> device;
   std::optional<PlateMount> plate;
+  std::optional<RigVerifyLimits> verify_limits;
 
   // The calibrated parameters: each camera's 9 intrinsics (BrownConrady order), then for cameras 1.. the 6 pose
   // parameters of cam_from_rig (rotation vector rad, translation m). Names as "left.fx_px", "right.rx_rad", "right.tx_m".
