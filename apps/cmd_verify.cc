@@ -11,6 +11,7 @@
 #include "options.hpp"
 #include "report_output.hpp"
 #include "stiffscope/acquisition/verify_twin.hpp"
+#include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/device.hpp"
 #include "stiffscope/calibration/verify.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
@@ -72,7 +73,8 @@ void print_summary(const cal::VerifyResult& r, const std::string& rig, const std
 // The report's plain data (report/verify_report.hpp) from the result.
 stiffscope::report::VerifyReportData report_data(const cal::VerifyResult& r, const Options& o) {
   stiffscope::report::VerifyReportData d;
-  d.rig = o.rig, d.target = o.target, d.pass = r.pass, d.causes = r.causes;
+  d.rig = stiffscope::analysis::portable_path(o.rig), d.target = stiffscope::analysis::portable_path(o.target);
+  d.pass = r.pass, d.causes = r.causes;
   auto row = [&d](const char* name, const cal::VerifyFigure& f, double unit, const char* u) {
     d.figures.push_back({name, u, f.value * unit, f.sigma * unit, f.limit * unit, f.exceeded});
   };
@@ -87,6 +89,7 @@ stiffscope::report::VerifyReportData report_data(const cal::VerifyResult& r, con
   for (size_t m = 0; m < r.length_m.size(); ++m) d.moves.push_back({r.length_m[m] * 1e3, r.length_error_m[m] * 1e6, r.length_sigma_m[m] * 1e6});
   for (const auto& c : r.artefact) d.circles.push_back({c.nominal_m * 1e3, (c.measured_m - c.nominal_m) * 1e6, c.sigma_m * 1e6});
   d.length_limit_um = r.max_length_error_m.limit * 1e6;
+  d.circle_limit_um = r.max_artefact_error_m.limit * 1e6;
   return d;
 }
 
@@ -112,8 +115,9 @@ int run(const Options& o) {
   }
   if (o.json != "-") print_summary(r, o.rig, o.target);
   nlohmann::json j = cal::verify_to_json(r);
-  j["rig"] = o.rig, j["rig_sha256"] = stiffscope::recordings::sha256_file(o.rig), j["target"] = o.target, j["camera"] = o.camera,
-  j["seed"] = o.seed, j["software_version"] = stiffscope::recordings::software_version();
+  j["rig"] = stiffscope::analysis::portable_path(o.rig), j["rig_sha256"] = stiffscope::recordings::sha256_file(o.rig);
+  j["target"] = stiffscope::analysis::portable_path(o.target), j["camera"] = o.camera, j["seed"] = o.seed;
+  j["software_version"] = stiffscope::recordings::software_version();
   if (o.json == "-") std::printf("%s\n", j.dump(2).c_str());
   else if (!o.json.empty()) stiffscope::recordings::write_file_atomically(o.json, j.dump(2) + "\n");
   if (!o.session.empty()) {

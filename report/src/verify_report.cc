@@ -48,7 +48,11 @@ Report verify_report(const VerifyReportData& d) {
   moves.series.push_back(points("moves, +- u", d.moves));
   moves.series.push_back(level("+ limit", 0, x1, d.length_limit_um));
   moves.series.push_back(level("- limit", 0, x1, -d.length_limit_um));
+  double c1 = 1;
+  for (const auto& p : d.circles) c1 = std::max(c1, p.length_mm);
   LinePlot circles{"Circle distances against the target file", "distance (mm)", "error (um)", {points("distances, +- u", d.circles)}};
+  circles.series.push_back(level("+ limit", 0, c1, d.circle_limit_um));
+  circles.series.push_back(level("- limit", 0, c1, -d.circle_limit_um));
   r.sections.push_back({"Length error against length", {moves, circles}, "lengths"});
   return r;
 }

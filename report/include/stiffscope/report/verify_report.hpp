@@ -28,6 +28,7 @@ struct VerifyReportData {
   std::vector<VerifyPoint> moves;    // against the encoders
   std::vector<VerifyPoint> circles;  // circle distances against the target file
   double length_limit_um = 0;        // the moves' length error limit
+  double circle_limit_um = 0;        // the circle distances' error limit
 };
 
 Report verify_report(const VerifyReportData& d);
