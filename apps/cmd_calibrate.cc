@@ -130,6 +130,7 @@ int run(const Args& a, bool to_stdout) {
   rig.name = base.name.empty() ? "calibrated" : base.name;
   rig.device = base.device;
   rig.plate = base.plate;
+  rig.verify_limits = base.verify_limits;  // the lab's limits for `verify` survive a recalibration
   const std::string rig_text = a.rig_out.empty() ? "" : stiffscope::vision::rig_to_yaml(rig);
   const std::string json_text = a.json.empty() ? "" : cal::calibration_json(c);
   if (!a.json.empty()) {

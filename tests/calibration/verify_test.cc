@@ -244,4 +244,18 @@ TEST(VerifyOnTheTwin, ACameraTurnedInTheBaselinesPlaneFailsOnTheScaleItMakes) {
   EXPECT_TRUE(r.scale_error_ppm.exceeded || r.artefact_scale_ppm.exceeded || r.ray_residual_px.exceeded);
 }
 
+// Turned about its optical axis (roll) by 0.2 mrad: the image turns about its centre, the plate ~100-300 px off it
+// moves across the epipolar lines by 0.02-0.06 px, and the rays miss.
+TEST(VerifyOnTheTwin, ACameraRolledByTwoTenthsOfAMilliradianFailsNamingTheMovedCamera) {
+  vision::StereoRig moved = vision::load_default_sim_rig();
+  const Eigen::Matrix3d turn = vision::rotation_from_vector({0, 0, 0.2e-3});
+  moved.cameras[1].cam_from_rig.R = turn * moved.cameras[1].cam_from_rig.R;
+  moved.cameras[1].cam_from_rig.t_m = turn * moved.cameras[1].cam_from_rig.t_m;
+  const cal::VerifyResult r = cal::verify_captures(vision::load_default_sim_rig(), vision::hiphad_four_circle_target(),
+                                                   verify_twin_test::twin_captures(moved).captures, {});
+  verify_twin_test::print("twin, right camera rolled 0.2 mrad", r);
+  EXPECT_FALSE(r.pass);
+  EXPECT_TRUE(verify_twin_test::has(r, "camera has moved")) << (r.causes.empty() ? "" : r.causes[0]);
+}
+
 }  // namespace verify_twin_pan_test
