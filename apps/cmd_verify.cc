@@ -65,6 +65,7 @@ void print_summary(const cal::VerifyResult& r, const std::string& rig, const std
   print_row("rotation read back, max (mrad)", r.max_rotation_rad, 1e3, "mrad", 4);
   print_row("circles' scale error (ppm)", r.artefact_scale_ppm, 1, "ppm", 0);
   print_row("circle distance error, max (um)", r.max_artefact_error_m, 1e6, "um", 2);
+  print_row("circles' scale per 100 mm of depth (ppm)", r.artefact_depth_slope_ppm, 1, "ppm", 1);
   print_row("ray residual, RMS (px; +- = expected)", r.ray_residual_px, 1, "px", 4);
   std::printf("%s\n", r.pass ? "PASS: the rig measures as it states." : ("FAIL: " + r.causes.front()).c_str());
   for (size_t k = 1; k < r.causes.size(); ++k) std::printf("  also: %s\n", r.causes[k].c_str());
@@ -85,6 +86,7 @@ stiffscope::report::VerifyReportData report_data(const cal::VerifyResult& r, con
   row("rotation read back by a translation, max", r.max_rotation_rad, 1e3, "mrad");
   row("circles' scale error", r.artefact_scale_ppm, 1, "ppm");
   row("circle distance error, max", r.max_artefact_error_m, 1e6, "um");
+  row("circles' scale change per 100 mm of depth", r.artefact_depth_slope_ppm, 1, "ppm");
   row("rays' residual, RMS (u: the detector's)", r.ray_residual_px, 1, "px");
   for (size_t m = 0; m < r.length_m.size(); ++m) d.moves.push_back({r.length_m[m] * 1e3, r.length_error_m[m] * 1e6, r.length_sigma_m[m] * 1e6});
   for (const auto& c : r.artefact) d.circles.push_back({c.nominal_m * 1e3, (c.measured_m - c.nominal_m) * 1e6, c.sigma_m * 1e6});

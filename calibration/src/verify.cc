@@ -195,14 +195,19 @@ std::vector<std::string> verify_causes(const VerifyResult& r, double k_sigma) {
     c.push_back(fmt("A camera has moved since calibration: the two cameras' rays to each circle miss each other by %.3f px RMS where the "
                     "detector allows %.3f px (limit %.3f px), so the rig file's relative pose of the cameras no longer holds.",
                     r.ray_residual_px.value, r.ray_residual_px.sigma, r.ray_residual_px.limit));
-  if (!rays && aniso)
+  const bool depth = r.artefact_depth_slope_ppm.exceeded;
+  if (!rays && depth)
+    c.push_back(fmt("A camera has turned in the plane of the baseline since calibration (the cameras' convergence): the rays still meet, "
+                    "but the circles' scale changes by %.0f +- %.0f ppm per 100 mm of depth (limit %.0f), where a baseline or a target "
+                    "file error would scale them alike at every depth.",
+                    r.artefact_depth_slope_ppm.value, r.artefact_depth_slope_ppm.sigma, r.artefact_depth_slope_ppm.limit));
+  else if (!rays && aniso)
     c.push_back(fmt("A camera has turned in the plane of the baseline since calibration (the cameras' convergence): the rays still meet, "
                     "but depth reads %.0f +- %.0f ppm against the scale across the view (limit %.0f ppm).",
                     r.along_minus_across_ppm.value, r.along_minus_across_ppm.sigma, r.along_minus_across_ppm.limit));
   else if (!rays && moves && (!have_artefact || (art && std::abs(s - sa) <= k_sigma * u_diff)))
-    c.push_back(fmt(have_artefact ? "The rig's stereo scale is off (the rig file's baseline, or a camera turned in the baseline's plane, "
-                                    "which the rays cannot show): the encoders' moves read %.0f +- %.0f ppm and the plate's circle "
-                                    "spacing %.0f +- %.0f ppm, and the rays meet."
+    c.push_back(fmt(have_artefact ? "The rig's stereo scale is off (the rig file's baseline): the encoders' moves read %.0f +- %.0f ppm and "
+                                    "the plate's circle spacing %.0f +- %.0f ppm, alike at every depth, and the rays meet."
                                   : "The rig's stereo scale is off (the rig file's baseline, or the encoders): the moves read %.0f +- %.0f ppm.",
                     s, r.scale_error_ppm.sigma, sa, r.artefact_scale_ppm.sigma));
   else if (!rays && art && !moves)
@@ -274,6 +279,7 @@ CircleArtefact circle_artefact(const vision::StereoRig& rig, const vision::Targe
       vd.measured_m = d.norm();
       vd.nominal_m = (target.circles[j].center_m - target.circles[i].center_m).norm();
       vd.sigma_m = std::sqrt(n.dot((pts[i].cov_m2 + pts[j].cov_m2) * n));
+      vd.midpoint_rig_m = 0.5 * (pts[i].p_rig_m + pts[j].p_rig_m);
       out.distances.push_back(vd);
     }
   return out;
@@ -283,7 +289,24 @@ namespace {
 
 // The circle artefact's figures over every capture: the weighted mean scale, the largest distance error, the rays.
 // u_rig: the scale's u from the rig's calibration (0 without a covariance), a common scale of every distance.
-void artefact_figures(const std::vector<CircleArtefact>& a, double u_rig, VerifyResult& r) {
+// The circles' relative errors against depth (v . midpoint): weighted least squares e = a + b (depth - mean depth).
+void artefact_depth_slope(const Eigen::Vector3d& v, double birge, VerifyResult& r) {
+  double sw = 0, swz = 0;
+  for (const auto& d : r.artefact) {
+    const double w = std::pow(d.nominal_m / d.sigma_m, 2);
+    sw += w, swz += w * v.dot(d.midpoint_rig_m);
+  }
+  const double zbar = swz / sw;
+  double szz = 0, sze = 0;
+  for (const auto& d : r.artefact) {
+    const double w = std::pow(d.nominal_m / d.sigma_m, 2), dz = v.dot(d.midpoint_rig_m) - zbar;
+    szz += w * dz * dz, sze += w * dz * (d.measured_m / d.nominal_m - 1);
+  }
+  if (!(szz > 0)) return;
+  r.artefact_depth_slope_ppm = {sze / szz * 0.1 * 1e6, birge / std::sqrt(szz) * 0.1 * 1e6};
+}
+
+void artefact_figures(const std::vector<CircleArtefact>& a, double u_rig, const Eigen::Vector3d& v, VerifyResult& r) {
   double sw = 0, swe = 0, chi2 = 0, px2 = 0, expected = 0, worst_z = -1;
   int residuals = 0;
   for (const auto& ca : a) {
@@ -304,6 +327,7 @@ void artefact_figures(const std::vector<CircleArtefact>& a, double u_rig, Verify
   for (const auto& d : r.artefact) scatter += std::pow((d.measured_m / d.nominal_m - 1 - mean) / (d.sigma_m / d.nominal_m), 2);
   const double birge = r.distances > 1 ? std::max(1.0, std::sqrt(scatter / (r.distances - 1))) : 1.0;
   r.artefact_scale_ppm = {mean * 1e6, std::hypot(birge / std::sqrt(sw), u_rig) * 1e6};
+  artefact_depth_slope(v, birge, r);
   r.ray_residual_px = {std::sqrt(px2 / residuals), std::sqrt(expected / residuals)};
   (void)chi2;
 }
@@ -384,7 +408,8 @@ VerifyResult verify_captures(const vision::StereoRig& rig, const vision::Target&
   Eigen::Vector3d view = Eigen::Vector3d::Zero();
   for (const auto& c : rig.cameras) view += c.cam_from_rig.R.transpose().col(2);
   VerifyResult r = verify_positions(positions, limits, view.normalized(), rig.covariance);
-  artefact_figures(artefacts, rig.covariance.size() > 0 ? artefact_scale_rig_sigma(rig, target, captures, poses) : 0.0, r);
+  artefact_figures(artefacts, rig.covariance.size() > 0 ? artefact_scale_rig_sigma(rig, target, captures, poses) : 0.0, view.normalized(), r);
+  judge(r.artefact_depth_slope_ppm, std::nullopt, limits.k_sigma);
   judge(r.artefact_scale_ppm, limits.max_scale_error_ppm, limits.k_sigma);
   judge(r.max_artefact_error_m, limits.max_artefact_error_m, limits.k_sigma);
   judge(r.ray_residual_px, limits.max_ray_residual_px, limits.k_sigma);
@@ -421,6 +446,7 @@ nlohmann::json verify_to_json(const VerifyResult& r) {
             {"ray_residual_px", figure_json(r.ray_residual_px, 1)},
             {"artefact_scale_ppm", figure_json(r.artefact_scale_ppm, 1)},
             {"max_artefact_error_um", figure_json(r.max_artefact_error_m, 1e6)},
+            {"artefact_depth_slope_ppm_per_100mm", figure_json(r.artefact_depth_slope_ppm, 1)},
             {"positions_chi2", r.positions_chi2},
             {"positions_dof", r.positions_dof}}},
           {"moves", moves},

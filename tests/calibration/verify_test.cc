@@ -115,13 +115,13 @@ const acq::TwinVerifyCaptures& true_captures() {
 
 void print(const char* what, const cal::VerifyResult& r) {
   std::printf("%s: length error max %.2f +- %.2f um (limit %.2f), RMS %.2f um; moves' scale %.0f +- %.0f ppm, along-across %.0f +- %.0f ppm, "
-              "direction %.4f +- %.4f mrad, rotation %.4f +- %.4f mrad; circles' scale %.0f +- %.0f ppm, max %.2f +- %.2f um; rays %.4f px "
-              "(detector %.4f px); %s\n",
+              "direction %.4f +- %.4f mrad, rotation %.4f +- %.4f mrad; circles' scale %.0f +- %.0f ppm, %.1f +- %.1f ppm per 100 mm of depth, "
+              "max %.2f +- %.2f um; rays %.4f px (detector %.4f px); %s\n",
               what, r.max_length_error_m.value * 1e6, r.max_length_error_m.sigma * 1e6, r.max_length_error_m.limit * 1e6,
               r.rms_length_error_m * 1e6, r.scale_error_ppm.value, r.scale_error_ppm.sigma, r.along_minus_across_ppm.value,
               r.along_minus_across_ppm.sigma, r.direction_error_rad.value * 1e3, r.direction_error_rad.sigma * 1e3,
               r.max_rotation_rad.value * 1e3, r.max_rotation_rad.sigma * 1e3, r.artefact_scale_ppm.value, r.artefact_scale_ppm.sigma,
-              r.max_artefact_error_m.value * 1e6, r.max_artefact_error_m.sigma * 1e6, r.ray_residual_px.value, r.ray_residual_px.sigma,
+              r.artefact_depth_slope_ppm.value, r.artefact_depth_slope_ppm.sigma, r.max_artefact_error_m.value * 1e6, r.max_artefact_error_m.sigma * 1e6, r.ray_residual_px.value, r.ray_residual_px.sigma,
               r.pass ? "PASS" : r.causes[0].c_str());
 }
 
@@ -183,6 +183,7 @@ TEST(VerifyOnTheTwin, ABaselineOffByATenthOfAPercentFailsNamingTheStereoScale) {
   EXPECT_NEAR(r.scale_error_ppm.value, 1000, 4 * r.scale_error_ppm.sigma);
   EXPECT_NEAR(r.artefact_scale_ppm.value, 1000, 4 * r.artefact_scale_ppm.sigma + 20);
   EXPECT_FALSE(r.ray_residual_px.exceeded);
+  EXPECT_FALSE(r.artefact_depth_slope_ppm.exceeded);  // alike at every depth
   // The same rig file stating a calibration that knows its baseline only to 0.15 % (right.tx_m sd 0.41 mm): the
   // figures' u follow the stated uncertainty, so the 0.1 % is within it and the scale figures pass.
   vision::StereoRig loose = rig;
@@ -230,9 +231,10 @@ using namespace stiffscope;
 namespace cal = stiffscope::calibration;
 
 // The right camera turned by 0.2 mrad about its own y axis (nearly the normal of the epipolar plane: the convergence).
-// What it does is printed, and it must fail with some cause: the rays barely miss (the turn is in their plane), so it
-// shows as a stereo scale of a few hundred ppm, depth against the view reading about twice the scale across.
-TEST(VerifyOnTheTwin, ACameraTurnedInTheBaselinesPlaneFailsOnTheScaleItMakes) {
+// The rays barely miss (the turn is in their plane); it is a disparity offset, depth z read as z / (1 + z eps / b), so
+// the circles' scale changes with depth by eps x 100 mm / b per 100 mm (closed form for parallel cameras: 70 ppm),
+// where a baseline error scales them alike at every depth.
+TEST(VerifyOnTheTwin, ACameraTurnedInTheBaselinesPlaneFailsNamingTheConvergenceByTheScaleChangingWithDepth) {
   vision::StereoRig moved = vision::load_default_sim_rig();
   const Eigen::Matrix3d turn = vision::rotation_from_vector({0, 0.2e-3, 0});
   moved.cameras[1].cam_from_rig.R = turn * moved.cameras[1].cam_from_rig.R;
@@ -241,7 +243,10 @@ TEST(VerifyOnTheTwin, ACameraTurnedInTheBaselinesPlaneFailsOnTheScaleItMakes) {
                                                    verify_twin_test::twin_captures(moved).captures, {});
   verify_twin_test::print("twin, right camera panned 0.2 mrad", r);
   EXPECT_FALSE(r.pass);
-  EXPECT_TRUE(r.scale_error_ppm.exceeded || r.artefact_scale_ppm.exceeded || r.ray_residual_px.exceeded);
+  EXPECT_TRUE(verify_twin_test::has(r, "turned in the plane of the baseline")) << (r.causes.empty() ? "" : r.causes[0]);
+  EXPECT_FALSE(r.ray_residual_px.exceeded);
+  const double closed_form_ppm = 0.2e-3 * 0.1 / 0.2847 * 1e6;
+  EXPECT_NEAR(std::abs(r.artefact_depth_slope_ppm.value), closed_form_ppm, 3 * r.artefact_depth_slope_ppm.sigma);
 }
 
 // Turned about its optical axis (roll) by 0.2 mrad: the image turns about its centre, the plate ~100-300 px off it

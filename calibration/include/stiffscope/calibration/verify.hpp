@@ -13,8 +13,9 @@
 //   - a baseline (or any stereo scale) error is a similarity about camera 0: moves and circle spacing read long by the
 //     same ppm, isotropically, and the rays still meet;
 //   - a camera turned out of the plane of the baseline makes the two cameras' rays miss each other (the ray residual of
-//     the one-by-one triangulation); turned in that plane (the convergence), the rays still meet but depth reads
-//     differently from the directions across the view (the scale along the viewing direction is not the scale across);
+//     the one-by-one triangulation); turned in that plane (the convergence), the rays still meet but it is a disparity
+//     offset: depth z reads z / (1 + z eps / b), a scale error that grows with depth (the circles' scale against depth),
+//     and depth moves read twice the scale of moves across the view;
 //   - a target file's wrong spacing shows only in the circle artefact: the moves, which do not use the spacing's scale,
 //     read true;
 //   - the encoders (gains, crank lengths) show only in the moves;
@@ -53,6 +54,7 @@ struct VerifyPosition {
 struct VerifyDistance {
   int position = 0, circle_a = 0, circle_b = 0;
   double measured_m = 0, nominal_m = 0, sigma_m = 0;
+  Eigen::Vector3d midpoint_rig_m = Eigen::Vector3d::Zero();  // where it was measured (rig frame)
 };
 
 // Limits: nullopt = k_sigma times the figure's own stated uncertainty.
@@ -97,6 +99,10 @@ struct VerifyResult {
   VerifyFigure ray_residual_px;      // RMS; sigma = the RMS the detector's covariance expects
   VerifyFigure artefact_scale_ppm;   // weighted mean of measured / nominal - 1 over the circle distances
   VerifyFigure max_artefact_error_m; // max |measured - nominal| (its u: that distance's)
+  // How the circles' scale changes with depth (along the rig's viewing direction), ppm per 100 mm: a camera turned in
+  // the baseline's plane (a disparity offset) reads depth z as z / (1 + z delta / (f b)), a scale error growing with
+  // z; a baseline or a target spacing error scales alike at every depth. Its limit is always k_sigma x its u.
+  VerifyFigure artefact_depth_slope_ppm;
   std::vector<VerifyDistance> artefact;
   bool pass = false;
   std::vector<std::string> causes;   // one sentence each, the physical cause first (empty when it passes)
