@@ -198,3 +198,45 @@ TEST(DiagnosisAccounts, EquallyGoodHoldsEachAccountOnceBelowTheBest) {
 }
 
 }  // namespace
+
+namespace {
+
+// The design help between the two most probable accounts: its linearised chi2 between them on the plan as it is
+// against a second method (the second account fitted in full to the first's noise-free predictions), and the next
+// measurement it names.
+TEST(DiagnosisAccounts, TheDesignHelpSaysWhatSeparatesTheTwoMostProbableAccounts) {
+  const Campaign c = three_joint_campaign(-0.014);
+  const CampaignModel m(ctx(c));
+  DiagnoseOptions opt;
+  opt.design = true;
+  const Diagnosis d = diagnose(m, opt);
+  ASSERT_GE(d.accounts.reported.size(), 2u) << d.verdict.text;
+  ASSERT_TRUE(d.design.has_accounts);
+  const Account& a = d.accounts.reported[0];
+  const Account& b = d.accounts.reported[1];
+  EXPECT_EQ(d.design.accounts.a, a.names());
+  // each fitted in full to the other's noise-free predictions; the larger chi2
+  double full = 0;
+  for (auto [x, y] : {std::pair{&a, &b}, {&b, &a}}) {
+    Campaign exact = c;
+    const std::vector<Vec3> px = m.predict(x->fit.candidates, x->fit.params.data());
+    for (size_t i = 0; i < px.size(); ++i) exact.measurements[i].displacement_m = px[i];
+    const CampaignModel me(ctx(exact));
+    full = std::max(full, fit_candidates(me, y->fit.candidates, {}, y->fit.params, false).chi2);
+  }
+  std::printf("[ accounts ] %s vs %s: linearised chi2 %.2f, full fit %.2f\n", a.names().c_str(), b.names().c_str(),
+              d.design.accounts.delta_chi2_now, full);
+  EXPECT_GT(full, 1);  // two accounts this campaign tells apart a little
+  EXPECT_NEAR(d.design.accounts.delta_chi2_now, full, 0.1 * full + 0.5);
+  ASSERT_EQ(d.design.accounts.delta_chi2_after.size(), d.design.additions.size());
+  for (size_t k = 0; k < d.design.additions.size(); ++k)  // an addition adds measurements: it cannot separate less
+    EXPECT_GE(d.design.accounts.delta_chi2_after[k], d.design.accounts.delta_chi2_now - 0.5) << d.design.additions[k].name;
+  ASSERT_FALSE(d.verdict.next_measurements.empty());
+  EXPECT_NE(d.verdict.next_measurements.front().find("to tell " + a.names() + " from " + b.names()), std::string::npos)
+      << d.verdict.next_measurements.front();
+  if (d.design.accounts.cheapest >= 0)
+    EXPECT_GE(d.design.accounts.delta_chi2_after[d.design.accounts.cheapest], kSeparatingChi2);
+  std::printf("[ accounts ] next: %s\n", d.verdict.next_measurements.front().c_str());
+}
+
+}  // namespace

@@ -66,7 +66,16 @@ std::string thesis_html() {
 // DOM Chromium dumps (the probe's own file, beside the page).
 const char* kReadProbe = R"(<script>
 (function () {
-  const out = {gap_caption: '', gap: [], next: []};
+  const out = {gap_caption: '', gap: [], next: [], accounts: [], accounts_top: -1, first_figure_top: -1};
+  const acc = document.querySelector('div.accounts');
+  if (acc) {
+    out.accounts_top = acc.getBoundingClientRect().top + window.scrollY;
+    for (const li of acc.querySelectorAll('li')) out.accounts.push(li.textContent);
+  }
+  for (const e of document.querySelectorAll('table, svg')) {
+    const t = e.getBoundingClientRect().top + window.scrollY;
+    if (out.first_figure_top < 0 || t < out.first_figure_top) out.first_figure_top = t;
+  }
   for (const t of document.querySelectorAll('table')) {
     const c = t.querySelector('caption');
     if (!c || !c.textContent.startsWith('How far the gap shrinks')) continue;
@@ -95,13 +104,9 @@ int significant_digits(std::string t) {
   return static_cast<int>(d.size());
 }
 
-// The page in the browser with both probes; what the read probe found (at 1600 px).
-json read_in_browser(const std::string& html, const std::string& name) {
-  std::string page = html;
-  const size_t end = page.rfind("</body>");
-  page.insert(end == std::string::npos ? page.size() : end, kReadProbe);
-  check_in_browser(page, name);
-  std::ifstream in(fs::temp_directory_path() / ("stiffscope_browser_" + name + "_1600") / "dom.html");
+// What the read probe found in the page as Chromium laid it out at `width_px` (check_in_browser ran it).
+json read_probe(const std::string& name, int width_px) {
+  std::ifstream in(fs::temp_directory_path() / ("stiffscope_browser_" + name + "_" + std::to_string(width_px)) / "dom.html");
   std::stringstream ss;
   ss << in.rdbuf();
   std::string dom = ss.str();
@@ -115,6 +120,30 @@ json read_in_browser(const std::string& html, const std::string& name) {
   for (const auto& [from, to] : {std::pair<std::string, std::string>{"&quot;", "\""}, {"&lt;", "<"}, {"&gt;", ">"}, {"&amp;", "&"}})
     for (size_t p = text.find(from); p != std::string::npos; p = text.find(from, p + to.size())) text.replace(p, from.size(), to);
   return json::parse(text);
+}
+
+// The accounts come first (issue 20): right under the verdict, before any table or figure, one list item each that
+// names its effects and gives its probability, at both widths.
+void check_accounts_first(const json& r, const std::string& name, int width_px) {
+  ASSERT_FALSE(r["accounts"].empty()) << name << " at " << width_px << " px: no accounts list";
+  EXPECT_GE(r["accounts_top"].get<double>(), 0) << name;
+  EXPECT_LT(r["accounts_top"].get<double>(), r["first_figure_top"].get<double>()) << name << " at " << width_px << " px";
+  EXPECT_LT(r["accounts_top"].get<double>(), 900) << name << " at " << width_px << " px: the accounts are not in the first screen";
+  for (const auto& a : r["accounts"]) {
+    const std::string t = a;
+    const size_t colon = t.find(": "), pct = t.find(" % (");
+    EXPECT_TRUE(colon != std::string::npos && pct != std::string::npos && pct < colon + 12) << name << ": \"" << t << "\"";
+  }
+}
+
+// The page in the browser with both probes; what the read probe found at 1600 px, the accounts checked at both widths.
+json read_in_browser(const std::string& html, const std::string& name) {
+  std::string page = html;
+  const size_t end = page.rfind("</body>");
+  page.insert(end == std::string::npos ? page.size() : end, kReadProbe);
+  check_in_browser(page, name);
+  for (int w : {900, 1600}) check_accounts_first(read_probe(name, w), name, w);
+  return read_probe(name, 1600);
 }
 
 // The report speaks to a person (issue 22): the gap table in µm, no figure in it with more than 3 significant digits,

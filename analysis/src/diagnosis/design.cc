@@ -102,7 +102,27 @@ double curvature_cosine(const CampaignModel& model) {
   return principal_cosine(Eigen::MatrixXd(p), a);
 }
 
-DesignReport design_core(const CampaignModel& model, const Identifiability& base, double sigma, const std::string& name) {
+// If account a were true, the chi2 that account b leaves on `m` fitted to a's predictions: one Gauss-Newton step from
+// b's own fit (b's sensitivities on m at its parameters).
+double one_way_separation(const CampaignModel& m, const Account& a, const Account& b) {
+  const std::vector<Vec3> pa = m.predict(a.fit.candidates, a.fit.params.data());
+  const std::vector<Vec3> pb = m.predict(b.fit.candidates, b.fit.params.data());
+  std::vector<Vec3> diff(pa.size());
+  for (size_t i = 0; i < pa.size(); ++i) diff[i] = pa[i] - pb[i];
+  const Eigen::VectorXd r = m.whiten(diff);
+  if (b.fit.params.empty()) return r.squaredNorm();
+  const Eigen::MatrixXd j = m.jacobian(b.fit.candidates, b.fit.params);
+  const Eigen::VectorXd step = j.colPivHouseholderQr().solve(r);
+  return (r - j * step).squaredNorm();
+}
+
+// The larger of the two ways (an account nested in the other fits the other's predictions only one way round).
+double account_separation(const CampaignModel& m, const Account& a, const Account& b) {
+  return std::max(one_way_separation(m, a, b), one_way_separation(m, b, a));
+}
+
+DesignReport design_core(const CampaignModel& model, const Identifiability& base, double sigma, const std::string& name,
+                         const Accounts* accounts) {
   const DiagnosisContext& ctx = model.context();
   const CandidateTable& table = model.table();
   const Campaign& camp = model.campaign();
@@ -214,7 +234,9 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
     Identifiability audit;
     double curvature_cos = 1;
     std::pair<int, int> curvature_series;
+    double account_chi2 = 0;
   };
+  const bool two = accounts && accounts->reported.size() >= 2;
   std::vector<Augmented> aug;
   for (auto& [info, extra] : cands) {
     int added = 0;
@@ -225,7 +247,7 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
     actx.campaign = &c;
     const CampaignModel am(actx);
     Augmented a{info, needed.empty() ? Identifiability{} : audit_identifiability(am, needed), curvature_cosine(am),
-                curvature_series(c)};
+                curvature_series(c), two ? account_separation(am, accounts->reported[0], accounts->reported[1]) : 0.0};
     aug.push_back(std::move(a));
   }
   std::stable_sort(aug.begin(), aug.end(),
@@ -243,6 +265,16 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
       if (h.cheapest < 0 && c <= kNotSeparableCos) h.cheapest = static_cast<int>(k);
     }
     r.confounded.push_back(h);
+  }
+  if (two) {
+    r.has_accounts = true;
+    r.accounts.a = accounts->reported[0].names();
+    r.accounts.b = accounts->reported[1].names();
+    r.accounts.delta_chi2_now = account_separation(model, accounts->reported[0], accounts->reported[1]);
+    for (size_t k = 0; k < aug.size(); ++k) {
+      r.accounts.delta_chi2_after.push_back(aug[k].account_chi2);
+      if (r.accounts.cheapest < 0 && aug[k].account_chi2 >= kSeparatingChi2) r.accounts.cheapest = static_cast<int>(k);
+    }
   }
   std::tie(r.load_series, r.curvature_series) = curvature_series(camp);
   r.curvature_cos = curvature_cosine(model);
@@ -283,11 +315,12 @@ DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& j
   const DiagnosisContext ctx{kind, &m, joints, &c, table};
   const CampaignModel model(ctx);
   const Identifiability base = audit_identifiability(model, library.empty() ? model.applicable_of({}) : library);
-  return design_core(model, base, noise_sigma_m, c.source);
+  return design_core(model, base, noise_sigma_m, c.source, nullptr);
 }
 
-DesignReport design_for_campaign(const CampaignModel& model, const Identifiability& audit, double noise_sigma_m) {
-  return design_core(model, audit, noise_sigma_m, model.campaign().source);
+DesignReport design_for_campaign(const CampaignModel& model, const Identifiability& audit, double noise_sigma_m,
+                                 const Accounts* accounts) {
+  return design_core(model, audit, noise_sigma_m, model.campaign().source, accounts);
 }
 
 std::string design_to_json(const DesignReport& r) {
@@ -327,6 +360,16 @@ std::string design_to_json(const DesignReport& r) {
   cv["principal_cos_after"] = after;
   cv["cheapest_addition"] = r.curvature_cheapest >= 0 ? nlohmann::json(r.additions[r.curvature_cheapest].name) : nlohmann::json(nullptr);
   j["curvature_in_load"] = cv;
+  if (r.has_accounts) {
+    nlohmann::json ac{{"a", r.accounts.a}, {"b", r.accounts.b}, {"delta_chi2_now", r.accounts.delta_chi2_now},
+                      {"rule", "if one were true, the chi2 the other leaves fitted to its predictions (one Gauss-Newton step from "
+                               "its own fit; the larger way round); an addition separates them at delta_chi2 >= 25"}};
+    nlohmann::json after = nlohmann::json::object();
+    for (size_t k = 0; k < r.accounts.delta_chi2_after.size(); ++k) after[r.additions[k].name] = r.accounts.delta_chi2_after[k];
+    ac["delta_chi2_after"] = after;
+    ac["cheapest_addition"] = r.accounts.cheapest >= 0 ? nlohmann::json(r.additions[r.accounts.cheapest].name) : nlohmann::json(nullptr);
+    j["accounts"] = ac;
+  }
   return j.dump(1) + "\n";
 }
 

@@ -54,7 +54,7 @@ Diagnosis diagnose(const CampaignModel& model, const DiagnoseOptions& opt) {
   d.trend = workspace_trend(model, d.result.fit.candidates, d.result.fit.params, opt.trend_alpha);  // 6c the trend that is left
   d.elements = element_projections(model, d.where.residual_nominal);  // 7 which elements could carry it
   if (opt.design) {                                                   // 8 what the plan needs
-    d.design = design_for_campaign(model, d.audit, d.noise.sigma_m);
+    d.design = design_for_campaign(model, d.audit, d.noise.sigma_m, &d.accounts);
     d.has_design = true;
   }
   d.verdict = make_verdict(model, d);  // 9 the verdict

@@ -188,6 +188,17 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
     const std::string m = "to tell " + c.a + " from " + c.b + ": " + c.what_separates;
     if (seen.insert(c.what_separates).second) v.next_measurements.push_back(m);
   }
+  if (d.has_design && d.design.has_accounts) {  // the two most probable accounts first: the verdict's own doubt
+    const auto& h = d.design.accounts;
+    std::string m = "to tell " + h.a + " from " + h.b + " (now a chi2 of " + fmt(h.delta_chi2_now, 2) + " between them): ";
+    if (h.cheapest >= 0)
+      m += "add " + d.design.additions[h.cheapest].description + " (+" +
+           std::to_string(d.design.additions[h.cheapest].extra_measurements) + " measurements; chi2 " +
+           fmt(h.delta_chi2_after[h.cheapest], 2) + " between them then)";
+    else
+      m += "no load addition tried reaches a chi2 of 25 between them; an independent measurement of one of their effects can";
+    v.next_measurements.insert(v.next_measurements.begin(), m);
+  }
   if (d.has_design && !d.design.curvature_observable) {
     const std::string how = d.design.curvature_cheapest >= 0
                                 ? "add " + d.design.additions[d.design.curvature_cheapest].description

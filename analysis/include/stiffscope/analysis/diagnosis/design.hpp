@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "stiffscope/analysis/diagnosis/accounts.hpp"
 #include "stiffscope/analysis/diagnosis/identifiability.hpp"
 
 namespace stiffscope::analysis {
@@ -40,7 +41,21 @@ struct DesignReport {
   std::vector<double> curvature_cos_after;  // per addition
   int curvature_cheapest = -1;              // the cheapest addition that makes it observable
   bool curvature_observable = false;
+  // The two most probable accounts (stage 4b), when two are reported: how far the plan, and each addition, separates
+  // them. If one were true, the other fitted to its predictions would leave delta_chi2 (linearised at the other's
+  // fit: one Gauss-Newton step from it; the larger of the two ways round); an addition separates them when that
+  // reaches kSeparatingChi2.
+  struct AccountHelp {
+    std::string a, b;
+    double delta_chi2_now = 0;
+    std::vector<double> delta_chi2_after;  // per addition, the whole augmented plan
+    int cheapest = -1;                     // index into additions; -1: no addition separates them
+  };
+  bool has_accounts = false;
+  AccountHelp accounts;
 };
+// A chi2 of 25 between two accounts' best predictions: five sigma, an evidence ratio of e^12.5 whatever their priors.
+inline constexpr double kSeparatingChi2 = 25;
 
 // The plan a campaign was measured with (its nodes, directions, levels, repetitions and capture order).
 Plan plan_of_campaign(const Campaign& c);
@@ -50,7 +65,9 @@ DesignReport design_plan(ModelKind kind, const DeviceModel& m, const JointSet& j
                          const std::vector<int>& library = {}, double noise_sigma_m = 1e-5,
                          const CandidateTable* table = nullptr);
 // The same for a measured campaign, reusing its model and audit: the added measurements get isotropic sigma.
-DesignReport design_for_campaign(const CampaignModel& model, const Identifiability& audit, double noise_sigma_m);
+// With `accounts` (two or more reported), also the additions that separate the two most probable.
+DesignReport design_for_campaign(const CampaignModel& model, const Identifiability& audit, double noise_sigma_m,
+                                 const Accounts* accounts = nullptr);
 std::string design_to_json(const DesignReport& r);
 
 }  // namespace stiffscope::analysis
