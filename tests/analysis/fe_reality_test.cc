@@ -146,9 +146,8 @@ bool truth_reported(const CandidateTable& t, const Diagnosis& g, const std::vect
 }
 
 // Every case of the reality, measured on the thesis plan with 10 um of noise (seeds 1..STIFFSCOPE_FE_SEEDS, 2 unless
-// set): never an explained verdict whose accounts miss the truth while one of them is confident (p >= 0.5); on the
-// cases whose truth stands out (every member raises chi2 by 100 or more when left out) the reported accounts hold the
-// truth, or the verdict is "not explained". The README quotes the rates over 20 seeds.
+// set): the reported accounts hold the truth's visible account, or the verdict is "not explained" (never an explained
+// verdict whose accounts all miss the truth). The README and EFFECTS.md quote the rates over 20 seeds.
 TEST(FeRealityDiagnosis, TheReportedAccountsHoldTheTruthOrTheVerdictIsNotExplained) {
   const Campaign base = noise_free_campaign("thesis");
   for (const FeCase& k : fe_cases()) {
@@ -181,9 +180,7 @@ TEST(FeRealityDiagnosis, TheReportedAccountsHoldTheTruthOrTheVerdictIsNotExplain
       for (const Account& a : g.accounts.reported) std::printf(" %s (p %.2f)", a.names().c_str(), a.probability);
       std::printf("\n");
       held_or_unexplained += held || !g.explained();
-      const bool confident = !g.accounts.reported.empty() && g.accounts.reported.front().probability >= 0.5;
-      EXPECT_FALSE(g.explained() && !held && confident) << k.reality.name << ", seed " << seed << ": " << g.verdict.text;
-      if (weakest >= 100) EXPECT_TRUE(held || !g.explained()) << k.reality.name << ", seed " << seed << ": " << g.verdict.text;
+      EXPECT_TRUE(held || !g.explained()) << k.reality.name << ", seed " << seed << ": " << g.verdict.text;
     }
     std::printf("[ fe case ]   truth reported or not explained in %d of %d seeds (weakest member: chi2 rise %.0f)\n",
                 held_or_unexplained, seeds, truth.empty() ? 0.0 : weakest);

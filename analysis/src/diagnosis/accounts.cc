@@ -65,6 +65,63 @@ std::vector<FitResult> distinct_fits(const CampaignModel& model, const Selection
   return out;
 }
 
+// The additions in the order of their linear evidence (-ln, best first): the screen's chi2 and the new parameters'
+// prior at the linear step (a camera scale of 2 % that the rig's scale check rules out comes last, not first).
+std::vector<std::pair<double, size_t>> screen_order(const CampaignModel& model, const std::vector<RankedAddition>& ranked) {
+  const CandidateTable& table = model.table();
+  const double ln_n = std::log(static_cast<double>(std::max(1, model.known_components())));
+  std::vector<std::pair<double, size_t>> order;
+  for (size_t t = 0; t < ranked.size(); ++t) {
+    const Candidate& c = table[ranked[t].candidate];
+    const size_t first = ranked[t].warm.size() - static_cast<size_t>(c.nparams());
+    double score = -0.5 * (ranked[t].bic - static_cast<double>(ranked[t].warm.size()) * ln_n);
+    for (int q = 0; q < c.nparams(); ++q) score += log_prior_density(c.params[q], ranked[t].warm[first + q]);
+    order.push_back({-score, t});
+  }
+  std::sort(order.begin(), order.end());
+  return order;
+}
+
+// The neighbours of the most probable account that the beam search may not have fitted: each member replaced by every
+// addition whose linear evidence on the rest lies within kSwapScreenLn of the best replacement's (up to kSwapMax per
+// member). On a reality outside the library a dozen elements mimic the true one within a few sigma, and the noise
+// orders them: the true one must be fitted to be weighed, and then reported when the plan does not resolve it
+// (fe_reality_test.cc: it ranked 20th of 177 in one draw).
+constexpr double kSwapScreenLn = 10;
+constexpr int kSwapMax = 24;
+std::vector<FitResult> swap_neighbours(const CampaignModel& model, const Identifiability& audit, const FitResult& best,
+                                       const std::vector<int>& candidates, const std::set<std::vector<int>>& fitted) {
+  std::vector<FitResult> out;
+  std::set<std::vector<int>> seen = fitted;
+  const CandidateTable& table = model.table();
+  for (size_t m = 0; m < best.candidates.size(); ++m) {
+    const Reduced rest = without_member(table, best, m);
+    const std::vector<int>& rest_set = rest.set;
+    std::vector<int> others;
+    for (int c : candidates)
+      if (std::find(best.candidates.begin(), best.candidates.end(), c) == best.candidates.end()) others.push_back(c);
+    try {
+      const FitResult parent = fit_candidates(model, rest_set, {}, rest.warm, false);
+      const std::vector<RankedAddition> ranked = rank_additions(model, audit, parent, others);
+      const auto order = screen_order(model, ranked);
+      int taken = 0;
+      for (size_t k = 0; k < order.size() && taken < kSwapMax && order[k].first - order.front().first <= kSwapScreenLn; ++k) {
+        const RankedAddition& r = ranked[order[k].second];
+        std::vector<int> s = rest_set;
+        s.push_back(r.candidate);
+        if (!seen.insert(sorted(s)).second) continue;
+        ++taken;
+        try {
+          out.push_back(fit_candidates(model, s, {}, r.warm, false));
+        } catch (const std::exception&) {
+        }
+      }
+    } catch (const std::exception&) {
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 void AccountsOptions::check() const {
@@ -123,8 +180,6 @@ double account_log_evidence(const CampaignModel& model, const FitResult& fit, do
 
 std::vector<FitResult> search_accounts(const CampaignModel& model, const Identifiability& audit, const std::vector<int>& candidates,
                                        int depth, int width, double log_odds_per_effect) {
-  const CandidateTable& table = model.table();
-  const double ln_n = std::log(static_cast<double>(std::max(1, model.known_components())));
   std::vector<FitResult> all, beam{fit_candidates(model, {}, {}, {}, false)};
   if (candidates.empty()) return all;
   for (int d = 0; d < depth; ++d) {
@@ -139,17 +194,7 @@ std::vector<FitResult> search_accounts(const CampaignModel& model, const Identif
       } catch (const std::exception&) {
         continue;  // the account leaves no model to differentiate (its fit rests where the chain is singular)
       }
-      // The additions in the order of their linear evidence: the screen's chi2 and the new parameters' prior at the
-      // linear step (a camera scale of 2 % that the rig's scale check rules out comes last, not first).
-      std::vector<std::pair<double, size_t>> order;
-      for (size_t t = 0; t < ranked.size(); ++t) {
-        const Candidate& c = table[ranked[t].candidate];
-        const size_t first = ranked[t].warm.size() - static_cast<size_t>(c.nparams());
-        double score = -0.5 * (ranked[t].bic - static_cast<double>(ranked[t].warm.size()) * ln_n);
-        for (int q = 0; q < c.nparams(); ++q) score += log_prior_density(c.params[q], ranked[t].warm[first + q]);
-        order.push_back({-score, t});
-      }
-      std::sort(order.begin(), order.end());
+      const std::vector<std::pair<double, size_t>> order = screen_order(model, ranked);
       for (size_t o = 0, taken = 0; o < order.size() && static_cast<int>(taken) < width; ++o) {
         const RankedAddition& r = ranked[order[o].second];
         std::vector<int> s = at.candidates;
@@ -186,9 +231,25 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
   for (int c : table.elements())
     if (model.applicable(c) && !audit.is_insensitive(table[c].name)) offered.insert(c);
   out.log_odds_per_effect = -std::log(static_cast<double>(std::max<size_t>(1, offered.size())));
-  const std::vector<FitResult> fits = distinct_fits(
+  std::vector<FitResult> fits = distinct_fits(
       model, sel, search_accounts(model, audit, {offered.begin(), offered.end()}, opt.search_depth, opt.search_width,
                                  out.log_odds_per_effect));
+  if (opt.swap_neighbours && !fits.empty()) {
+    size_t best = 0;
+    double best_ln = -std::numeric_limits<double>::infinity();
+    std::set<std::vector<int>> fitted;
+    for (size_t k = 0; k < fits.size(); ++k) {
+      fitted.insert(sorted(fits[k].candidates));
+      const double lz = account_log_evidence(model, fits[k], out.log_odds_per_effect);
+      if (lz > best_ln) best_ln = lz, best = k;
+    }
+    const std::vector<FitResult> more = swap_neighbours(model, audit, fits[best], {offered.begin(), offered.end()}, fitted);
+    fits = distinct_fits(model, sel, [&] {
+      std::vector<FitResult> v = fits;
+      v.insert(v.end(), more.begin(), more.end());
+      return v;
+    }());
+  }
   double chi2_min = std::numeric_limits<double>::infinity();
   for (const FitResult& f : fits) chi2_min = std::min(chi2_min, f.chi2);
   // An account whose chi2 exceeds the best by more than any prior and Occam factor can make up carries no weight.
@@ -252,18 +313,23 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
   // of them (if either) is true. Below the best by less than twice that, an account is not resolved by this plan.
   const Eigen::VectorXd best_residual =
       kept.empty() ? Eigen::VectorXd() : model.whitened_residual(model.predict(kept[0].fit.candidates, kept[0].fit.params.data()));
-  int unresolved = 0;
+  // Beyond report_ln: the accounts below the best by less than twice their noise, the least resolved first (the
+  // fewest noise standard deviations below), up to max_unresolved of them.
+  std::vector<std::pair<double, size_t>> unresolved;
+  for (size_t k = 1; k < kept.size(); ++k) {
+    Account& a = kept[k];
+    a.noise_ln = (model.whitened_residual(model.predict(a.fit.candidates, a.fit.params.data())) - best_residual).norm();
+    const double below = top - a.log_evidence;
+    if (below > opt.report_ln && below <= 2 * a.noise_ln) unresolved.push_back({below / a.noise_ln, k});
+  }
+  std::sort(unresolved.begin(), unresolved.end());
+  std::set<size_t> shown;
+  for (size_t u = 0; u < unresolved.size() && static_cast<int>(u) < opt.max_unresolved; ++u) shown.insert(unresolved[u].second);
   for (size_t k = 0; k < kept.size(); ++k) {
     Account& a = kept[k];
-    const double below = top - a.log_evidence;
-    if (below > opt.report_ln) {
-      if (unresolved >= opt.max_unresolved) continue;
-      a.noise_ln = (model.whitened_residual(model.predict(a.fit.candidates, a.fit.params.data())) - best_residual).norm();
-      if (below > 2 * a.noise_ln) continue;
+    if (top - a.log_evidence > opt.report_ln) {
+      if (!shown.count(k)) continue;
       a.unresolved = true;
-      ++unresolved;
-    } else if (k > 0) {
-      a.noise_ln = (model.whitened_residual(model.predict(a.fit.candidates, a.fit.params.data())) - best_residual).norm();
     }
     a.effects = named_effects(model, a.fit);
     try {

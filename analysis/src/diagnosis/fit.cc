@@ -292,4 +292,18 @@ std::string fit_to_json(const CandidateTable& table, const StatementContext& sc,
   return j.dump();
 }
 
+Reduced without_member(const CandidateTable& table, const FitResult& fit, size_t k) {
+  Reduced r;
+  size_t o = 0;
+  for (size_t q = 0; q < fit.candidates.size(); ++q) {
+    const size_t np = static_cast<size_t>(table[fit.candidates[q]].nparams());
+    if (q != k) {
+      r.set.push_back(fit.candidates[q]);
+      r.warm.insert(r.warm.end(), fit.params.begin() + static_cast<long>(o), fit.params.begin() + static_cast<long>(o + np));
+    }
+    o += np;
+  }
+  return r;
+}
+
 }  // namespace stiffscope::analysis

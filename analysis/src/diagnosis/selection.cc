@@ -223,18 +223,8 @@ Selection select_effects(const CampaignModel& model, const Identifiability& audi
     FitResult best_without;
     int drop = -1;
     for (size_t k = 0; k < cur.candidates.size(); ++k) {
-      std::vector<int> s;
-      std::vector<double> warm;
-      int o = 0;
-      for (size_t q = 0; q < cur.candidates.size(); ++q) {
-        const int np = table[cur.candidates[q]].nparams();
-        if (q != k) {
-          s.push_back(cur.candidates[q]);
-          warm.insert(warm.end(), cur.params.begin() + o, cur.params.begin() + o + np);
-        }
-        o += np;
-      }
-      FitResult f = fit_candidates(model, s, {}, warm, false);
+      const Reduced r = without_member(table, cur, k);
+      FitResult f = fit_candidates(model, r.set, {}, r.warm, false);
       sel.fitted.push_back(f);
       const double loss = f.bic - cur.bic;
       if (loss < best_loss) best_loss = loss, best_without = f, drop = static_cast<int>(k);

@@ -28,6 +28,9 @@ struct AccountsOptions {
   // give; another campaign of the same plan would often reverse it (an independent structural reality,
   // tests/analysis/fe_reality_test.cc, gave a wrong account 98 % that way).
   int max_unresolved = 4;
+  // Also fit the most probable account's neighbours (each member swapped for the additions the linear screen cannot
+  // tell from the best replacement), so that a look-alike the beam search passed over is weighed.
+  bool swap_neighbours = true;
   int search_depth = 4;  // the beam search over the pool and the structural elements adds up to this many effects
   int search_width = 3;  // ... continuing the best few (BIC) of every step, each by its best few additions
   // Throws std::invalid_argument naming the field when a value cannot be used.

@@ -29,6 +29,12 @@ FitResult fit_candidates(const CampaignModel& model, const std::vector<int>& set
                          const std::vector<double>& warm = {}, bool uncertainty = true);
 // Convenience: builds the campaign model (use the CampaignModel overload when fitting more than once).
 FitResult fit_candidates(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<bool>& mask = {});
+// A fit's set without its k-th member, and the remaining members' parameters (a warm start for refitting it).
+struct Reduced {
+  std::vector<int> set;
+  std::vector<double> warm;
+};
+Reduced without_member(const CandidateTable& table, const FitResult& fit, size_t k);
 std::vector<Vec3> predict_with(const DiagnosisContext& ctx, const std::vector<int>& set, const std::vector<double>& params);
 
 // The bounded linear least-squares step: minimise |r - J d|^2 subject to lo <= base + d <= hi (active set; exact for
