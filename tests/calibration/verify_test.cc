@@ -107,6 +107,16 @@ acq::TwinVerifyCaptures twin_captures(const vision::StereoRig& truth) {
   return acq::twin_verify_captures(analysis::load_device(analysis::default_device_path()), truth, vision::hiphad_four_circle_target(), o);
 }
 
+// The simulated rig with its right camera turned by `rotation_rad` (a rotation vector in that camera's frame) since
+// calibration: the truth the moved-camera tests render through, while the rig file still says where it was.
+vision::StereoRig right_camera_turned(const Eigen::Vector3d& rotation_rad) {
+  vision::StereoRig moved = vision::load_default_sim_rig();
+  const Eigen::Matrix3d turn = vision::rotation_from_vector(rotation_rad);
+  moved.cameras[1].cam_from_rig.R = turn * moved.cameras[1].cam_from_rig.R;
+  moved.cameras[1].cam_from_rig.t_m = turn * moved.cameras[1].cam_from_rig.t_m;
+  return moved;
+}
+
 // The true rig's captures, shared by the tests that judge other files against them.
 const acq::TwinVerifyCaptures& true_captures() {
   static const acq::TwinVerifyCaptures c = twin_captures(vision::load_default_sim_rig());
@@ -212,9 +222,7 @@ TEST(VerifyOnTheTwin, ATargetFileWhoseSpacingIsATenthOfAPercentWideFailsNamingTh
 
 TEST(VerifyOnTheTwin, ACameraTiltedByTwoTenthsOfAMilliradianFailsNamingTheMovedCamera) {
   // The twin's right camera turned by 0.2 mrad about its x axis since calibration; the rig file still says where it was.
-  vision::StereoRig moved = vision::load_default_sim_rig();
-  moved.cameras[1].cam_from_rig.R = vision::rotation_from_vector({0.2e-3, 0, 0}) * moved.cameras[1].cam_from_rig.R;
-  moved.cameras[1].cam_from_rig.t_m = vision::rotation_from_vector({0.2e-3, 0, 0}) * moved.cameras[1].cam_from_rig.t_m;
+  const vision::StereoRig moved = right_camera_turned({0.2e-3, 0, 0});
   const cal::VerifyResult r = cal::verify_captures(vision::load_default_sim_rig(), vision::hiphad_four_circle_target(),
                                                    twin_captures(moved).captures, {});
   print("twin, right camera tilted 0.2 mrad", r);
@@ -235,10 +243,7 @@ namespace cal = stiffscope::calibration;
 // the circles' scale changes with depth by eps x 100 mm / b per 100 mm (closed form for parallel cameras: 70 ppm),
 // where a baseline error scales them alike at every depth.
 TEST(VerifyOnTheTwin, ACameraTurnedInTheBaselinesPlaneFailsNamingTheConvergenceByTheScaleChangingWithDepth) {
-  vision::StereoRig moved = vision::load_default_sim_rig();
-  const Eigen::Matrix3d turn = vision::rotation_from_vector({0, 0.2e-3, 0});
-  moved.cameras[1].cam_from_rig.R = turn * moved.cameras[1].cam_from_rig.R;
-  moved.cameras[1].cam_from_rig.t_m = turn * moved.cameras[1].cam_from_rig.t_m;
+  const vision::StereoRig moved = verify_twin_test::right_camera_turned({0, 0.2e-3, 0});
   const cal::VerifyResult r = cal::verify_captures(vision::load_default_sim_rig(), vision::hiphad_four_circle_target(),
                                                    verify_twin_test::twin_captures(moved).captures, {});
   verify_twin_test::print("twin, right camera panned 0.2 mrad", r);
@@ -252,10 +257,7 @@ TEST(VerifyOnTheTwin, ACameraTurnedInTheBaselinesPlaneFailsNamingTheConvergenceB
 // Turned about its optical axis (roll) by 0.2 mrad: the image turns about its centre, the plate ~100-300 px off it
 // moves across the epipolar lines by 0.02-0.06 px, and the rays miss.
 TEST(VerifyOnTheTwin, ACameraRolledByTwoTenthsOfAMilliradianFailsNamingTheMovedCamera) {
-  vision::StereoRig moved = vision::load_default_sim_rig();
-  const Eigen::Matrix3d turn = vision::rotation_from_vector({0, 0, 0.2e-3});
-  moved.cameras[1].cam_from_rig.R = turn * moved.cameras[1].cam_from_rig.R;
-  moved.cameras[1].cam_from_rig.t_m = turn * moved.cameras[1].cam_from_rig.t_m;
+  const vision::StereoRig moved = verify_twin_test::right_camera_turned({0, 0, 0.2e-3});
   const cal::VerifyResult r = cal::verify_captures(vision::load_default_sim_rig(), vision::hiphad_four_circle_target(),
                                                    verify_twin_test::twin_captures(moved).captures, {});
   verify_twin_test::print("twin, right camera rolled 0.2 mrad", r);
