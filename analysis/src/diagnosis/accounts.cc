@@ -234,30 +234,10 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
   std::vector<FitResult> fits = distinct_fits(
       model, sel, search_accounts(model, audit, {offered.begin(), offered.end()}, opt.search_depth, opt.search_width,
                                  out.log_odds_per_effect));
-  if (opt.swap_neighbours && !fits.empty()) {
-    size_t best = 0;
-    double best_ln = -std::numeric_limits<double>::infinity();
-    std::set<std::vector<int>> fitted;
-    for (size_t k = 0; k < fits.size(); ++k) {
-      fitted.insert(sorted(fits[k].candidates));
-      const double lz = account_log_evidence(model, fits[k], out.log_odds_per_effect);
-      if (lz > best_ln) best_ln = lz, best = k;
-    }
-    const std::vector<FitResult> more = swap_neighbours(model, audit, fits[best], {offered.begin(), offered.end()}, fitted);
-    fits = distinct_fits(model, sel, [&] {
-      std::vector<FitResult> v = fits;
-      v.insert(v.end(), more.begin(), more.end());
-      return v;
-    }());
-  }
-  double chi2_min = std::numeric_limits<double>::infinity();
-  for (const FitResult& f : fits) chi2_min = std::min(chi2_min, f.chi2);
-  // An account whose chi2 exceeds the best by more than any prior and Occam factor can make up carries no weight.
-  const double chi2_cut = chi2_min + 2 * (opt.report_ln + 15.0 * (opt.search_depth + 2));
+  // Each fitted set weighed once: its evidence, the evidence's parts and the Laplace sigmas.
   std::vector<Account> all;
   const std::vector<int> selected = sorted(sel.fit.candidates);
-  for (const FitResult& f : fits) {
-    if (f.chi2 > chi2_cut) continue;
+  auto weigh = [&](const FitResult& f) {
     Account a;
     a.candidates = f.candidates;
     a.fit = f;
@@ -265,11 +245,29 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
     a.n_params = static_cast<int>(f.params.size());
     std::vector<double> sigma;
     a.log_evidence = account_log_evidence(model, f, out.log_odds_per_effect, &a.log_prior, &a.log_occam, &sigma);
-    if (!std::isfinite(a.log_evidence)) continue;
+    if (!std::isfinite(a.log_evidence)) return;
     a.fit.sigma = sigma;
     a.selected = sorted(f.candidates) == selected;
     all.push_back(std::move(a));
+  };
+  for (const FitResult& f : fits) weigh(f);
+  if (opt.swap_neighbours && !all.empty()) {
+    std::set<std::vector<int>> fitted;
+    for (const FitResult& f : fits) fitted.insert(sorted(f.candidates));
+    const auto best = std::max_element(all.begin(), all.end(), [](const Account& x, const Account& y) {
+      return x.log_evidence < y.log_evidence;
+    });
+    for (FitResult& f : swap_neighbours(model, audit, best->fit, {offered.begin(), offered.end()}, fitted))
+      if (f.converged) {
+        weigh(f);
+        fits.push_back(std::move(f));
+      }
   }
+  double chi2_min = std::numeric_limits<double>::infinity();
+  for (const FitResult& f : fits) chi2_min = std::min(chi2_min, f.chi2);
+  // An account whose chi2 exceeds the best by more than any prior and Occam factor can make up carries no weight.
+  const double chi2_cut = chi2_min + 2 * (opt.report_ln + 15.0 * (opt.search_depth + 2));
+  all.erase(std::remove_if(all.begin(), all.end(), [&](const Account& x) { return x.chi2 > chi2_cut; }), all.end());
   out.weighed = static_cast<int>(all.size());
   if (all.empty()) return out;
   std::sort(all.begin(), all.end(), [](const Account& a, const Account& b) { return a.log_evidence > b.log_evidence; });
