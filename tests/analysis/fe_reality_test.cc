@@ -105,8 +105,10 @@ std::vector<FeCase> fe_cases() {
 }
 
 // The members of `truth` the plan can see on the noise-free campaign `m`: repeatedly the member whose removal
-// raises the fit's chi2 least is dropped while that rise is below 9 (three sigma of one parameter).
-std::vector<std::string> visible_truth(const CampaignModel& m, std::vector<std::string> truth) {
+// raises the fit's chi2 least is dropped while that rise is below 9 (three sigma of one parameter). `weakest`: the
+// smallest rise among the members kept (0 when none is).
+std::vector<std::string> visible_truth(const CampaignModel& m, std::vector<std::string> truth, double* weakest) {
+  *weakest = 0;
   while (!truth.empty()) {
     const double full = fit_candidates(m, candidate_indices(truth), {}, {}, false).chi2;
     double least = 1e300;
@@ -117,7 +119,10 @@ std::vector<std::string> visible_truth(const CampaignModel& m, std::vector<std::
       const double rise = (less.empty() ? m.chi2(m.nominal()) : fit_candidates(m, candidate_indices(less), {}, {}, false).chi2) - full;
       if (rise < least) least = rise, drop = k;
     }
-    if (least >= 9) break;
+    if (least >= 9) {
+      *weakest = least;
+      break;
+    }
     truth.erase(truth.begin() + static_cast<long>(drop));
   }
   return truth;
@@ -155,18 +160,12 @@ TEST(FeRealityDiagnosis, TheReportedAccountsHoldTheTruthOrTheVerdictIsNotExplain
     const std::vector<Vec3> d = fe_campaign_displacements(dev(), k.reality, base);
     for (size_t i = 0; i < d.size(); ++i) exact.measurements[i].displacement_m = d[i];
     const CampaignModel m(ctx(exact));
-    const std::vector<std::string> truth = visible_truth(m, k.truth);
+    double weakest = 0;  // the smallest chi2 rise of leaving one member of the truth out
+    const std::vector<std::string> truth = visible_truth(m, k.truth, &weakest);
     std::string shown;
     for (const std::string& n : truth) shown += (shown.empty() ? "" : " + ") + n;
     std::printf("[ fe case ] %s: chi2 against the thesis device %.1f on %zu residuals; visible truth: %s\n",
                 k.reality.name.c_str(), m.chi2(m.nominal()), 3 * d.size(), shown.empty() ? "(no effect)" : shown.c_str());
-    double weakest = 1e300;  // the smallest chi2 rise of leaving one member of the truth out
-    for (size_t k = 0; k < truth.size(); ++k) {
-      std::vector<std::string> less = truth;
-      less.erase(less.begin() + static_cast<long>(k));
-      const double full = fit_candidates(m, candidate_indices(truth), {}, {}, false).chi2;
-      weakest = std::min(weakest, (less.empty() ? m.chi2(m.nominal()) : fit_candidates(m, candidate_indices(less), {}, {}, false).chi2) - full);
-    }
     const char* env = std::getenv("STIFFSCOPE_FE_SEEDS");
     const int seeds = env ? std::max(1, std::atoi(env)) : 2;
     int held_or_unexplained = 0;
@@ -183,7 +182,7 @@ TEST(FeRealityDiagnosis, TheReportedAccountsHoldTheTruthOrTheVerdictIsNotExplain
       EXPECT_TRUE(held || !g.explained()) << k.reality.name << ", seed " << seed << ": " << g.verdict.text;
     }
     std::printf("[ fe case ]   truth reported or not explained in %d of %d seeds (weakest member: chi2 rise %.0f)\n",
-                held_or_unexplained, seeds, truth.empty() ? 0.0 : weakest);
+                held_or_unexplained, seeds, weakest);
   }
 }
 
