@@ -64,9 +64,10 @@ set(STIFFSCOPE_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(STIFFSCOPE_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared CACHE PATH "shared/ data folder (real images, thesis tables)")
 
 # Modules, in dependency order (each depends only on modules above it).
-add_subdirectory(recordings)   # none of ours
-add_subdirectory(analysis)     # none of ours
-add_subdirectory(vision)       # none of ours
+add_subdirectory(core)         # none of ours
+add_subdirectory(recordings)   # core
+add_subdirectory(analysis)     # core
+add_subdirectory(vision)       # core
 add_subdirectory(calibration)  # vision
 add_subdirectory(processing)   # recordings, vision, calibration, analysis
 add_subdirectory(acquisition)  # recordings, vision, calibration, analysis, processing

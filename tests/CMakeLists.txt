@@ -31,6 +31,7 @@ function(stiffscope_module_test module)
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module} FIXTURES_REQUIRED scratch
                        ENVIRONMENT "TMPDIR=${STIFFSCOPE_TEST_TMP}")
 endfunction()
+stiffscope_module_test(core stiffscope_core)
 stiffscope_module_test(recordings stiffscope_recordings)
 # The session writer that session_crash_test.cc kills at random moments.
 add_executable(session_crash_writer recordings/helpers/session_crash_writer.cc)

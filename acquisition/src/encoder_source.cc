@@ -1,4 +1,5 @@
 #include "stiffscope/acquisition/encoder_source.hpp"
+#include "stiffscope/core/text.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -25,12 +26,7 @@ std::string seconds(std::chrono::milliseconds t) {
   return o.str();
 }
 
-// A field as a message shows it: printable characters only, at most 40.
-std::string shown(const std::string& v) {
-  std::string out;
-  for (char c : v.substr(0, 40)) out += (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) ? '?' : c;
-  return v.size() > 40 ? out + "..." : out;
-}
+std::string shown(const std::string& v) { return core::quoted(v, 40, false); }
 
 std::string readings(std::uint64_t n) { return std::to_string(n) + (n == 1 ? " reading" : " readings"); }
 

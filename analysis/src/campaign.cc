@@ -15,7 +15,8 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "reader_text.hpp"
+#include "stiffscope/core/text.hpp"
+#include "stiffscope/core/yaml.hpp"
 #include "stiffscope/analysis/kinematics.hpp"
 
 namespace stiffscope::analysis {
@@ -102,7 +103,7 @@ void check_node(const Vec3& n, const DeviceModel& m, const std::string& what) {
 
 std::pair<int, double> parse_direction(const std::string& s) {
   if (s.size() != 3 || (s[0] != '+' && s[0] != '-') || s[1] != 'u' || s[2] < '1' || s[2] > '3')
-    throw std::invalid_argument("direction " + detail::shown(s) + " is not one of +u1, -u1, +u2, -u2, +u3, -u3");
+    throw std::invalid_argument("direction " + core::quoted(s) + " is not one of +u1, -u1, +u2, -u2, +u3, -u3");
   return {s[2] - '1', s[0] == '+' ? 1.0 : -1.0};
 }
 
@@ -279,7 +280,7 @@ Campaign parse_campaign_fields(const std::string& text, const std::string& src, 
   try {
     j = json::parse(text);
   } catch (const json::exception& e) {
-    throw std::runtime_error(detail::json_error(src, text, e));
+    throw std::runtime_error(core::json_error(src, text, e));
   }
   if (!j.is_object()) throw err(src, "must hold a JSON object");
   const std::string format = j.value("format", std::string());
@@ -419,7 +420,7 @@ Campaign parse_campaign(const std::string& text, const std::string& src, const D
   try {
     return parse_campaign_fields(text, src, m);
   } catch (const json::exception& e) {
-    throw std::runtime_error(detail::json_error(src, text, e));
+    throw std::runtime_error(core::json_error(src, text, e));
   }
 }
 
@@ -547,11 +548,11 @@ Eigen::MatrixXd joint_covariance(const Campaign& c, const std::vector<int>& grou
 Plan plan_from_yaml(const std::string& path, YAML::Node root, const DeviceModel& m);
 
 Plan load_plan(const std::string& path, const DeviceModel& m) {
-  const YAML::Node root = detail::load_yaml_file(path, "plan file");
+  const YAML::Node root = core::load_yaml_file(path, "plan file");
   try {
     return plan_from_yaml(path, root, m);
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(detail::yaml_value_error(path, e));
+    throw std::runtime_error(core::yaml_value_error(path, e));
   }
 }
 

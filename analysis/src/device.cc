@@ -6,7 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "reader_text.hpp"
+#include "stiffscope/core/text.hpp"
+#include "stiffscope/core/yaml.hpp"
 
 #ifndef STIFFSCOPE_SOURCE_DIR
 #define STIFFSCOPE_SOURCE_DIR "."
@@ -23,7 +24,7 @@ struct Reader {
   std::string file;
   [[noreturn]] void fail(const std::string& field, const std::string& why) const {
     // Field names may hold the file's own keys: shown without control characters and cut to a sane length.
-    throw std::runtime_error(file + ": field " + detail::shown(field, 80) + " " + why);
+    throw std::runtime_error(file + ": field " + core::quoted(field, 80) + " " + why);
   }
   YAML::Node child(const YAML::Node& n, const std::string& key, const std::string& field) const {
     if (!n.IsMap() || !n[key]) fail(field, "is missing");
@@ -89,11 +90,11 @@ std::string default_device_path() { return std::string(STIFFSCOPE_SOURCE_DIR) + 
 DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root);
 
 DeviceModel load_device(const std::string& path) {
-  const YAML::Node root = detail::load_yaml_file(path, "device file");
+  const YAML::Node root = core::load_yaml_file(path, "device file");
   try {
     return device_from_yaml(path, root);
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(detail::yaml_value_error(path, e));
+    throw std::runtime_error(core::yaml_value_error(path, e));
   }
 }
 

@@ -8,7 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "reader_text.hpp"
+#include "stiffscope/core/text.hpp"
+#include "stiffscope/core/yaml.hpp"
 
 namespace stiffscope::analysis {
 namespace {
@@ -19,7 +20,7 @@ double csv_number(const std::string& cell, const std::string& path, int row, con
   const bool plain = !cell.empty() && cell.find_first_not_of("0123456789+-.eE") == std::string::npos;
   const double v = plain ? std::strtod(cell.c_str(), &end) : NAN;
   if (!plain || end != cell.c_str() + cell.size() || !std::isfinite(v))
-    throw std::runtime_error(path + ": row " + std::to_string(row) + " column '" + column + "' holds " + detail::shown(cell) +
+    throw std::runtime_error(path + ": row " + std::to_string(row) + " column '" + column + "' holds " + core::quoted(cell) +
                              ", not a finite number");
   return v;
 }

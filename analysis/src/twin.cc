@@ -11,7 +11,8 @@
 #include <random>
 #include <stdexcept>
 
-#include "reader_text.hpp"
+#include "stiffscope/core/text.hpp"
+#include "stiffscope/core/yaml.hpp"
 
 namespace stiffscope::analysis {
 namespace {
@@ -67,11 +68,11 @@ void joint_dof_leg(const YAML::Node& js, const std::string& path, const std::str
 Effects effects_from_yaml(const std::string& path, const YAML::Node& r);
 
 Effects load_effects(const std::string& path) {
-  const YAML::Node r = detail::load_yaml_file(path, "effects file");
+  const YAML::Node r = core::load_yaml_file(path, "effects file");
   try {
     return effects_from_yaml(path, r);
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(detail::yaml_value_error(path, e));
+    throw std::runtime_error(core::yaml_value_error(path, e));
   }
 }
 
@@ -221,7 +222,7 @@ Effects effects_from_yaml(const std::string& path, const YAML::Node& r) {
         throw std::runtime_error(path + ": field '" + k + "' must be symmetric");
       e.base_compliance += c;
     } else {
-      throw std::runtime_error(path + ": field " + detail::shown(k) + " is not a known effect (see analysis/EFFECTS.md)");
+      throw std::runtime_error(path + ": field " + core::quoted(k) + " is not a known effect (see analysis/EFFECTS.md)");
     }
   }
   if ((e.base_compliance.array() != 0).any()) {

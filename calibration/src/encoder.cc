@@ -7,7 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "shown.hpp"
+#include "stiffscope/core/text.hpp"
 
 
 namespace stiffscope::calibration {
@@ -127,7 +127,7 @@ EncoderCalibration encoder_calibration_from_json(const nlohmann::json& root, con
   if (!j.is_object()) fail("(top level)", "is not a JSON object");
   if (!j.contains("format")) fail("format", "is missing (expected stiffscope-encoder-calibration-1)");
   if (j["format"] != "stiffscope-encoder-calibration-1") {
-    fail("format", "is " + detail::shown(j["format"].dump(-1, ' ', true)) + ", not stiffscope-encoder-calibration-1");
+    fail("format", "is " + core::quoted(j["format"].dump(-1, ' ', true), 40, false) + ", not stiffscope-encoder-calibration-1");
   }
   if (!j.contains("axes") || !j["axes"].is_array() || j["axes"].size() != 3) fail("axes", "must be a list of three axes");
   EncoderCalibration c;
@@ -142,7 +142,7 @@ EncoderCalibration encoder_calibration_from_json(const nlohmann::json& root, con
     if (!a.is_object()) fail(where, "is not an object");
     for (auto it = a.begin(); it != a.end(); ++it)
       if (!known.count(it.key()))
-        fail(where + "." + detail::shown(it.key()), "is not a field of the format (units are part of the names: crank_length_mm, s_minus_e_mm)");
+        fail(where + "." + core::quoted(it.key(), 40, false), "is not a field of the format (units are part of the names: crank_length_mm, s_minus_e_mm)");
     auto num = [&](const char* key) {
       if (!a.contains(key)) fail(where + "." + key, "is missing");
       if (!a[key].is_number()) fail(where + "." + key, "is not a number");

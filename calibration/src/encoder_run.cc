@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "shown.hpp"
+#include "stiffscope/core/text.hpp"
 
 namespace stiffscope::calibration {
 
@@ -36,7 +36,7 @@ std::vector<std::string> split_csv(const std::string& line) {
   return out;
 }
 
-using detail::shown;
+std::string shown(const std::string& v) { return core::quoted(v, 40, false); }
 
 std::string g17(double v) {
   std::ostringstream o;

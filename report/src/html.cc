@@ -1,5 +1,6 @@
 // report/html.cc - the HTML/SVG renderer and the CSV of every figure (html.hpp).
 #include "stiffscope/report/html.hpp"
+#include "stiffscope/core/text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -36,19 +37,7 @@ std::string num(double v, int digits = 4) {
 
 }  // namespace
 
-std::string shown_number(double v, int digits) {
-  if (!std::isfinite(v)) return "-";
-  if (v == 0) return "0";
-  digits = std::clamp(digits, 1, 15);
-  const int e = static_cast<int>(std::floor(std::log10(std::abs(v))));
-  const double unit = std::pow(10.0, e - digits + 1);
-  double r = std::round(v / unit) * unit;
-  const int e2 = static_cast<int>(std::floor(std::log10(std::abs(r))));  // 999.7 rounds up to 1000
-  const int decimals = std::max(0, digits - 1 - e2);
-  char b[400];
-  std::snprintf(b, sizeof b, "%.*f", decimals, r);
-  return b;
-}
+std::string shown_number(double v, int digits) { return core::rounded(v, digits); }
 
 namespace {
 
