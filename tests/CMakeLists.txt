@@ -63,6 +63,11 @@ add_test(NAME compensation.c_interface COMMAND compensation_c_example ${STIFFSCO
 set_tests_properties(compensation.c_interface PROPERTIES LABELS compensation)
 # CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.
 stiffscope_module_test(apps stiffscope_cli nlohmann_json::nlohmann_json Eigen3::Eigen)
+# The command line with a test-only effect registered (test_only_effect_test.cc).
+add_executable(stiffscope_with_hook apps/helpers/stiffscope_with_hook.cc)
+target_link_libraries(stiffscope_with_hook PRIVATE stiffscope_cli)
+target_include_directories(stiffscope_with_hook PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+stiffscope_light_opt(stiffscope_with_hook)
 if(TARGET test_apps)
-  add_dependencies(test_apps stiffscope)
+  add_dependencies(test_apps stiffscope stiffscope_with_hook)
 endif()

@@ -1,5 +1,6 @@
 // analysis/device_writer.cc - the corrected model as a device file (device_writer.hpp).
 #include "stiffscope/analysis/device_writer.hpp"
+#include "stiffscope/analysis/effect.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -7,28 +8,12 @@
 #include <stdexcept>
 
 namespace stiffscope::analysis {
-namespace {
-
-// Whether `e` holds nothing but what a device file can: shared joint and link scales, modulus, compliance scale.
-bool only_device_effects(const Effects& e) {
-  const Effects none;
-  for (const JointScale& s : e.joint_scales)
-    if (s.leg >= 0) return false;
-  for (const LinkScale& s : e.link_scales)
-    if (s.leg >= 0) return false;
-  return e.joint_slopes.empty() && e.joint_gaps.empty() && e.custom_motion.empty() && e.camera_scale == none.camera_scale &&
-         e.camera_rotation_rad.isZero() && e.load_tilt_rad.isZero() && e.clearance_m.isZero() && e.encoder_rad.isZero() &&
-         e.drift_m_per_s.isZero() && e.load_offset_m.isZero() && e.base_compliance.isZero() && e.friction_n.isZero() &&
-         !e.gravity_preload;
-}
-
-}  // namespace
 
 bool device_file_can_hold(const Candidate& c) {
   Effects e;
   std::vector<double> p(c.params.size(), 0.5);  // a value that changes every kind of effect
   c.apply(p.data(), e);
-  return only_device_effects(e);
+  return device_file_can_hold(e);  // the registry's (effect.hpp)
 }
 
 CorrectedDevice corrected_device_file(const DeviceModel& m, const JointSet& nominal, const CandidateTable& table,

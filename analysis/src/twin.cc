@@ -1,5 +1,6 @@
 // analysis/twin.cc - effects and the campaign simulator (twin.hpp, EFFECTS.md).
 #include "stiffscope/analysis/twin.hpp"
+#include "stiffscope/analysis/effect.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -17,50 +18,25 @@
 namespace stiffscope::analysis {
 namespace {
 
+const char* kDofName[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+
 Mat3 rotvec(const Vec3& v) {
   const double a = v.norm();
   if (a == 0) return Mat3::Identity();
   return Eigen::AngleAxisd(a, v / a).toRotationMatrix();
 }
 
-Vec3 vec3(const YAML::Node& n, const std::string& path, const std::string& field) {
-  try {
-    const auto v = n.as<std::vector<double>>();
-    if (v.size() != 3) throw std::runtime_error(path + ": field '" + field + "' needs three numbers");
-    Vec3 r(v[0], v[1], v[2]);
-    if (!r.allFinite()) throw std::runtime_error(path + ": field '" + field + "' holds a non-finite number");
-    return r;
-  } catch (const YAML::Exception&) {
-    throw std::runtime_error(path + ": field '" + field + "' must be a list of three numbers");
+// The effects of the registry with capture hooks (effect.hpp), rebuilt when the registry changes.
+const std::vector<const EffectType*>& capture_hooks() {
+  thread_local int generation = -1;
+  thread_local std::vector<const EffectType*> hooked;
+  if (generation != effect_registry_generation()) {
+    hooked.clear();
+    for (const auto& t : effect_registry())
+      if (t->has_capture_hooks()) hooked.push_back(t.get());
+    generation = effect_registry_generation();
   }
-}
-
-double scalar(const YAML::Node& n, const std::string& path, const std::string& field) {
-  try {
-    const double v = n.as<double>();
-    if (!std::isfinite(v)) throw std::runtime_error(path + ": field '" + field + "' is not finite");
-    return v;
-  } catch (const YAML::Exception&) {
-    throw std::runtime_error(path + ": field '" + field + "' must be a number");
-  }
-}
-
-const char* kDofName[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
-
-// joint: j1..j7, dof: tx..rz, leg: 1..3 (omitted = all) of one entry of a joint list `field`.
-void joint_dof_leg(const YAML::Node& js, const std::string& path, const std::string& field, int& joint, int& dof,
-                   int& leg) {
-  const std::string j = js["joint"] ? js["joint"].as<std::string>() : "";
-  if (j.size() != 2 || j[0] != 'j' || j[1] < '1' || j[1] > '7')
-    throw std::runtime_error(path + ": field '" + field + ".joint' must be j1..j7");
-  joint = j[1] - '1';
-  const std::string d = js["dof"] ? js["dof"].as<std::string>() : "";
-  dof = -1;
-  for (int q = 0; q < 6; ++q)
-    if (d == kDofName[q]) dof = q;
-  if (dof < 0) throw std::runtime_error(path + ": field '" + field + ".dof' must be one of tx ty tz rx ry rz");
-  leg = js["leg"] ? js["leg"].as<int>() - 1 : -1;
-  if (leg < -1 || leg > 2) throw std::runtime_error(path + ": field '" + field + ".leg' must be 1, 2 or 3");
+  return hooked;
 }
 
 }  // namespace
@@ -76,160 +52,19 @@ Effects load_effects(const std::string& path) {
   }
 }
 
-// load_effects's fields (yaml-cpp's exceptions are worded by load_effects).
+// load_effects's fields (yaml-cpp's exceptions are worded by load_effects): each field read by the effect of the
+// registry (effect.hpp) that declares it, then each effect's checks across its fields.
 Effects effects_from_yaml(const std::string& path, const YAML::Node& r) {
   Effects e;
   if (!r || r.IsNull()) return e;
   if (!r.IsMap()) throw std::runtime_error(path + ": must be a map of effects");
   for (const auto& kv : r) {
     const std::string k = kv.first.as<std::string>();
-    const YAML::Node& v = kv.second;
-    if (k == "joint_stiffness") {
-      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_stiffness' must be a list");
-      for (const auto& js : v) {
-        JointScale s;
-        joint_dof_leg(js, path, k, s.joint, s.dof, s.leg);
-        s.scale = scalar(js["scale"], path, "joint_stiffness.scale");
-        if (!(s.scale > 0)) throw std::runtime_error(path + ": field 'joint_stiffness.scale' must be positive");
-        e.joint_scales.push_back(s);
-      }
-    } else if (k == "modulus_scale") {
-      e.modulus_scale = scalar(v, path, k);
-      if (!(e.modulus_scale > 0.1 && e.modulus_scale < 10)) throw std::runtime_error(path + ": field 'modulus_scale' must be within 0.1-10");
-    } else if (k == "compliance_scale") {
-      e.compliance_scale = scalar(v, path, k);
-      if (!(e.compliance_scale > 0.1 && e.compliance_scale < 10)) throw std::runtime_error(path + ": field 'compliance_scale' must be within 0.1-10");
-    } else if (k == "base_compliance_mm_per_n") {  // the translational diagonal of the base spring
-      const Vec3 c = vec3(v, path, k) * 1e-3;
-      if (c.minCoeff() < 0) throw std::runtime_error(path + ": field '" + k + "' must not be negative");
-      e.base_compliance.diagonal().head<3>() += c;
-    } else if (k == "camera_scale") {
-      e.camera_scale = scalar(v, path, k);
-      if (!(e.camera_scale > 0.5 && e.camera_scale < 2)) throw std::runtime_error(path + ": field 'camera_scale' must be within 0.5-2");
-    } else if (k == "camera_rotation_mrad") {
-      e.camera_rotation_rad = vec3(v, path, k) * 1e-3;
-    } else if (k == "load_tilt_mrad") {
-      e.load_tilt_rad = vec3(v, path, k) * 1e-3;
-    } else if (k == "clearance_mm") {
-      e.clearance_m = vec3(v, path, k) * 1e-3;
-      if (e.clearance_m.minCoeff() < 0) throw std::runtime_error(path + ": field 'clearance_mm' must not be negative");
-    } else if (k == "clearance_breakaway_n") {
-      e.clearance_breakaway_n = scalar(v, path, k);
-      if (!(e.clearance_breakaway_n > 0)) throw std::runtime_error(path + ": field '" + k + "' must be positive");
-    } else if (k == "clearance_contact_n_per_mm") {
-      e.clearance_contact_n_per_m = scalar(v, path, k) * 1e3;
-      if (!(e.clearance_contact_n_per_m > 0)) throw std::runtime_error(path + ": field '" + k + "' must be positive");
-    } else if (k == "encoder_mrad") {
-      e.encoder_rad = vec3(v, path, k) * 1e-3;
-    } else if (k == "drift_mm_per_capture") {
-      throw std::runtime_error(path + ": field 'drift_mm_per_capture' is no longer read: drift is seen between a measurement's "
-                               "reference and loaded captures, give 'drift_um_per_min' instead");
-    } else if (k == "drift_um_per_min") {
-      e.drift_m_per_s = vec3(v, path, k) * 1e-6 / 60.0;
-    } else if (k == "noise_sigma_mrad") {
-      e.noise_sigma_rad = scalar(v, path, k) * 1e-3;
-      if (!(e.noise_sigma_rad > 0 && e.noise_sigma_rad < 0.1))
-        throw std::runtime_error(path + ": field 'noise_sigma_mrad' must be positive and below 100 mrad");
-    } else if (k == "reference_noise_share") {
-      e.reference_noise_share = scalar(v, path, k);
-      if (!(e.reference_noise_share >= 0 && e.reference_noise_share < 1))
-        throw std::runtime_error(path + ": field 'reference_noise_share' must be within 0 (independent) and 1 (excluded)");
-    } else if (k == "link_stiffness") {
-      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'link_stiffness' must be a list");
-      for (const auto& ls : v) {
-        LinkScale x;
-        const std::string ln = ls["link"] ? ls["link"].as<std::string>() : "";
-        x.link = -1;
-        for (int l = 0; l < kLinksPerLeg; ++l)
-          if (ln == link_name(static_cast<Link>(l))) x.link = l;
-        if (x.link < 0) throw std::runtime_error(path + ": field 'link_stiffness.link' must be a link name (Wb1, Wb2, l11, ... l44)");
-        const std::string pr = ls["property"] ? ls["property"].as<std::string>() : "";
-        static const char* kProp[4] = {"EA", "EIy", "EIz", "GJ"};
-        int q = -1;
-        for (int i = 0; i < 4; ++i)
-          if (pr == kProp[i]) q = i;
-        if (q < 0) throw std::runtime_error(path + ": field 'link_stiffness.property' must be EA, EIy, EIz or GJ");
-        x.property = static_cast<SectionProperty>(q);
-        x.leg = ls["leg"] ? ls["leg"].as<int>() - 1 : -1;
-        if (x.leg < -1 || x.leg > 2) throw std::runtime_error(path + ": field 'link_stiffness.leg' must be 1, 2 or 3");
-        x.scale = scalar(ls["scale"], path, "link_stiffness.scale");
-        if (!(x.scale > 0.01 && x.scale < 100)) throw std::runtime_error(path + ": field 'link_stiffness.scale' must be within 0.01-100");
-        e.link_scales.push_back(x);
-      }
-    } else if (k == "friction_n") {
-      e.friction_n = vec3(v, path, k);
-      if (e.friction_n.minCoeff() < 0) throw std::runtime_error(path + ": field 'friction_n' must not be negative");
-      if (e.friction_n.maxCoeff() > 100)
-        throw std::runtime_error(path + ": field 'friction_n' exceeds 100 N: the units cannot be right (N expected)");
-    } else if (k == "noise_sigma_mm") {
-      e.noise_sigma_m = scalar(v, path, k) * 1e-3;
-      if (!(e.noise_sigma_m > 0 && e.noise_sigma_m < 1e-3))
-        throw std::runtime_error(path + ": field 'noise_sigma_mm' must be positive and below 1 mm");
-    // ---- non-linear effects: joint dead zones, gravity preload ----
-    } else if (k == "joint_gaps") {
-      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_gaps' must be a list");
-      for (const auto& js : v) {
-        JointGap g;
-        joint_dof_leg(js, path, k, g.joint, g.dof, g.leg);
-        if (g.leg < 0) throw std::runtime_error(path + ": field 'joint_gaps.leg' must be given (1, 2 or 3)");
-        const bool rot = g.dof >= 3;
-        const std::string unit = rot ? "half_gap_mrad" : "half_gap_mm";
-        if (!js[unit]) throw std::runtime_error(path + ": field 'joint_gaps." + unit + "' must be given for dof " + kDofName[g.dof]);
-        g.half_gap = scalar(js[unit], path, "joint_gaps." + unit) * 1e-3;
-        if (g.half_gap < 0) throw std::runtime_error(path + ": field 'joint_gaps." + unit + "' must not be negative");
-        e.joint_gaps.push_back(g);
-      }
-    } else if (k == "gravity_preload") {
-      try {
-        e.gravity_preload = v.as<bool>();
-      } catch (const YAML::Exception&) {
-        throw std::runtime_error(path + ": field 'gravity_preload' must be true or false");
-      }
-    } else if (k == "preload_mass_scale") {
-      e.preload_mass_scale = scalar(v, path, k);
-      if (!(e.preload_mass_scale >= 0 && e.preload_mass_scale <= 10))
-        throw std::runtime_error(path + ": field 'preload_mass_scale' must be within 0-10");
-    } else if (k == "joint_compliance_slope") {
-      if (!v.IsSequence()) throw std::runtime_error(path + ": field 'joint_compliance_slope' must be a list");
-      for (const auto& js : v) {
-        JointSlope s;
-        joint_dof_leg(js, path, k, s.joint, s.dof, s.leg);
-        s.at_edge = scalar(js["at_edge"], path, "joint_compliance_slope.at_edge");
-        if (!(std::abs(s.at_edge) <= 5))
-          throw std::runtime_error(path + ": field 'joint_compliance_slope.at_edge' must be within -5..5 (a factor e^5 at the edge)");
-        e.joint_slopes.push_back(s);
-      }
-    } else if (k == "load_offset_mm") {
-      e.load_offset_m = vec3(v, path, k) * 1e-3;
-    } else if (k == "base_rotation_mrad_per_nm") {  // the rotational diagonal of the base spring
-      const Vec3 c = vec3(v, path, k) * 1e-3;
-      if (c.minCoeff() < 0) throw std::runtime_error(path + ": field '" + k + "' must not be negative");
-      e.base_compliance.diagonal().tail<3>() += c;
-    } else if (k == "base_compliance_6x6_mm_mrad_per_n_nm") {  // rows [dx dy dz (mm) rx ry rz (mrad)], cols [F (N) M (N m)]
-      Mat6 c;
-      try {
-        const auto rows = v.as<std::vector<std::vector<double>>>();
-        if (rows.size() != 6) throw std::runtime_error(path + ": field '" + k + "' needs six rows of six numbers");
-        for (int a = 0; a < 6; ++a) {
-          if (rows[a].size() != 6) throw std::runtime_error(path + ": field '" + k + "' needs six rows of six numbers");
-          for (int b = 0; b < 6; ++b) c(a, b) = rows[a][b] * 1e-3;
-        }
-      } catch (const YAML::Exception&) {
-        throw std::runtime_error(path + ": field '" + k + "' must be six rows of six numbers");
-      }
-      if (!c.allFinite()) throw std::runtime_error(path + ": field '" + k + "' holds a non-finite number");
-      if ((c - c.transpose()).norm() > 1e-9 * c.norm())
-        throw std::runtime_error(path + ": field '" + k + "' must be symmetric");
-      e.base_compliance += c;
-    } else {
-      throw std::runtime_error(path + ": field " + core::quoted(k) + " is not a known effect (see analysis/EFFECTS.md)");
-    }
+    const EffectType* t = effect_for_key(k);
+    if (!t) throw std::runtime_error(path + ": field " + core::quoted(k) + " is not a known effect (see analysis/EFFECTS.md)");
+    t->parse(k, kv.second, path, e);
   }
-  if ((e.base_compliance.array() != 0).any()) {
-    const Eigen::SelfAdjointEigenSolver<Mat6> es(e.base_compliance);
-    if (es.eigenvalues().minCoeff() < -1e-9 * es.eigenvalues().cwiseAbs().maxCoeff())
-      throw std::runtime_error(path + ": the base spring (base_compliance_*, base_rotation_*) is not positive semi-definite");
-  }
+  for (const auto& t : effect_registry()) t->check_file(path, e);
   return e;
 }
 
@@ -479,12 +314,17 @@ WristMotion twin_wrist_motion_from_compliance(const Mat6& c_wrist, const Effects
   for (int a = 0; a < 3; ++a)
     if (e.clearance_m[a] != 0) d[a] += gap(a, fg[a] + f[a]) - gap(a, fg[a]);
   for (size_t i = 0; i < e.joint_gaps.size(); ++i) d += joint_gap_twist(nl->gaps[i], e.joint_gaps[i].half_gap, f);
-  for (const auto& custom : e.custom_motion) d += custom(node_m, load_n);
+  CaptureContext cc{node_m, load_n, f, seconds_since_reference, &c_wrist};
+  const auto& hooked = capture_hooks();
+  for (const EffectType* t : hooked)
+    if (t->active(e)) t->add_physical(cc, e, d);
   // The cameras: a scale error stretches lengths (not angles); an axis error turns both parts; drift adds a
   // translation growing with the time between the reference and this capture.
   const Mat3 rc = rotvec(e.camera_rotation_rad);
   out.measured.head<3>() = e.camera_scale * (rc * d.head<3>()) + e.drift_m_per_s * seconds_since_reference;
   out.measured.tail<3>() = rc * d.tail<3>();
+  for (const EffectType* t : hooked)
+    if (t->active(e)) t->add_measured(cc, e, out.measured);
   return out;
 }
 

@@ -1,5 +1,5 @@
 // The candidate table as data: every entry complete and driving the twin, values stated in the device's terms, and
-// a test-only effect added by one entry (its twin implementation a custom motion) found by the diagnosis.
+// a test-only effect added to the registry (tests/common/hook_hinge_effect.hpp) found by the diagnosis.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,6 +8,8 @@
 #include <set>
 
 #include "fixtures.hpp"
+#include "common/hook_hinge_effect.hpp"
+#include "stiffscope/analysis/blindtest.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 
 using namespace stiffscope::analysis;
@@ -94,31 +96,14 @@ TEST(CandidateTable, ValuesReadInTheDevicesTerms) {
 }
 
 TEST(CandidateTable, ATestOnlyEffectAddedByOneEntryIsFound) {
-  // The test's effect: a compliant hook under the platform that moves W_r along u1 by k F_z (the twin runs it as a
-  // custom motion). Nothing in the library has this shape (the base spring is diagonal in the library).
-  auto hook = [](double k_m_per_n) {
-    return [k_m_per_n](const Vec3&, const Vec3& f) {
-      Vec6 m = Vec6::Zero();
-      m[0] = k_m_per_n * f.z();
-      return m;
-    };
-  };
-  CandidateTable table = candidate_library();
-  Candidate c;
-  c.name = "hook_hinge";
-  c.meaning = "a compliant hook under the platform turns vertical loads into a sideways displacement";
-  c.location = "load hook (u1 per u3 load)";
-  c.effect = "custom_motion";
-  c.drives = "custom_motion: dx = k F_z";
-  c.params = {{"k", "um/N", 1e-6, -kUnbounded, kUnbounded, -100, 100}};
-  c.separation = "add u3 loads of both signs";
-  c.apply = [hook](const double* p, Effects& e) { e.custom_motion.push_back(hook(p[0] * 1e-6)); };
-  c.state = [](const double* p, const double* s, const std::vector<bool>& b, const StatementContext&) {
-    return std::vector<DeviceStatement>{{"hook coupling", p[0], s[0], "um/N", std::nan(""), "", b[0]}};
-  };
-  const int idx = table.add(c);
+  // The test's effect (tests/common/hook_hinge_effect.hpp), registered for this test only: its candidate joins the
+  // library and its capture hook moves the twin.
+  const ScopedEffect scope(stiffscope_test::hook_hinge_effect());
+  const CandidateTable& table = candidate_library();
+  const int idx = table.find("hook_hinge");
+  ASSERT_GE(idx, 0);
   Effects truth;
-  truth.custom_motion.push_back(hook(10e-6));  // 10 um/N: 69 um at 6.867 N
+  truth.extra["hook_hinge"] = {10e-6};  // 10 um/N: 69 um at 6.867 N
   truth.noise_sigma_m = 1e-5;
   const Campaign camp = sim(truth, "extended", 12);
   DiagnosisContext cx = ctx(camp);
@@ -130,6 +115,38 @@ TEST(CandidateTable, ATestOnlyEffectAddedByOneEntryIsFound) {
   EXPECT_TRUE(d.explained()) << d.verdict.text;
   EXPECT_NE(d.verdict.text.find("hook coupling"), std::string::npos) << d.verdict.text;
   // without the entry the library cannot explain it
-  const Diagnosis without = diagnose(ctx(camp));
+  CandidateTable shipped;
+  for (const Candidate& c : table.entries)
+    if (c.name != "hook_hinge") shipped.add(c);
+  DiagnosisContext wx = ctx(camp);
+  wx.candidates = &shipped;
+  const Diagnosis without = diagnose(wx);
   EXPECT_FALSE(without.explained()) << without.verdict.text;
+}
+
+TEST(TestOnlyEffect, TheBlindTestDrawsItAndTheDiagnosisAttributesIt) {
+  // The blind test's half: with the effect registered, the truth generator draws it from the library like any
+  // shipped effect, the twin moves by it, and the diagnosis of the noisy campaign is scored as attributed.
+  const ScopedEffect scope(stiffscope_test::hook_hinge_effect());
+  const int idx = candidate_library().find("hook_hinge");
+  ASSERT_GE(idx, 0);
+  Effects none;
+  none.noise_sigma_m = 1e-5;
+  const Campaign base = sim(none, "extended", 0);
+  const CampaignModel model(ctx(base));
+  const Identifiability audit = audit_identifiability(model);
+  ASSERT_GE(audit.index_of(idx), 0) << "the audit does not see the registered effect";
+  TruthOptions o;
+  o.p_null = 0, o.p_one = 1, o.p_two = 0;
+  std::mt19937_64 rng(7);
+  std::vector<Vec3> clean;
+  const BlindTruth tr = draw_truth(model, audit, {idx}, o, rng, &clean);
+  ASSERT_EQ(tr.set, std::vector<int>{idx});
+  const Campaign noisy = noisy_campaign(base, clean, 1e-5, rng);
+  const Diagnosis d = diagnose(ctx(noisy));
+  const BlindVerdict v = read_verdict(nlohmann::json::parse(diagnosis_to_json(ctx(noisy), d)));
+  const nlohmann::json s = score_trial(model, EquivalenceClasses(audit), tr, clean, v, 1e-5);
+  EXPECT_TRUE(s["attributed"].get<bool>()) << d.verdict.text;
+  ASSERT_EQ(s["params"].size(), 1u) << s.dump();
+  EXPECT_NEAR(s["params"][0]["estimate"].get<double>(), s["params"][0]["truth"].get<double>(), 4 * s["params"][0]["sigma"].get<double>()) << s.dump();
 }

@@ -89,9 +89,8 @@ double curvature_cosine(const CampaignModel& model) {
   const Eigen::VectorXd p = model.whiten(probe);
   std::vector<Eigen::MatrixXd> cols;
   int k = 0;
-  for (const char* n : {"compliance_scale", "base_compliance", "clearance"}) {
-    const int c = t.find(n);
-    if (c < 0) continue;
+  for (int c = 0; c < static_cast<int>(t.size()); ++c) {
+    if (!t[c].mimics_load_curvature) continue;
     cols.push_back(model.extension_jacobian({}, {}, c));
     k += static_cast<int>(cols.back().cols());
   }

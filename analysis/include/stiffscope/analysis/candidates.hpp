@@ -76,6 +76,9 @@ struct Candidate {
   bool structural = false;   // changes the model's compliance or pose: the model is re-evaluated
   bool needs_time = false;   // offered only where the campaign carries real time stamps
   bool needs_per_leg_model = false;  // not expressible in the thesis's reduced VJM
+  // Mimics a curvature of the displacement with the load level (a softening with the load): the design help's
+  // linearity check compares the load-level probe with these.
+  bool mimics_load_curvature = false;
   // Blind-test truths draw each parameter positive (|N(0,1)| + 0.2, in units) or of either sign, capped at `draw_cap`.
   bool draw_positive = false;
   double draw_cap = kUnbounded;

@@ -3,6 +3,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -88,9 +89,8 @@ struct Effects {
   double preload_mass_scale = 1;             // multiplies every mass of the device file (links, platform)
   // Link stiffness by section property (EA, EI about each axis, GJ) per link and leg (the twin's element effects).
   std::vector<LinkScale> link_scales;
-  // Effects defined outside the twin (tests add one this way): a twist added to the platform's physical motion at
-  // each capture, from the believed node and the nominal load.
-  std::vector<std::function<Vec6(const Vec3& node_m, const Vec3& load_n)>> custom_motion;
+  // The state of effects added to the registry (effect.hpp) by a program: their numbers, by effect name.
+  std::map<std::string, std::vector<double>> extra;
 };
 
 // What the exact dead-zone solve needs of the linear model (SMA, at one node) for one joint DoF. With a pair
