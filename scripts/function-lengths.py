@@ -76,6 +76,50 @@ def matching_open(text, close_pos):
 QUALIFIERS = re.compile(r"(\s*(const|noexcept|override|final|mutable|volatile|&&|&|->\s*[\w:<>,\s\*&]+))*\s*$")
 
 
+def matching_back(text, close_pos, o, c):
+    depth = 0
+    for k in range(close_pos, -1, -1):
+        if text[k] == c:
+            depth += 1
+        elif text[k] == o:
+            depth -= 1
+            if depth == 0:
+                return k
+    return -1
+
+
+def skip_initialisers(text, pos):
+    """From just before a body's brace, walk back over a constructor's initialiser list (`: a_(x), b_{y}`); returns
+    the position of the parameter list's closing parenthesis, or -1 if there is no initialiser list."""
+    k = pos
+    while True:
+        while k >= 0 and text[k].isspace():
+            k -= 1
+        if k < 0 or text[k] not in ")}":
+            return -1
+        o = matching_back(text, k, "(" if text[k] == ")" else "{", text[k])
+        if o < 0:
+            return -1
+        j = o - 1
+        while j >= 0 and text[j].isspace():
+            j -= 1
+        m = re.search(r"[\w:<>]+$", text[max(0, j - 200):j + 1])
+        if not m:
+            return -1
+        j -= len(m.group(0))
+        while j >= 0 and text[j].isspace():
+            j -= 1
+        if j >= 0 and text[j] == ",":
+            k = j - 1
+            continue
+        if j >= 0 and text[j] == ":" and (j == 0 or text[j - 1] != ":"):
+            j -= 1
+            while j >= 0 and text[j].isspace():
+                j -= 1
+            return j if j >= 0 and text[j] == ")" else -1
+        return -1
+
+
 def classify(text, brace):
     """'function', 'lambda' or None for the body opened at `brace`, and the position its length starts from."""
     head = text[max(0, brace - 400):brace]
@@ -84,10 +128,13 @@ def classify(text, brace):
     if stripped.endswith("]"):
         k = stripped.rfind("[")
         return ("lambda", base + k) if k >= 0 else (None, brace)
+    init_close = skip_initialisers(text, base + len(stripped) - 1)
+    if init_close >= 0:
+        open_ = matching_open(text, init_close)
+        return ("function", open_) if open_ >= 0 else (None, brace)
     if not stripped.endswith(")"):
         return None, brace
     close = base + len(stripped) - 1
-    # a constructor's initialiser list: ") : a_(x), b_{y} {" - walk back to the parameter list
     open_ = matching_open(text, close)
     if open_ < 0:
         return None, brace
@@ -101,13 +148,6 @@ def classify(text, brace):
     name = word.group(1).split("::")[-1]
     if name in CONTROL:
         return None, brace
-    init = re.search(r"\)\s*:\s*[\w:]+\s*[({][^;{}]*$", text[max(0, open_ - 2000):open_ + 1])
-    if init:  # this parenthesis belongs to an initialiser: find the real parameter list
-        seg_start = max(0, open_ - 2000)
-        colon = seg_start + init.start()
-        real_open = matching_open(text, colon)
-        if real_open >= 0:
-            return "function", real_open
     return "function", open_
 
 
@@ -144,12 +184,39 @@ def measure(path):
     return found
 
 
+def self_test():
+    """The measure on made-up code: functions, methods, constructors with initialisers and lambdas are found with their
+    lengths; control blocks, braces in strings and comments, and class bodies are not functions."""
+    import tempfile
+    body = "\n".join(["  x += 1;"] * 10)
+    code = (
+        "namespace n {\n"                                        # 1
+        "int f(int x) {\n" + body + "\n  return x;\n}\n"      # 2-14: 13 lines
+        "struct S {\n  S(int a) : a_(a), b_{a} {\n    if (a) {\n      a_ = 1;\n    }\n  }\n  int a_, b_;\n};\n"
+        "void g() {\n  auto l = [&](int y) {\n    const char* s = \"{ not a brace\";\n    // }\n    return y;\n  };\n"
+        "  for (int i = 0; i < 3; ++i) {\n  }\n}\n"
+        "}  // namespace n\n")
+    with tempfile.NamedTemporaryFile("w", suffix=".cc", delete=False) as f:
+        f.write(code)
+    got = {(k, n): length for length, _, _, k, n in measure(f.name)}
+    os.unlink(f.name)
+    want = {("function", "f"): 13, ("function", "S"): 5, ("lambda", "lambda"): 5, ("function", "g"): 9}
+    if got != want:
+        print(f"self-test failed: measured {got}, expected {want}", file=sys.stderr)
+        return 1
+    print("self-test passed", file=sys.stderr)
+    return 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--limit", type=int, default=120)
     ap.add_argument("--top", type=int, default=0, help="print the K longest whatever the limit")
+    ap.add_argument("--self-test", action="store_true", help="check the measure on made-up code, then exit")
     ap.add_argument("dirs", nargs="*")
     a = ap.parse_args()
+    if a.self_test:
+        return self_test()
     root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
     dirs = a.dirs or [os.path.join(root, d) for d in DEFAULT_DIRS if os.path.isdir(os.path.join(root, d))]
     found = []

@@ -71,3 +71,8 @@ stiffscope_light_opt(stiffscope_with_hook)
 if(TARGET test_apps)
   add_dependencies(test_apps stiffscope stiffscope_with_hook)
 endif()
+# No function or lambda of the libraries and apps/ over 120 lines (scripts/function-lengths.py, which .ci/run also
+# runs before the build), and the script's own measure on made-up code.
+add_test(NAME scripts.function_lengths_self_test COMMAND python3 ${STIFFSCOPE_SOURCE_DIR}/scripts/function-lengths.py --self-test)
+add_test(NAME scripts.function_lengths COMMAND python3 ${STIFFSCOPE_SOURCE_DIR}/scripts/function-lengths.py)
+set_tests_properties(scripts.function_lengths_self_test scripts.function_lengths PROPERTIES LABELS scripts)
