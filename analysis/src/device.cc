@@ -3,7 +3,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 
 #include "stiffscope/core/text.hpp"
@@ -45,10 +44,8 @@ struct Reader {
                 double hi, const std::string& unit, const std::string& hint) const {
     double v = number(child(parent, key, field), field);
     if (!(v >= lo && v <= hi)) {
-      std::ostringstream s;
-      s << "= " << v << " " << unit << " is outside the plausible range " << lo << " to " << hi << " " << unit
-        << " (" << hint << ")";
-      fail(field, s.str());
+      fail(field, "= " + core::general(v) + " " + unit + " is outside the plausible range " + core::general(lo) + " to " +
+                      core::general(hi) + " " + unit + " (" + hint + ")");
     }
     return v;
   }
@@ -99,13 +96,10 @@ DeviceModel load_device(const std::string& path) {
 }
 
 // load_device's fields (yaml-cpp's exceptions are worded by load_device).
-DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
-  Reader r{path};
-  if (!root.IsMap()) throw std::runtime_error(path + ": the device file is not a YAML mapping");
-  DeviceModel d;
-  d.source = path;
-  d.name = root["name"] ? root["name"].as<std::string>() : "device";
+namespace {
 
+// The geometry block: lengths in m with plausible ranges, angles in degrees.
+void read_geometry(const Reader& r, const YAML::Node& root, DeviceModel& d) {
   const std::string mm_hint = "lengths are in metres, not mm";
   auto g = r.child(root, "geometry", "geometry");
   auto& G = d.geometry;
@@ -119,7 +113,7 @@ DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
     for (int i = 0; i < 3; ++i) {
       const std::string f = std::string("geometry.") + key + "[" + std::to_string(i) + "]";
       double v = r.number(n[i], f);
-      if (!(std::abs(v) <= 2.0)) r.fail(f, "= " + std::to_string(v) + " m is implausible (" + mm_hint + ")");
+      if (!(std::abs(v) <= 2.0)) r.fail(f, "= " + core::fixed(v, 6) + " m is implausible (" + mm_hint + ")");
       (key[0] == 'S' ? G.s_m : G.p_m)[i] = v;
     }
   }
@@ -134,13 +128,18 @@ DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
   G.home_m = r.ranged(g, "home", "geometry.home", 0.0, 2.0, "m", mm_hint);
   if (!(G.workspace_min_m < G.home_m && G.home_m < G.workspace_max_m))
     r.fail("geometry.home", "must lie between workspace_min and workspace_max");
+}
 
+// The material block and the links' sections (with the optional shear coefficient), the sections' lengths checked
+// against the geometry.
+void read_material_and_sections(const Reader& r, const YAML::Node& root, DeviceModel& d) {
+  const std::string mm_hint = "lengths are in metres, not mm";
+  const auto& G = d.geometry;
   auto m = r.child(root, "material", "material");
   const std::string pa_hint = "moduli are in Pa; a value in MPa or GPa is a units slip";
   d.material.youngs_modulus_pa = r.ranged(m, "E", "material.E", 1e9, 1e12, "Pa", pa_hint);
   d.material.shear_modulus_pa = r.ranged(m, "G", "material.G", 1e8, 1e12, "Pa", pa_hint);
   d.material.density_kg_m3 = r.ranged(m, "density", "material.density", 100, 30000, "kg/m^3", "SI units");
-
   auto secs = r.child(root, "sections", "sections");
   for (int i = 0; i < kLinksPerLeg; ++i) {
     const std::string n = kLinkNames[i], f = "sections." + n;
@@ -166,8 +165,10 @@ DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
     r.fail("sections.l21.L", "must equal geometry.pivot_separation (the coupler of a parallelogram)");
   if (std::abs(d.section(Link::l22).length_m - G.coupler_extension_m) > 1e-9)
     r.fail("sections.l22.L", "must equal geometry.coupler_extension");
+}
 
-  // Joints: rigid everywhere, passive about the axis except the braked actuator j1.
+// Joints: rigid everywhere, passive about the axis except the braked actuator j1; then the file's joint sets.
+void read_joint_sets(const Reader& r, const YAML::Node& root, DeviceModel& d) {
   for (int j = 0; j < kJointsPerLeg; ++j) {
     JointStiffness k = JointStiffness::Constant(kRigid);
     k[5] = (j == 0) ? kRigid : kFree;
@@ -199,6 +200,19 @@ DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
       d.joint_sets[set] = joints;
     }
   }
+}
+
+}  // namespace
+
+DeviceModel device_from_yaml(const std::string& path, const YAML::Node& root) {
+  Reader r{path};
+  if (!root.IsMap()) throw std::runtime_error(path + ": the device file is not a YAML mapping");
+  DeviceModel d;
+  d.source = path;
+  d.name = root["name"] ? root["name"].as<std::string>() : "device";
+  read_geometry(r, root, d);
+  read_material_and_sections(r, root, d);
+  read_joint_sets(r, root, d);
   if (auto grav = root["gravity"]) {
     if (!grav.IsSequence() || grav.size() != 3) r.fail("gravity", "must be a list of 3 accelerations in m/s^2");
     for (int i = 0; i < 3; ++i) d.gravity_m_s2[i] = r.number(grav[i], "gravity");

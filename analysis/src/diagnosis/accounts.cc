@@ -220,21 +220,21 @@ std::vector<FitResult> search_accounts(const CampaignModel& model, const Identif
   return all;
 }
 
-Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit, const Selection& sel,
-                        const AccountsOptions& opt) {
-  opt.check();
-  const CandidateTable& table = model.table();
-  Accounts out;
-  out.report_ln = opt.report_ln;
-  out.max_unresolved = opt.max_unresolved;
-  std::set<int> offered(sel.pool.begin(), sel.pool.end());
-  for (int c : table.elements())
-    if (model.applicable(c) && !audit.is_insensitive(table[c].name)) offered.insert(c);
-  out.log_odds_per_effect = -std::log(static_cast<double>(std::max<size_t>(1, offered.size())));
+namespace {
+
+std::string account_names(const CandidateTable& table, const std::vector<int>& candidates) {
+  std::string n;
+  for (int c : candidates) n += (n.empty() ? "" : " + ") + table[c].name;
+  return n;
+}
+
+// Every fitted set (the search's, the selection's, and the best one's neighbour swaps) weighed once: its evidence, the
+// evidence's parts and the Laplace sigmas; those whose chi2 exceeds the best by more than any prior and Occam factor
+// can make up are left out.
+std::vector<Account> weigh_fits(const CampaignModel& model, const Identifiability& audit, const Selection& sel,
+                                const AccountsOptions& opt, const std::vector<int>& offered, double log_odds_per_effect) {
   std::vector<FitResult> fits = distinct_fits(
-      model, sel, search_accounts(model, audit, {offered.begin(), offered.end()}, opt.search_depth, opt.search_width,
-                                 out.log_odds_per_effect));
-  // Each fitted set weighed once: its evidence, the evidence's parts and the Laplace sigmas.
+      model, sel, search_accounts(model, audit, offered, opt.search_depth, opt.search_width, log_odds_per_effect));
   std::vector<Account> all;
   const std::vector<int> selected = sorted(sel.fit.candidates);
   auto weigh = [&](const FitResult& f) {
@@ -244,7 +244,7 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
     a.chi2 = f.chi2;
     a.n_params = static_cast<int>(f.params.size());
     std::vector<double> sigma;
-    a.log_evidence = account_log_evidence(model, f, out.log_odds_per_effect, &a.log_prior, &a.log_occam, &sigma);
+    a.log_evidence = account_log_evidence(model, f, log_odds_per_effect, &a.log_prior, &a.log_occam, &sigma);
     if (!std::isfinite(a.log_evidence)) return;
     a.fit.sigma = sigma;
     a.selected = sorted(f.candidates) == selected;
@@ -257,7 +257,7 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
     const auto best = std::max_element(all.begin(), all.end(), [](const Account& x, const Account& y) {
       return x.log_evidence < y.log_evidence;
     });
-    for (FitResult& f : swap_neighbours(model, audit, best->fit, {offered.begin(), offered.end()}, fitted))
+    for (FitResult& f : swap_neighbours(model, audit, best->fit, offered, fitted))
       if (f.converged) {
         weigh(f);
         fits.push_back(std::move(f));
@@ -265,54 +265,46 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
   }
   double chi2_min = std::numeric_limits<double>::infinity();
   for (const FitResult& f : fits) chi2_min = std::min(chi2_min, f.chi2);
-  // An account whose chi2 exceeds the best by more than any prior and Occam factor can make up carries no weight.
   const double chi2_cut = chi2_min + 2 * (opt.report_ln + 15.0 * (opt.search_depth + 2));
   all.erase(std::remove_if(all.begin(), all.end(), [&](const Account& x) { return x.chi2 > chi2_cut; }), all.end());
-  out.weighed = static_cast<int>(all.size());
-  if (all.empty()) return out;
-  std::sort(all.begin(), all.end(), [](const Account& a, const Account& b) { return a.log_evidence > b.log_evidence; });
-  const double top = all.front().log_evidence;
-  double z = 0;
-  for (const Account& a : all) z += std::exp(a.log_evidence - top);
-  for (Account& a : all) a.probability = std::exp(a.log_evidence - top) / z;
-  for (const Account& a : all)
-    if (a.selected) {
-      out.selection_probability = a.probability;
-      std::string n;
-      for (int c : a.candidates) n += (n.empty() ? "" : " + ") + table[c].name;
-      out.selection_account = n.empty() ? "(no effect)" : n;
-    }
-  // One account in different guises: the plan sees the same subspace and the same fit.
+  return all;
+}
+
+// One account in different guises: the plan sees the same subspace and the same fit. `all` sorted by evidence, best
+// first; `bases` gets each kept account's subspace.
+std::vector<Account> merge_guises(const CampaignModel& model, std::vector<Account>& all, double top, double report_ln,
+                                  std::vector<Eigen::MatrixXd>* bases) {
   std::vector<Account> kept;
-  std::vector<Eigen::MatrixXd> bases;
   for (Account& a : all) {
-    if (a.log_evidence < top - opt.report_ln - 10) break;  // too improbable to matter as anyone's equivalent
+    if (a.log_evidence < top - report_ln - 10) break;  // too improbable to matter as anyone's equivalent
     const Eigen::MatrixXd q = subspace(model, a.fit);
     bool merged = false;
     for (size_t k = 0; k < kept.size() && !merged; ++k) {
       if (kept[k].n_params != a.n_params || std::abs(kept[k].chi2 - a.chi2) > kSameAccountChi2) continue;
-      if (principal_cosines(bases[k], q).second <= kSameAccountCos) continue;
-      std::string n;
-      for (int c : a.candidates) n += (n.empty() ? "" : " + ") + table[c].name;
-      kept[k].equivalents.push_back(n);
+      if (principal_cosines((*bases)[k], q).second <= kSameAccountCos) continue;
+      kept[k].equivalents.push_back(account_names(model.table(), a.candidates));
       kept[k].equivalent_sets.push_back(a.candidates);
       kept[k].probability += a.probability;
       merged = true;
     }
     if (merged) continue;
     kept.push_back(std::move(a));
-    bases.push_back(q);
+    bases->push_back(q);
   }
+  return kept;
+}
+
+// The accounts reported: within report_ln of the best, and beyond it those below the best by less than twice their
+// noise, the least resolved first (the fewest noise standard deviations below), up to max_unresolved of them. The
+// noise in an evidence difference: between two accounts whose fitted predictions differ by delta (whitened), the
+// data's noise moves chi2_b - chi2_a by 2 delta.n, so ln Z_a - ln Z_b has a standard deviation |delta| whichever of
+// them (if either) is true. Below the best by less than twice that, an account is not resolved by this plan.
+void report_accounts(const CampaignModel& model, std::vector<Account>& kept, const std::vector<Eigen::MatrixXd>& bases,
+                     double top, const AccountsOptions& opt, Accounts& out, std::vector<Eigen::MatrixXd>* reported_bases) {
   int n_nodes = 0;
   const std::vector<int> by_node = node_groups(model, &n_nodes);
-  std::vector<Eigen::MatrixXd> reported_bases;
-  // The noise in an evidence difference: between two accounts whose fitted predictions differ by delta (whitened),
-  // the data's noise moves chi2_b - chi2_a by 2 delta.n, so ln Z_a - ln Z_b has a standard deviation |delta| whichever
-  // of them (if either) is true. Below the best by less than twice that, an account is not resolved by this plan.
   const Eigen::VectorXd best_residual =
       kept.empty() ? Eigen::VectorXd() : model.whitened_residual(model.predict(kept[0].fit.candidates, kept[0].fit.params.data()));
-  // Beyond report_ln: the accounts below the best by less than twice their noise, the least resolved first (the
-  // fewest noise standard deviations below), up to max_unresolved of them.
   std::vector<std::pair<double, size_t>> unresolved;
   for (size_t k = 1; k < kept.size(); ++k) {
     Account& a = kept[k];
@@ -337,9 +329,12 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
     }
     out.probability_reported += a.probability;
     out.reported.push_back(a);
-    reported_bases.push_back(bases[k]);
+    reported_bases->push_back(bases[k]);
   }
-  out.selection_is_best = !out.reported.empty() && out.reported.front().selected;
+}
+
+// Every pair of reported accounts: their principal cosines and differences, and whether this plan separates them.
+void pair_accounts(const std::vector<Eigen::MatrixXd>& reported_bases, Accounts& out) {
   for (size_t x = 0; x < out.reported.size(); ++x)
     for (size_t y = x + 1; y < out.reported.size(); ++y) {
       AccountPair p;
@@ -351,6 +346,40 @@ Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit
       p.separable = !(p.min_cos > kSameAccountCos && std::abs(p.delta_chi2) <= kSameAccountChi2);
       out.pairs.push_back(p);
     }
+}
+
+}  // namespace
+
+Accounts weigh_accounts(const CampaignModel& model, const Identifiability& audit, const Selection& sel,
+                        const AccountsOptions& opt) {
+  opt.check();
+  const CandidateTable& table = model.table();
+  Accounts out;
+  out.report_ln = opt.report_ln;
+  out.max_unresolved = opt.max_unresolved;
+  std::set<int> offered(sel.pool.begin(), sel.pool.end());
+  for (int c : table.elements())
+    if (model.applicable(c) && !audit.is_insensitive(table[c].name)) offered.insert(c);
+  out.log_odds_per_effect = -std::log(static_cast<double>(std::max<size_t>(1, offered.size())));
+  std::vector<Account> all = weigh_fits(model, audit, sel, opt, {offered.begin(), offered.end()}, out.log_odds_per_effect);
+  out.weighed = static_cast<int>(all.size());
+  if (all.empty()) return out;
+  std::sort(all.begin(), all.end(), [](const Account& a, const Account& b) { return a.log_evidence > b.log_evidence; });
+  const double top = all.front().log_evidence;
+  double z = 0;
+  for (const Account& a : all) z += std::exp(a.log_evidence - top);
+  for (Account& a : all) a.probability = std::exp(a.log_evidence - top) / z;
+  for (const Account& a : all)
+    if (a.selected) {
+      out.selection_probability = a.probability;
+      const std::string n = account_names(table, a.candidates);
+      out.selection_account = n.empty() ? "(no effect)" : n;
+    }
+  std::vector<Eigen::MatrixXd> bases, reported_bases;
+  std::vector<Account> kept = merge_guises(model, all, top, opt.report_ln, &bases);
+  report_accounts(model, kept, bases, top, opt, out, &reported_bases);
+  out.selection_is_best = !out.reported.empty() && out.reported.front().selected;
+  pair_accounts(reported_bases, out);
   return out;
 }
 

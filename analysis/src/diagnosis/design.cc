@@ -121,34 +121,51 @@ double account_separation(const CampaignModel& m, const Account& a, const Accoun
   return std::max(one_way_separation(m, a, b), one_way_separation(m, b, a));
 }
 
-DesignReport design_core(const CampaignModel& model, const Identifiability& base, double sigma, const std::string& name,
-                         const Accounts* accounts) {
-  const DiagnosisContext& ctx = model.context();
-  const CandidateTable& table = model.table();
-  const Campaign& camp = model.campaign();
-  DesignReport r;
-  r.plan = name;
-  r.n_measurements = static_cast<int>(camp.measurements.size());
-  r.insensitive = base.insensitive;
-  const int seen = static_cast<int>(base.names.size() - base.insensitive.size());
-  r.n_pairs = seen * (seen - 1) / 2;
-  r.n_separable = r.n_pairs - static_cast<int>(base.not_separable.size());
-  for (size_t x = 0; x < base.names.size(); ++x)
-    for (size_t y = x + 1; y < base.names.size(); ++y) {
-      const double c = base.principal_cos(x, y);
-      if (c > 0.99 && c <= kNotSeparableCos) r.weak.push_back({base.names[x], base.names[y], c, ""});
-    }
+using Additions = std::vector<std::pair<DesignAddition, std::vector<PlannedMeasurement>>>;
 
-  // The candidate additions, each built from the campaign's own nodes, directions and levels.
-  double top = 0;
-  for (const auto& x : camp.measurements) top = std::max(top, x.load_level_n);
-  const std::vector<Vec3>& nodes = model.nodes();
+// The node of the campaign nearest the mean of its nodes.
+Vec3 centre_node(const std::vector<Vec3>& nodes) {
   Vec3 mean = Vec3::Zero();
   for (const Vec3& n : nodes) mean += n;
   mean /= static_cast<double>(nodes.size());
   Vec3 centre = nodes[0];
   for (const Vec3& n : nodes)
     if ((n - mean).norm() < (centre - mean).norm()) centre = n;
+  return centre;
+}
+
+// More nodes: the midpoints between the campaign's distinct coordinates (cell centres of a grid), reachable ones only,
+// each with every planned direction at the largest load.
+std::vector<PlannedMeasurement> cell_centre_items(const CampaignModel& model, const std::vector<std::string>& directions,
+                                                  double top) {
+  std::array<std::set<long>, 3> coord;
+  for (const Vec3& n : model.nodes())
+    for (int a = 0; a < 3; ++a) coord[a].insert(std::lround(n[a] * 1e6));
+  std::array<std::vector<double>, 3> mid;
+  for (int a = 0; a < 3; ++a)
+    for (auto it = coord[a].begin(); it != coord[a].end() && std::next(it) != coord[a].end(); ++it)
+      mid[a].push_back(0.5 * (*it + *std::next(it)) * 1e-6);
+  std::vector<PlannedMeasurement> v;
+  for (double x : mid[0])
+    for (double y : mid[1])
+      for (double z : mid[2]) {
+        const Vec3 n(x, y, z);
+        try {
+          inverse_kinematics(*model.context().device, n);
+        } catch (const std::exception&) {
+          continue;
+        }
+        for (const auto& d : directions) v.push_back({n, d, top, 0, 0});
+      }
+  return v;
+}
+
+// The candidate additions, each built from the campaign's own nodes, directions and levels.
+Additions candidate_additions(const CampaignModel& model) {
+  const Campaign& camp = model.campaign();
+  double top = 0;
+  for (const auto& x : camp.measurements) top = std::max(top, x.load_level_n);
+  const Vec3 centre = centre_node(model.nodes());
   std::vector<std::string> directions;
   for (const auto& x : camp.measurements)
     if (std::find(directions.begin(), directions.end(), x.direction) == directions.end()) directions.push_back(x.direction);
@@ -171,7 +188,7 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
       for (double f : fractions) v.push_back({x->node_m, x->direction, f * top, x->repetition, 0});
     return v;
   };
-  std::vector<std::pair<DesignAddition, std::vector<PlannedMeasurement>>> cands;
+  Additions cands;
   cands.push_back({{"opposite_sign_centre", "the opposite load sign of every measurement at the centre node", 0}, flipped(true)});
   cands.push_back({{"second_level_centre", "a second load level (half the largest) for every measurement at the centre node", 0},
                    levels(true, {0.5})});
@@ -182,29 +199,8 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
   cands.push_back({{"second_level_all", "a second load level (half the largest) for every measurement", 0}, levels(false, {0.5})});
   cands.push_back({{"third_level_all", "two more load levels (a third and two thirds of the largest) for every measurement", 0},
                    levels(false, {1.0 / 3, 2.0 / 3})});
-  {
-    // more nodes: the midpoints between the campaign's distinct coordinates (cell centres of a grid), reachable ones only
-    std::array<std::set<long>, 3> coord;
-    for (const Vec3& n : nodes)
-      for (int a = 0; a < 3; ++a) coord[a].insert(std::lround(n[a] * 1e6));
-    std::array<std::vector<double>, 3> mid;
-    for (int a = 0; a < 3; ++a)
-      for (auto it = coord[a].begin(); it != coord[a].end() && std::next(it) != coord[a].end(); ++it)
-        mid[a].push_back(0.5 * (*it + *std::next(it)) * 1e-6);
-    std::vector<PlannedMeasurement> v;
-    for (double x : mid[0])
-      for (double y : mid[1])
-        for (double z : mid[2]) {
-          const Vec3 n(x, y, z);
-          try {
-            inverse_kinematics(*ctx.device, n);
-          } catch (const std::exception&) {
-            continue;
-          }
-          for (const auto& d : directions) v.push_back({n, d, top, 0, 0});
-        }
-    cands.push_back({{"more_nodes", "the cell-centre nodes between the plan's nodes, each with every planned direction at the largest load", 0}, v});
-  }
+  cands.push_back({{"more_nodes", "the cell-centre nodes between the plan's nodes, each with every planned direction at the largest load", 0},
+                   cell_centre_items(model, directions, top)});
   {
     std::vector<PlannedMeasurement> v;
     int rep = 0;
@@ -222,20 +218,29 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
     for (const auto& x : h) v.push_back({x.node_m, opposite(x.direction), x.load_level_n, x.repetition, 0});
     cands.push_back({{"both_signs_two_levels_all", "both load signs and a second load level (half the largest) for every measurement", 0}, v});
   }
-  // Only what the report needs is audited on each augmented campaign: the confounded pairs' candidates.
+  return cands;
+}
+
+// One addition audited on its augmented campaign.
+struct Augmented {
+  DesignAddition info;
+  Identifiability audit;
+  double curvature_cos = 1;
+  std::pair<int, int> curvature_series;
+  double account_chi2 = 0;
+};
+
+// Each addition that adds something, audited on the campaign with it (only what the report needs: the confounded
+// pairs' candidates, the curvature probe, the two most probable accounts' separation), cheapest first.
+std::vector<Augmented> audit_additions(const CampaignModel& model, const Identifiability& base, double sigma,
+                                       const Accounts* accounts, Additions cands) {
+  const CandidateTable& table = model.table();
   std::vector<int> needed;
   for (const auto& pr : base.not_separable)
     for (const std::string& n : {pr.a, pr.b}) {
       const int c = table.find(n);
       if (c >= 0 && std::find(needed.begin(), needed.end(), c) == needed.end()) needed.push_back(c);
     }
-  struct Augmented {
-    DesignAddition info;
-    Identifiability audit;
-    double curvature_cos = 1;
-    std::pair<int, int> curvature_series;
-    double account_chi2 = 0;
-  };
   const bool two = accounts && accounts->reported.size() >= 2;
   std::vector<Augmented> aug;
   for (auto& [info, extra] : cands) {
@@ -243,7 +248,7 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
     const Campaign c = augmented(model, extra, sigma, &added);
     if (added == 0) continue;
     info.extra_measurements = added;
-    DiagnosisContext actx = ctx;
+    DiagnosisContext actx = model.context();
     actx.campaign = &c;
     const CampaignModel am(actx);
     Augmented a{info, needed.empty() ? Identifiability{} : audit_identifiability(am, needed), curvature_cosine(am),
@@ -252,6 +257,14 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
   }
   std::stable_sort(aug.begin(), aug.end(),
                    [](const Augmented& a, const Augmented& b) { return a.info.extra_measurements < b.info.extra_measurements; });
+  return aug;
+}
+
+// What the additions do: per confounded pair, per the two most probable accounts and for the curvature, the cheapest
+// one that separates.
+void judge_additions(const CampaignModel& model, const Identifiability& base, const Accounts* accounts,
+                     const std::vector<Augmented>& aug, DesignReport& r) {
+  const CandidateTable& table = model.table();
   for (const auto& a : aug) r.additions.push_back(a.info);
   for (const auto& pr : base.not_separable) {
     DesignReport::PairHelp h;
@@ -266,7 +279,7 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
     }
     r.confounded.push_back(h);
   }
-  if (two) {
+  if (accounts && accounts->reported.size() >= 2) {
     r.has_accounts = true;
     r.accounts.a = accounts->reported[0].names();
     r.accounts.b = accounts->reported[1].names();
@@ -276,7 +289,7 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
       if (r.accounts.cheapest < 0 && aug[k].account_chi2 >= kSeparatingChi2) r.accounts.cheapest = static_cast<int>(k);
     }
   }
-  std::tie(r.load_series, r.curvature_series) = curvature_series(camp);
+  std::tie(r.load_series, r.curvature_series) = curvature_series(model.campaign());
   r.curvature_cos = curvature_cosine(model);
   r.curvature_observable = r.curvature_series > 0 && r.curvature_cos <= kNotSeparableCos;
   for (size_t k = 0; k < aug.size(); ++k) {
@@ -285,6 +298,23 @@ DesignReport design_core(const CampaignModel& model, const Identifiability& base
         aug[k].curvature_cos <= kNotSeparableCos)
       r.curvature_cheapest = static_cast<int>(k);
   }
+}
+
+DesignReport design_core(const CampaignModel& model, const Identifiability& base, double sigma, const std::string& name,
+                         const Accounts* accounts) {
+  DesignReport r;
+  r.plan = name;
+  r.n_measurements = static_cast<int>(model.campaign().measurements.size());
+  r.insensitive = base.insensitive;
+  const int seen = static_cast<int>(base.names.size() - base.insensitive.size());
+  r.n_pairs = seen * (seen - 1) / 2;
+  r.n_separable = r.n_pairs - static_cast<int>(base.not_separable.size());
+  for (size_t x = 0; x < base.names.size(); ++x)
+    for (size_t y = x + 1; y < base.names.size(); ++y) {
+      const double c = base.principal_cos(x, y);
+      if (c > 0.99 && c <= kNotSeparableCos) r.weak.push_back({base.names[x], base.names[y], c, ""});
+    }
+  judge_additions(model, base, accounts, audit_additions(model, base, sigma, accounts, candidate_additions(model)), r);
   return r;
 }
 

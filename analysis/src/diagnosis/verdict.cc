@@ -3,31 +3,26 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <set>
 #include <sstream>
 
 #include "stiffscope/analysis/diagnosis.hpp"
+#include "stiffscope/core/text.hpp"
 
 namespace stiffscope::analysis {
 namespace {
 
-std::string fmt(double v, int prec = 3) {
-  std::ostringstream s;
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
+using core::general;
 
-std::string mm3(const Vec3& v, int prec = 3) {
+std::string mm3(const Vec3& v) {
   std::string s;
-  for (int a = 0; a < 3; ++a) s += (a ? "/" : "") + (std::isfinite(v[a]) ? fmt(v[a] * 1e3, prec) : std::string("-"));
+  for (int a = 0; a < 3; ++a) s += (a ? "/" : "") + (std::isfinite(v[a]) ? general(v[a] * 1e3, 3) : std::string("-"));
   return s;
 }
 
 std::string pct3(const Vec3& v) {
   std::string s;
-  for (int a = 0; a < 3; ++a) s += (a ? "/" : "") + (std::isfinite(v[a]) ? fmt(100 * v[a], 3) : std::string("-"));
+  for (int a = 0; a < 3; ++a) s += (a ? "/" : "") + (std::isfinite(v[a]) ? general(100 * v[a], 3) : std::string("-"));
   return s + " %";
 }
 
@@ -53,11 +48,11 @@ std::string separates(const DiagnosisStages& d, const std::string& a, const std:
 
 // One account in one line: "j1_rz_all + j6_tilt_all: 71 % (chi2 240 on 252; held out 1.01; j1 rz ... N m/rad)".
 std::string account_line(const Account& a, const Account& best, int n_residuals) {
-  std::string s = a.names() + ": " + fmt(100 * a.probability, 2) + " % (chi2 " + fmt(a.chi2, 4) + " on " +
-                  std::to_string(n_residuals) + ", held-out whitened rms " + fmt(a.heldout_rms, 3);
+  std::string s = a.names() + ": " + general(100 * a.probability, 2) + " % (chi2 " + general(a.chi2, 4) + " on " +
+                  std::to_string(n_residuals) + ", held-out whitened rms " + general(a.heldout_rms, 3);
   if (a.unresolved)
-    s += "; not resolved by this plan: its ln evidence is " + fmt(best.log_evidence - a.log_evidence, 2) +
-         " below the best's, less than twice the " + fmt(a.noise_ln, 2) + " that noise alone moves it by";
+    s += "; not resolved by this plan: its ln evidence is " + general(best.log_evidence - a.log_evidence, 2) +
+         " below the best's, less than twice the " + general(a.noise_ln, 2) + " that noise alone moves it by";
   for (const NamedEffect& e : a.effects) s += "; " + statements_text(e);
   if (!a.equivalents.empty()) {
     s += "; the plan cannot tell it from ";
@@ -67,23 +62,9 @@ std::string account_line(const Account& a, const Account& best, int n_residuals)
   return s + ")";
 }
 
-}  // namespace
-
-const char* verdict_state_name(VerdictState s) {
-  return s == VerdictState::NoEffect ? "no effect" : s == VerdictState::Explained ? "explained" : "not explained";
-}
-
-Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
-  const CandidateTable& table = model.table();
-  const Uncertainty& u = d.result;
-  Verdict v;
-  v.effects = u.effects;
-  const bool named = !v.effects.empty();
-  v.state = !named ? (d.explained() ? VerdictState::NoEffect : VerdictState::NotExplained)
-                   : (d.explained() ? VerdictState::Explained : VerdictState::NotExplained);
-
-  // Every candidate the plan cannot tell from a named effect, whatever the BIC said; with nothing named and the gap
-  // unexplained, every confounded pair of the plan (they bound what any account can say).
+// Every candidate the plan cannot tell from a named effect, whatever the BIC said; with nothing named and the gap
+// unexplained, every confounded pair of the plan (they bound what any account can say).
+void add_confounded(const CandidateTable& table, const DiagnosisStages& d, bool named, Verdict& v) {
   for (const NamedEffect& e : v.effects)
     for (size_t k = 0; k < d.audit.candidates.size(); ++k) {
       const int c = d.audit.candidates[k];
@@ -97,52 +78,57 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
     }
   if (!named && v.state == VerdictState::NotExplained)
     for (const auto& p : d.audit.not_separable) v.confounded.push_back({p.a, p.b, p.cos, separates(d, p.a, p.b, p.advice)});
-  const Accounts& acc = d.accounts;
-  for (const Account& a : acc.reported) v.accounts.push_back(account_line(a, acc.reported.front(), model.known_components()));
-  for (size_t k = 1; k < acc.reported.size(); ++k)
-    v.equally_good.push_back({acc.reported[k].names(), acc.reported[0].log_evidence - acc.reported[k].log_evidence});
+}
 
-  // Warnings, each with its reason.
+// The named effects' warnings: a parameter at its fit bound or outside its plausible range.
+void add_parameter_warnings(const CandidateTable& table, Verdict& v) {
   for (const NamedEffect& e : v.effects) {
     for (size_t q = 0; q < e.at_bound.size(); ++q)
       if (e.at_bound[q]) {
         const CandidateParam& p = table[e.candidate].params[q];
-        v.warnings.push_back(e.name + " rests on its fit bound (" + p.name + " = " + fmt(e.params[q], 4) + " " + p.unit +
+        v.warnings.push_back(e.name + " rests on its fit bound (" + p.name + " = " + general(e.params[q], 4) + " " + p.unit +
                              "): the bound, not the data, holds it there, so it has no interior uncertainty; an effect "
                              "outside the library may be pushing it");
       }
     for (size_t q = 0; q < e.params.size(); ++q) {
       const CandidateParam& p = table[e.candidate].params[q];
       if (e.params[q] < p.plausible_lower || e.params[q] > p.plausible_upper)
-        v.warnings.push_back(e.name + " needs " + p.name + " = " + fmt(e.params[q], 3) + " " + p.unit +
-                             ", outside the range a device plausibly has (" + fmt(p.plausible_lower, 3) + " to " +
-                             fmt(p.plausible_upper, 3) + "): read it as where the gap is, not as a measured value");
+        v.warnings.push_back(e.name + " needs " + p.name + " = " + general(e.params[q], 3) + " " + p.unit +
+                             ", outside the range a device plausibly has (" + general(p.plausible_lower, 3) + " to " +
+                             general(p.plausible_upper, 3) + "): read it as where the gap is, not as a measured value");
     }
   }
-  if (!acc.selection_is_best && !acc.reported.empty()) {
-    const bool renamed = acc.reported[0].selected;  // DiagnoseOptions::name_most_probable moved the named effects
-    if (renamed)
-      v.warnings.push_back("the forward selection (BIC) would have named " + acc.selection_account + ", which given the "
-                           "candidate table's priors has probability " + fmt(100 * acc.selection_probability, 2) +
-                           " %; the verdict names the most probable account, " + acc.reported[0].names());
-    else
-      v.warnings.push_back("the named effects are the forward selection's (BIC) account, which given the candidate table's "
-                           "priors has probability " + fmt(100 * acc.selection_probability, 2) + " %; the most probable account is " +
-                           acc.reported[0].names() + " (" + fmt(100 * acc.reported[0].probability, 2) +
-                           " %): the data do not decide between them, the priors favour the latter");
-  }
+}
+
+// When the forward selection and the most probable account differ: which one the verdict names, and why.
+void add_selection_warning(const Accounts& acc, Verdict& v) {
+  if (acc.selection_is_best || acc.reported.empty()) return;
+  const bool renamed = acc.reported[0].selected;  // DiagnoseOptions::name_most_probable moved the named effects
+  if (renamed)
+    v.warnings.push_back("the forward selection (BIC) would have named " + acc.selection_account + ", which given the "
+                         "candidate table's priors has probability " + general(100 * acc.selection_probability, 2) +
+                         " %; the verdict names the most probable account, " + acc.reported[0].names());
+  else
+    v.warnings.push_back("the named effects are the forward selection's (BIC) account, which given the candidate table's "
+                         "priors has probability " + general(100 * acc.selection_probability, 2) + " %; the most probable account is " +
+                         acc.reported[0].names() + " (" + general(100 * acc.reported[0].probability, 2) +
+                         " %): the data do not decide between them, the priors favour the latter");
+}
+
+// The warnings of the checks: whiteness, drift without time stamps, the element projections left out.
+void add_check_warnings(const CampaignModel& model, const DiagnosisStages& d, Verdict& v) {
   if (d.whiteness.state == WhitenessState::NotTested)
     v.warnings.push_back("Residual whiteness not tested: " + d.whiteness.explanation.substr(d.whiteness.explanation.find(':') + 2) +
                          ", so structure left in the residual could go unnoticed");
   if (d.whiteness.state == WhitenessState::NotWhite) {
     std::string where;
     for (const auto& t : d.whiteness.tests)
-      if (!t.passed) where += (where.empty() ? "" : "; ") + t.where + " (" + t.test + ", p = " + fmt(t.p_value, 2) + ")";
+      if (!t.passed) where += (where.empty() ? "" : "; ") + t.where + " (" + t.test + ", p = " + general(t.p_value, 2) + ")";
     v.warnings.push_back("Residual not white: structure left at " + where + " - something the named effects do not absorb (each test at " +
-                         fmt(d.whiteness.alpha_each, 2) + ", family-wise false-alarm level " + fmt(d.whiteness.alpha_family, 2) + ")");
+                         general(d.whiteness.alpha_each, 2) + ", family-wise false-alarm level " + general(d.whiteness.alpha_family, 2) + ")");
   }
   bool time_candidate = false;
-  for (const Candidate& c : table.entries) time_candidate = time_candidate || (c.needs_time && c.in_selection);
+  for (const Candidate& c : model.table().entries) time_candidate = time_candidate || (c.needs_time && c.in_selection);
   if (time_candidate && !model.campaign().has_time())
     v.warnings.push_back("Drift is not offered: the campaign carries no time stamps, so it has no real time order (the row "
                          "order is not one) and a drift cannot be told from anything else");
@@ -157,32 +143,39 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
     v.warnings.push_back(std::to_string(d.elements.unseen.size()) + " structural elements are not ranked: over their whole "
                          "plausible range they move the wrist by less than the noise on this plan (for example " +
                          d.elements.unseen.front() + "), so the data say nothing about them");
-  // The element account.
-  const ElementEvidence& ev = d.elements;
+}
+
+// The element account: the single element that best explains the nominal residual, or what to stiffen.
+std::string element_account(const ElementEvidence& ev) {
   if (ev.best_offered >= 0) {
     const ElementProjection& e = ev.ranked[ev.best_offered];
-    v.element_account = "The element whose stiffness change alone best explains the nominal residual with a plausible value: " +
-                        e.location + " - " + e.statement.text() + " (explains " + fmt(100 * e.plausible_share, 3) +
-                        " % of the whitened nominal residual)";
+    std::string s = "The element whose stiffness change alone best explains the nominal residual with a plausible value: " +
+                    e.location + " - " + e.statement.text() + " (explains " + general(100 * e.plausible_share, 3) +
+                    " % of the whitened nominal residual)";
     if (!e.equivalents.empty()) {
       std::string eq;
       for (size_t k = 0; k < e.equivalents.size() && k < 3; ++k) eq += (k ? ", " : "") + e.equivalents[k];
-      v.element_account += "; this plan cannot tell it from " + eq + (e.equivalents.size() > 3 ? " and others" : "");
+      s += "; this plan cannot tell it from " + eq + (e.equivalents.size() > 3 ? " and others" : "");
     }
-  } else if (ev.model_too_soft) {
+    return s;
+  }
+  if (ev.model_too_soft) {
     std::string list;
     for (int i : ev.stiffen) {
       const ElementProjection& e = ev.ranked[i];
-      list += (list.empty() ? "" : "; ") + e.location + " stiffer x" + fmt(1 / (1 + e.plausible_magnitude), 3) + " (closes " +
-              fmt(100 * e.plausible_share, 3) + " %)";
+      list += (list.empty() ? "" : "; ") + e.location + " stiffer x" + general(1 / (1 + e.plausible_magnitude), 3) + " (closes " +
+              general(100 * e.plausible_share, 3) + " %)";
     }
-    v.element_account = "The nominal model is too soft where it matters and no single element explains the gap with a "
-                        "plausible value; stiffening these within their plausible ranges closes the most: " + list;
-  } else if (!ev.ranked.empty()) {
-    v.element_account = "No single element explains the nominal residual with a plausible value";
+    return "The nominal model is too soft where it matters and no single element explains the gap with a "
+           "plausible value; stiffening these within their plausible ranges closes the most: " + list;
   }
+  if (!ev.ranked.empty()) return "No single element explains the nominal residual with a plausible value";
+  return "";
+}
 
-  // What to measure next.
+// What to measure next: the confounded pairs' separations, the two most probable accounts' first, then the load
+// dependence the plan cannot see.
+void add_next_measurements(const DiagnosisStages& d, Verdict& v) {
   std::set<std::string> seen;
   for (const auto& c : v.confounded) {
     const std::string m = "to tell " + c.a + " from " + c.b + ": " + c.what_separates;
@@ -190,11 +183,11 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
   }
   if (d.has_design && d.design.has_accounts) {  // the two most probable accounts first: the verdict's own doubt
     const auto& h = d.design.accounts;
-    std::string m = "to tell " + h.a + " from " + h.b + " (now a chi2 of " + fmt(h.delta_chi2_now, 2) + " between them): ";
+    std::string m = "to tell " + h.a + " from " + h.b + " (now a chi2 of " + general(h.delta_chi2_now, 2) + " between them): ";
     if (h.cheapest >= 0)
       m += "add " + d.design.additions[h.cheapest].description + " (+" +
            std::to_string(d.design.additions[h.cheapest].extra_measurements) + " measurements; chi2 " +
-           fmt(h.delta_chi2_after[h.cheapest], 2) + " between them then)";
+           general(h.delta_chi2_after[h.cheapest], 2) + " between them then)";
     else
       m += "no load addition tried reaches a chi2 of 25 between them; an independent measurement of one of their effects can";
     v.next_measurements.insert(v.next_measurements.begin(), m);
@@ -215,56 +208,96 @@ Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
   if (v.state == VerdictState::NotExplained && v.next_measurements.empty())
     v.next_measurements.push_back("repeat the campaign with both load signs and three load levels at every node: the library's "
                                   "effects and this plan cannot account for the gap");
+}
 
-  // The paragraph.
-  std::ostringstream t;
+// The paragraph's opening: what the state is, and for an effect named, how far the gap shrinks.
+void write_opening(const DiagnosisStages& d, const Verdict& v, std::ostringstream& t) {
+  const Uncertainty& u = d.result;
   const std::string how_far = "Held-out RMSE per axis u1/u2/u3 (leave one node out) " + mm3(u.nominal_rmse_axis_m) + " -> " +
-                              mm3(u.heldout_rmse_axis_after_m) + " mm (sigma " + fmt(d.noise.sigma_m * 1e3) +
+                              mm3(u.heldout_rmse_axis_after_m) + " mm (sigma " + general(d.noise.sigma_m * 1e3, 3) +
                               " mm), share of the gap closed " + pct3(u.gap_closed_axis) + "; leave one plane out " +
-                              fmt(u.heldout_plane_rmse_after_m * 1e3) + " mm; chi2/dof " + fmt(u.reduced_chi2) + ".";
+                              general(u.heldout_plane_rmse_after_m * 1e3, 3) + " mm; chi2/dof " + general(u.reduced_chi2, 3) + ".";
   if (v.state == VerdictState::NoEffect) {
-    t << "No effect detected: the residual against the nominal model (rms " << fmt(u.nominal_rmse_m * 1e3)
-      << " mm) is consistent with the noise floor (sigma " << fmt(d.noise.sigma_m * 1e3) << " mm, chi2/dof " << fmt(u.reduced_chi2)
-      << ").";
-  } else if (v.state == VerdictState::Explained) {
+    t << "No effect detected: the residual against the nominal model (rms " << general(u.nominal_rmse_m * 1e3, 3)
+      << " mm) is consistent with the noise floor (sigma " << general(d.noise.sigma_m * 1e3, 3) << " mm, chi2/dof "
+      << general(u.reduced_chi2, 3) << ").";
+    return;
+  }
+  if (v.state == VerdictState::Explained) {
     t << "Explained by ";
     for (size_t s = 0; s < v.effects.size(); ++s)
       t << (s ? "; and " : "") << v.effects[s].name << " (" << v.effects[s].meaning << ": " << statements_text(v.effects[s]) << ")";
     t << ". " << how_far;
-  } else {
-    t << "Not explained by any candidate: the residual (rms " << fmt(u.nominal_rmse_m * 1e3) << " mm against sigma "
-      << fmt(d.noise.sigma_m * 1e3) << " mm) is not accounted for by the library";
-    if (d.linearity.failed())
-      t << (u.chi2_consistent ? ": what is left is small (chi2/dof " + fmt(u.reduced_chi2) + ") but" : ", and")
-        << " the response is not linear in the load the way the selected effects are (" << d.linearity.finding << ")";
-    if (d.trend.failed())
-      t << (d.linearity.failed() ? "; and" : u.chi2_consistent ? ": what is left is small (chi2/dof " + fmt(u.reduced_chi2) + ") but" : ", and")
-        << " it still changes across the workspace the way an effect outside the library would (" << d.trend.finding << ")";
-    if (!v.next_measurements.empty()) t << ". The data cannot decide; measure next: " << v.next_measurements[0];
-    t << ".";
-    if (named) {
-      t << " The best partial account is ";
-      for (size_t s = 0; s < v.effects.size(); ++s) t << (s ? "; and " : "") << v.effects[s].name << " (" << statements_text(v.effects[s]) << ")";
-      t << ". " << how_far;
-    } else {
-      t << " No library effect lowers BIC and both held-out errors (leave one node out, leave one plane out).";
-    }
+    return;
   }
+  const std::string small = ": what is left is small (chi2/dof " + general(u.reduced_chi2, 3) + ") but";
+  t << "Not explained by any candidate: the residual (rms " << general(u.nominal_rmse_m * 1e3, 3) << " mm against sigma "
+    << general(d.noise.sigma_m * 1e3, 3) << " mm) is not accounted for by the library";
+  if (d.linearity.failed())
+    t << (u.chi2_consistent ? small : ", and") << " the response is not linear in the load the way the selected effects are ("
+      << d.linearity.finding << ")";
+  if (d.trend.failed())
+    t << (d.linearity.failed() ? "; and" : u.chi2_consistent ? small : ", and")
+      << " it still changes across the workspace the way an effect outside the library would (" << d.trend.finding << ")";
+  if (!v.next_measurements.empty()) t << ". The data cannot decide; measure next: " << v.next_measurements[0];
+  t << ".";
+  if (!v.effects.empty()) {
+    t << " The best partial account is ";
+    for (size_t s = 0; s < v.effects.size(); ++s) t << (s ? "; and " : "") << v.effects[s].name << " (" << statements_text(v.effects[s]) << ")";
+    t << ". " << how_far;
+  } else {
+    t << " No library effect lowers BIC and both held-out errors (leave one node out, leave one plane out).";
+  }
+}
+
+// The paragraph: the opening, the confounded pairs, the near accounts, the warnings, the element account and what next;
+// with more than one account, their list after the first sentence.
+std::string verdict_text(const DiagnosisStages& d, const Verdict& v) {
+  std::ostringstream t;
+  write_opening(d, v, t);
   for (const auto& c : v.confounded)
-    t << " With this plan " << c.a << " cannot be told from " << c.b << " (principal cosine " << fmt(c.cos, 6) << "; " << c.what_separates << ").";
-  for (const auto& [n, dl] : v.equally_good) t << " Nearly as probable: " << n << " (ln evidence " << fmt(dl, 2) << " below the best).";
+    t << " With this plan " << c.a << " cannot be told from " << c.b << " (principal cosine " << general(c.cos, 6) << "; "
+      << c.what_separates << ").";
+  for (const auto& [n, dl] : v.equally_good) t << " Nearly as probable: " << n << " (ln evidence " << general(dl, 2) << " below the best).";
   for (const auto& w : v.warnings) t << " " << w << ".";
   if (!v.element_account.empty()) t << " " << v.element_account << ".";
   if (v.state != VerdictState::NotExplained)
     for (const auto& m : v.next_measurements) t << " Next: " << m << ".";
-  v.text = t.str();
+  std::string text = t.str();
   if (v.accounts.size() > 1) {
     std::string list;
     for (size_t k = 0; k < v.accounts.size(); ++k) list += (k ? "; " : "") + v.accounts[k];
-    const size_t end = v.text.find(". ");
+    const size_t end = text.find(". ");
     const std::string sentence = " The accounts the data allow, with their probability given the candidate table's priors: " + list + ".";
-    v.text.insert(end == std::string::npos ? v.text.size() : end + 1, sentence);
+    text.insert(end == std::string::npos ? text.size() : end + 1, sentence);
   }
+  return text;
+}
+
+}  // namespace
+
+const char* verdict_state_name(VerdictState s) {
+  return s == VerdictState::NoEffect ? "no effect" : s == VerdictState::Explained ? "explained" : "not explained";
+}
+
+Verdict make_verdict(const CampaignModel& model, const DiagnosisStages& d) {
+  const CandidateTable& table = model.table();
+  Verdict v;
+  v.effects = d.result.effects;
+  const bool named = !v.effects.empty();
+  v.state = !named ? (d.explained() ? VerdictState::NoEffect : VerdictState::NotExplained)
+                   : (d.explained() ? VerdictState::Explained : VerdictState::NotExplained);
+  add_confounded(table, d, named, v);
+  const Accounts& acc = d.accounts;
+  for (const Account& a : acc.reported) v.accounts.push_back(account_line(a, acc.reported.front(), model.known_components()));
+  for (size_t k = 1; k < acc.reported.size(); ++k)
+    v.equally_good.push_back({acc.reported[k].names(), acc.reported[0].log_evidence - acc.reported[k].log_evidence});
+  add_parameter_warnings(table, v);
+  add_selection_warning(acc, v);
+  add_check_warnings(model, d, v);
+  v.element_account = element_account(d.elements);
+  add_next_measurements(d, v);
+  v.text = verdict_text(d, v);
   return v;
 }
 
