@@ -1,25 +1,15 @@
 #include "stiffscope/analysis/kinematics.hpp"
+#include "stiffscope/core/text.hpp"
 
 #include <cmath>
-#include <sstream>
 
 namespace stiffscope::analysis {
 
 namespace {
 
-std::string deg(double rad) {
-  std::ostringstream s;
-  s.precision(3);
-  s << rad * 180 / M_PI << " deg";
-  return s.str();
-}
+std::string deg(double rad) { return core::general(rad * 180 / M_PI, 3) + " deg"; }
 
-std::string mm(double v) {
-  std::ostringstream s;
-  s.precision(4);
-  s << v * 1e3 << " mm";
-  return s.str();
-}
+std::string mm(double v) { return core::general(v * 1e3, 4) + " mm"; }
 
 // Frame with x along `x` and z along `z`, y = z cross x. Every caller passes orthogonal unit vectors (made of
 // the leg frame's axes and sines/cosines), so no normalisation is needed in this hot path.

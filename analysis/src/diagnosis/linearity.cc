@@ -2,23 +2,15 @@
 #include "stiffscope/analysis/diagnosis/linearity.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
 #include <map>
 #include <tuple>
 
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/statistics.hpp"
+#include "stiffscope/core/text.hpp"
 
 namespace stiffscope::analysis {
-namespace {
-std::string fmt2(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2f", v);
-  return b;
-}
-}  // namespace
-
 const char* linearity_state_name(LinearityState s) {
   return s == LinearityState::AsModelled ? "as modelled" : s == LinearityState::NotAsModelled ? "not as modelled" : "not tested";
 }
@@ -88,7 +80,7 @@ LoadLinearity load_linearity(const CampaignModel& model, const std::vector<Vec3>
   bool ok = true;
   for (auto& t : out.tests) ok = ok && (t.passed = t.p_value >= out.alpha_each);
   out.state = ok ? LinearityState::AsModelled : LinearityState::NotAsModelled;
-  out.finding = "pooled curvature z = " + fmt2(pooled.z);
+  out.finding = "pooled curvature z = " + core::fixed(pooled.z, 2);
   if (!ok)
     out.finding += out.pooled_gamma_m_per_n > 0 ? ", softening: the larger load gives proportionally more displacement"
                                                 : ", stiffening, or a dead zone: the larger load gives proportionally less";

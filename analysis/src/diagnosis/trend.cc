@@ -3,21 +3,16 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <set>
 #include <tuple>
 
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/statistics.hpp"
+#include "stiffscope/core/text.hpp"
 
 namespace stiffscope::analysis {
 namespace {
-std::string fmtg(double v, const char* f = "%.3g") {
-  char b[32];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 // An orthonormal basis of the column space of a (rank-revealing QR: pivots above rel x the largest).
 Eigen::MatrixXd orthonormal_columns(const Eigen::MatrixXd& a, double rel) {
   if (a.cols() == 0) return Eigen::MatrixXd(a.rows(), 0);
@@ -66,7 +61,7 @@ WorkspaceTrend workspace_trend(const CampaignModel& model, const std::vector<int
     double spread = 0;
     for (Eigen::Index i : rows) spread = std::max(spread, (ms[i].node_m - mean).cwiseAbs().maxCoeff());
     if (!(spread > 0)) spread = 1;
-    const std::string load = std::get<0>(key) + " " + fmtg(std::get<1>(key) * 1e-6, "%.4g") + " N" +
+    const std::string load = std::get<0>(key) + " " + core::general(std::get<1>(key) * 1e-6, 4) + " N" +
                              (std::get<2>(key) == "loading" ? "" : " (" + std::get<2>(key) + ")") +
                              (std::get<3>(key) == 0 ? "" : ", repetition " + std::to_string(std::get<3>(key) + 1));
     for (int a = 0; a < 3; ++a) {
@@ -139,9 +134,9 @@ WorkspaceTrend workspace_trend(const CampaignModel& model, const std::vector<int
     }
     out.largest = TrendBlock{b.where, b.nodes, chi2, hi - lo};
   }
-  out.finding = "trend chi2 " + fmtg(out.test.statistic, "%.1f") + " on " + std::to_string(dof) + " dof (p " +
-                fmtg(out.test.p_value, "%.2g") + "); largest in the " + out.largest.where + ", " +
-                fmtg(out.largest.span_m * 1e6, "%.2g") + " um across its " + std::to_string(out.largest.nodes) + " nodes";
+  out.finding = "trend chi2 " + core::fixed(out.test.statistic, 1) + " on " + std::to_string(dof) + " dof (p " +
+                core::general(out.test.p_value, 2) + "); largest in the " + out.largest.where + ", " +
+                core::general(out.largest.span_m * 1e6, 2) + " um across its " + std::to_string(out.largest.nodes) + " nodes";
   out.explanation = std::to_string(out.classes) + " load classes at " + std::to_string(kTrendMinNodes) + " or more nodes: " +
                     (out.test.passed ? "what the selected effects leave does not change across the workspace beyond the noise ("
                                      : "what the selected effects leave still changes across the workspace (") +
