@@ -351,3 +351,42 @@ TEST(DiagnoseOptions, CheckNamesTheFieldItRefuses) {
   refused([](DiagnoseOptions& o) { o.linearity_alpha = 0; }, "linearity_alpha");
   refused([](DiagnoseOptions& o) { o.bic_threshold = std::nan(""); }, "bic_threshold");
 }
+
+TEST(SelectionOptions, CheckNamesTheFieldItRefusesAndTheSelectionChecksFirst) {
+  EXPECT_NO_THROW(SelectionOptions{}.check());
+  Effects e;
+  e.noise_sigma_m = 10e-6;
+  const Campaign c = sim(e, "thesis", 3);
+  const DiagnosisContext x = ctx(c);
+  const CampaignModel model(x);
+  auto refused = [&](auto set, const std::string& field) {
+    SelectionOptions o;
+    set(o);
+    for (int via_selection = 0; via_selection < 2; ++via_selection) {
+      try {
+        if (via_selection) select_effects(model, Identifiability{}, {}, o);
+        else o.check();
+      } catch (const std::invalid_argument& err) {
+        const std::string w = err.what();
+        EXPECT_EQ(w.find(field), 0u) << w;  // one sentence that starts with the field's name
+        EXPECT_EQ(w.find(". "), std::string::npos) << w;
+        continue;
+      }
+      ADD_FAILURE() << field << " was not refused" << (via_selection ? " by select_effects" : "");
+    }
+  };
+  refused([](SelectionOptions& o) { o.max_effects = -1; }, "max_effects");
+  refused([](SelectionOptions& o) { o.max_effects = 11; }, "max_effects");
+  refused([](SelectionOptions& o) { o.bic_threshold = -1; }, "bic_threshold");
+  refused([](SelectionOptions& o) { o.bic_threshold = std::nan(""); }, "bic_threshold");
+  refused([](SelectionOptions& o) { o.threshold_pool = -1; }, "threshold_pool");
+  refused([](SelectionOptions& o) { o.lookahead = 0; }, "lookahead");
+  refused([](SelectionOptions& o) { o.lookahead_chi2 = std::nan(""); }, "lookahead_chi2");
+  refused([](SelectionOptions& o) { o.lookahead_chi2 = -1; }, "lookahead_chi2");
+  refused([](SelectionOptions& o) { o.lookahead_depth = 0; }, "lookahead_depth");
+  refused([](SelectionOptions& o) { o.full_fits = 0; }, "full_fits");
+  // DiagnoseOptions refuses the same fields with the same sentence (its check is the selection's).
+  DiagnoseOptions d;
+  d.lookahead_chi2 = -1;
+  EXPECT_THROW(d.check(), std::invalid_argument);
+}

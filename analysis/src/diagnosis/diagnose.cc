@@ -6,11 +6,7 @@
 namespace stiffscope::analysis {
 
 void DiagnoseOptions::check() const {
-  if (max_effects < 0 || max_effects > 10) throw std::invalid_argument("max_effects must be 0-10");
-  if (!(bic_threshold >= 0)) throw std::invalid_argument("bic_threshold must be a BIC drop >= 0");
-  if (lookahead < 1) throw std::invalid_argument("lookahead must be >= 1 (1 = greedy)");
-  if (lookahead_depth < 1 || lookahead_depth > 10) throw std::invalid_argument("lookahead_depth must be 1-10 (1 = one step)");
-  if (full_fits < 1) throw std::invalid_argument("full_fits must be >= 1");
+  selection().check();  // the selection's fields, named as here
   if (!(whiteness_alpha > 0 && whiteness_alpha < 1)) throw std::invalid_argument("whiteness_alpha must lie strictly between 0 and 1");
   if (!(linearity_alpha > 0 && linearity_alpha < 1)) throw std::invalid_argument("linearity_alpha must lie strictly between 0 and 1");
   if (!(trend_alpha > 0 && trend_alpha < 1)) throw std::invalid_argument("trend_alpha must lie strictly between 0 and 1");

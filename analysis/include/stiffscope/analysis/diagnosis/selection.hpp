@@ -26,6 +26,8 @@ struct SelectionOptions {
   int lookahead_depth = 3;      // ... continued greedily by up to this many more effects (within max_effects; 1 = one step)
   int full_fits = 12;           // candidates fitted in full per step, the best of the linear screen
   bool exact_held_out = false;  // refit per held-out group (the literal reference) instead of one Gauss-Newton step
+  // Throws std::invalid_argument naming the field when a value cannot be used.
+  void check() const;
 };
 
 struct SelectionStep {
