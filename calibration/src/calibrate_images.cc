@@ -213,6 +213,85 @@ std::pair<std::string, double> json_unit(const std::string& name) {
   return {name, 1.0};
 }
 
+// One camera of the record: its intrinsics and distortion (with their standard deviations), and for camera k > 0 its
+// pose in camera 0.
+json camera_json(const CalibrationResult& r, int k, bool have_sd) {
+  const vision::StereoRig& rig = r.rig;
+  const auto& cam = rig.cameras[k];
+  const auto& p = cam.model.params;
+  json cj = {{"name", cam.name},
+             {"image_size_px", {cam.model.width_px, cam.model.height_px}},
+             {"intrinsics", {{"fx_px", p[0]}, {"fy_px", p[1]}, {"cx_px", p[2]}, {"cy_px", p[3]}}},
+             {"distortion", {{"k1", p[4]}, {"k2", p[5]}, {"p1", p[6]}, {"p2", p[7]}, {"k3", p[8]}}},
+             {"rms_px", num(r.camera_rms_px[k])}};
+  if (have_sd) {
+    json sd;
+    for (int i = 0; i < vision::BrownConrady::kNumParams; ++i) sd[vision::BrownConrady::kNames[i]] = r.stddev[rig.intrinsics_offset(k) + i];
+    cj["stddev"] = sd;
+  }
+  if (k > 0) {
+    const vision::Rigid3& T = cam.cam_from_rig;
+    const Eigen::Vector3d rv = T.rotation_vector();
+    json pose = {{"R", {{T.R(0, 0), T.R(0, 1), T.R(0, 2)}, {T.R(1, 0), T.R(1, 1), T.R(1, 2)}, {T.R(2, 0), T.R(2, 1), T.R(2, 2)}}},
+                 {"t_mm", {T.t_m.x() * 1e3, T.t_m.y() * 1e3, T.t_m.z() * 1e3}},
+                 {"rotation_vector_rad", {rv.x(), rv.y(), rv.z()}},
+                 {"baseline_mm", T.t_m.norm() * 1e3}};
+    if (have_sd) {
+      const int o = rig.pose_offset(k);
+      pose["stddev"] = {{"rx_rad", r.stddev[o]},          {"ry_rad", r.stddev[o + 1]},         {"rz_rad", r.stddev[o + 2]},
+                        {"tx_mm", r.stddev[o + 3] * 1e3}, {"ty_mm", r.stddev[o + 4] * 1e3}, {"tz_mm", r.stddev[o + 5] * 1e3}};
+    }
+    cj["in_camera0"] = pose;  // p_this = R p_camera0 + t
+  }
+  return cj;
+}
+
+json cross_validation_json(const CrossValidation& cv, const vision::StereoRig& rig) {
+  const int n = static_cast<int>(rig.cameras.size());
+  if (!cv.done) return {{"done", false}, {"reason", cv.reason.empty() ? "not asked for" : cv.reason}};
+  json cc = json::array();
+  for (int k = 0; k < n; ++k) cc.push_back({{"camera", rig.cameras[k].name},
+                                              {"rms", cv.camera[k].rms_px},
+                                              {"worst", cv.camera[k].worst_px},
+                                              {"cells", cv.camera[k].cells},
+                                              {"rms_whole_image", cv.camera[k].rms_whole_px},
+                                              {"worst_whole_image", cv.camera[k].worst_whole_px}});
+  json x = {{"views_a", cv.views_a}, {"views_b", cv.views_b}, {"cameras", cc}};
+  if (n > 1) {
+    x["extrinsic_rotation_urad"] = cv.extrinsic_rotation_rad[0] * 1e6;
+    x["extrinsic_translation_um"] = cv.extrinsic_translation_m[0] * 1e6;
+  }
+  return x;
+}
+
+// View v of the record: its files, whether used (or why not), points and RMS per camera, the cameras that did not
+// see the target in it, its outliers.
+json view_json(const ImageCalibration& c, size_t v) {
+  const CalibrationResult& r = c.result;
+  const vision::StereoRig& rig = r.rig;
+  const int n = static_cast<int>(rig.cameras.size());
+  const ViewResult& vr = r.views[v];
+  json files = json::array();
+  if (v < c.files.size())
+    for (const auto& f : c.files[v]) files.push_back(f.string());
+  json e = {{"index", v}, {"name", vr.name}, {"files", files}, {"used", vr.used}};
+  if (!vr.used) e["reason"] = vr.reason;
+  e["points"] = vr.points;
+  json rms = json::array();
+  for (double x : vr.rms_px) rms.push_back(num(x));
+  e["rms_px"] = rms;
+  json notes = json::array();
+  for (int k = 0; k < n; ++k)
+    if (vr.used && !c.detections[v][k].found)
+      notes.push_back((v < c.files.size() ? c.files[v][k].filename().string() : rig.cameras[k].name) + ": " + c.detections[v][k].reason);
+  if (!notes.empty()) e["not_seen"] = notes;
+  json out = json::array();
+  for (const auto& o : vr.outliers)
+    out.push_back({{"camera", rig.cameras[o.camera].name}, {"point", point_label(o.point)}, {"residual_px", o.residual_px}});
+  e["outliers"] = out;
+  return e;
+}
+
 }  // namespace
 
 std::string calibration_json(const ImageCalibration& c) {
@@ -229,35 +308,7 @@ std::string calibration_json(const ImageCalibration& c) {
   const std::vector<std::string> names = rig.parameter_names();
   const bool have_sd = r.stddev.size() == static_cast<int>(names.size());
   json cams = json::array();
-  for (int k = 0; k < n; ++k) {
-    const auto& cam = rig.cameras[k];
-    const auto& p = cam.model.params;
-    json cj = {{"name", cam.name},
-               {"image_size_px", {cam.model.width_px, cam.model.height_px}},
-               {"intrinsics", {{"fx_px", p[0]}, {"fy_px", p[1]}, {"cx_px", p[2]}, {"cy_px", p[3]}}},
-               {"distortion", {{"k1", p[4]}, {"k2", p[5]}, {"p1", p[6]}, {"p2", p[7]}, {"k3", p[8]}}},
-               {"rms_px", num(r.camera_rms_px[k])}};
-    if (have_sd) {
-      json sd;
-      for (int i = 0; i < vision::BrownConrady::kNumParams; ++i) sd[vision::BrownConrady::kNames[i]] = r.stddev[rig.intrinsics_offset(k) + i];
-      cj["stddev"] = sd;
-    }
-    if (k > 0) {
-      const vision::Rigid3& T = cam.cam_from_rig;
-      const Eigen::Vector3d rv = T.rotation_vector();
-      json pose = {{"R", {{T.R(0, 0), T.R(0, 1), T.R(0, 2)}, {T.R(1, 0), T.R(1, 1), T.R(1, 2)}, {T.R(2, 0), T.R(2, 1), T.R(2, 2)}}},
-                   {"t_mm", {T.t_m.x() * 1e3, T.t_m.y() * 1e3, T.t_m.z() * 1e3}},
-                   {"rotation_vector_rad", {rv.x(), rv.y(), rv.z()}},
-                   {"baseline_mm", T.t_m.norm() * 1e3}};
-      if (have_sd) {
-        const int o = rig.pose_offset(k);
-        pose["stddev"] = {{"rx_rad", r.stddev[o]},          {"ry_rad", r.stddev[o + 1]},         {"rz_rad", r.stddev[o + 2]},
-                          {"tx_mm", r.stddev[o + 3] * 1e3}, {"ty_mm", r.stddev[o + 4] * 1e3}, {"tz_mm", r.stddev[o + 5] * 1e3}};
-      }
-      cj["in_camera0"] = pose;  // p_this = R p_camera0 + t
-    }
-    cams.push_back(cj);
-  }
+  for (int k = 0; k < n; ++k) cams.push_back(camera_json(r, k, have_sd));
   j["cameras"] = cams;
   if (n > 1) {  // camera 1 in camera 0, at the top level too (p_1 = R p_0 + t)
     const vision::Rigid3& T = rig.cameras[1].cam_from_rig;
@@ -282,24 +333,7 @@ std::string calibration_json(const ImageCalibration& c) {
     j["stddev"] = nullptr;
     j["covariance_error"] = r.covariance_error.empty() ? "not computed" : r.covariance_error;
   }
-  const CrossValidation& cv = r.cross_validation;
-  if (cv.done) {
-    json cc = json::array();
-    for (int k = 0; k < n; ++k) cc.push_back({{"camera", rig.cameras[k].name},
-                                                {"rms", cv.camera[k].rms_px},
-                                                {"worst", cv.camera[k].worst_px},
-                                                {"cells", cv.camera[k].cells},
-                                                {"rms_whole_image", cv.camera[k].rms_whole_px},
-                                                {"worst_whole_image", cv.camera[k].worst_whole_px}});
-    json x = {{"views_a", cv.views_a}, {"views_b", cv.views_b}, {"cameras", cc}};
-    if (n > 1) {
-      x["extrinsic_rotation_urad"] = cv.extrinsic_rotation_rad[0] * 1e6;
-      x["extrinsic_translation_um"] = cv.extrinsic_translation_m[0] * 1e6;
-    }
-    j["cross_validation_px"] = x;
-  } else {
-    j["cross_validation_px"] = {{"done", false}, {"reason", cv.reason.empty() ? "not asked for" : cv.reason}};
-  }
+  j["cross_validation_px"] = cross_validation_json(r.cross_validation, rig);
   if (!r.target_points.empty()) {
     json tp = json::array();
     for (const auto& t : r.target_points)
@@ -312,28 +346,7 @@ std::string calibration_json(const ImageCalibration& c) {
     j["print_error_max_um"] = r.print_error_max_m * 1e6;
   }
   json vs = json::array();
-  for (size_t v = 0; v < r.views.size(); ++v) {
-    const ViewResult& vr = r.views[v];
-    json files = json::array();
-    if (v < c.files.size())
-      for (const auto& f : c.files[v]) files.push_back(f.string());
-    json e = {{"index", v}, {"name", vr.name}, {"files", files}, {"used", vr.used}};
-    if (!vr.used) e["reason"] = vr.reason;
-    e["points"] = vr.points;
-    json rms = json::array();
-    for (double x : vr.rms_px) rms.push_back(num(x));
-    e["rms_px"] = rms;
-    json notes = json::array();
-    for (int k = 0; k < n; ++k)
-      if (vr.used && !c.detections[v][k].found)
-        notes.push_back((v < c.files.size() ? c.files[v][k].filename().string() : rig.cameras[k].name) + ": " + c.detections[v][k].reason);
-    if (!notes.empty()) e["not_seen"] = notes;
-    json out = json::array();
-    for (const auto& o : vr.outliers)
-      out.push_back({{"camera", rig.cameras[o.camera].name}, {"point", point_label(o.point)}, {"residual_px", o.residual_px}});
-    e["outliers"] = out;
-    vs.push_back(e);
-  }
+  for (size_t v = 0; v < r.views.size(); ++v) vs.push_back(view_json(c, v));
   j["views"] = vs;
   return j.dump(2) + "\n";
 }

@@ -590,16 +590,19 @@ std::optional<vision::Rigid3> pnp(const std::vector<PointObservation>& pts, cons
   return vision::Rigid3::from_rotation_vector({rv[0], rv[1], rv[2]}, {tv[0], tv[1], tv[2]});
 }
 
-// The calibration proper (no cross-validation); `init` (a previous solution) skips OpenCV's initialisation.
-CalibrationResult calibrate_impl(const std::vector<CalibrationView>& views, const CalibrationTarget& target,
-                                 const std::vector<vision::RigCamera>& cams, const CalibrationOptions& opt,
-                                 const State* init, State* final_state) {
-  const int n = static_cast<int>(cams.size());
-  CalibrationResult R;
-  R.views.resize(views.size());
-  // Which cameras saw enough of the target in which views.
-  std::vector<std::vector<char>> seen(views.size(), std::vector<char>(n, 0));
+// Which cameras saw enough of the target in which views (seen[v][c]), and the views at least one camera saw.
+struct ViewSelection {
+  std::vector<std::vector<char>> seen;
   std::vector<int> used;
+};
+
+// Sorts the views into used and not (with the reason in R.views); refuses a view with the wrong number of cameras.
+ViewSelection select_views(const std::vector<CalibrationView>& views, const std::vector<vision::RigCamera>& cams,
+                           const CalibrationOptions& opt, CalibrationResult& R) {
+  const int n = static_cast<int>(cams.size());
+  ViewSelection sel;
+  sel.seen.assign(views.size(), std::vector<char>(n, 0));
+  R.views.resize(views.size());
   for (size_t v = 0; v < views.size(); ++v) {
     ViewResult& vr = R.views[v];
     vr.name = views[v].name;
@@ -612,187 +615,202 @@ CalibrationResult calibrate_impl(const std::vector<CalibrationView>& views, cons
     std::string why;
     for (int c = 0; c < n; ++c) {
       const size_t k = views[v].cameras[c].size();
-      if (static_cast<int>(k) >= opt.min_points_per_view) seen[v][c] = 1;
+      if (static_cast<int>(k) >= opt.min_points_per_view) sel.seen[v][c] = 1;
       else if (k > 0) why += (why.empty() ? "" : "; ") + std::string("camera '") + cams[c].name + "' has only " + std::to_string(k) + " target points";
     }
-    if (std::any_of(seen[v].begin(), seen[v].end(), [](char x) { return x; })) {
-      used.push_back(static_cast<int>(v));
+    if (std::any_of(sel.seen[v].begin(), sel.seen[v].end(), [](char x) { return x; })) {
+      sel.used.push_back(static_cast<int>(v));
       vr.used = true;
     } else {
       vr.reason = why.empty() ? "the target was not found" : why;
     }
   }
-  auto unused_list = [&](int c) {
-    std::string s;
-    int k = 0;
-    for (size_t v = 0; v < views.size(); ++v)
-      if (!seen[v][c] && k++ < 3) s += (s.empty() ? "" : "; ") + views[v].name + ": " + (R.views[v].reason.empty() ? "not seen by this camera" : R.views[v].reason);
-    return s;
-  };
-  // Enough views per camera, and seen together with camera 0 for the stereo poses.
-  for (int c = 0; c < n; ++c) {
+  return sel;
+}
+
+// Up to three views camera c does not use, with their reasons (for a refusal).
+std::string unused_views(const std::vector<CalibrationView>& views, const ViewSelection& sel, const CalibrationResult& R, int c) {
+  std::string s;
+  int k = 0;
+  for (size_t v = 0; v < views.size(); ++v)
+    if (!sel.seen[v][c] && k++ < 3) s += (s.empty() ? "" : "; ") + views[v].name + ": " + (R.views[v].reason.empty() ? "not seen by this camera" : R.views[v].reason);
+  return s;
+}
+
+// Enough views per camera, and seen together with camera 0 for the stereo poses.
+void check_view_counts(const std::vector<CalibrationView>& views, const std::vector<vision::RigCamera>& cams,
+                       const CalibrationOptions& opt, const ViewSelection& sel, const CalibrationResult& R) {
+  for (int c = 0; c < static_cast<int>(cams.size()); ++c) {
     int k = 0, common = 0;
-    for (int v : used) k += seen[v][c], common += seen[v][c] && seen[v][0];
+    for (int v : sel.used) k += sel.seen[v][c], common += sel.seen[v][c] && sel.seen[v][0];
     if (k < opt.min_views)
       throw CalibrationError("camera '" + cams[c].name + "' saw the target in only " + std::to_string(k) + " of " +
                              std::to_string(views.size()) + " views (" + std::to_string(opt.min_views) + " needed)" +
-                             (k < static_cast<int>(views.size()) ? "; not used: " + unused_list(c) : "") + ".");
+                             (k < static_cast<int>(views.size()) ? "; not used: " + unused_views(views, sel, R, c) : "") + ".");
     if (c > 0 && common < std::min(opt.min_views, 2))
       throw CalibrationError("cameras '" + cams[0].name + "' and '" + cams[c].name + "' saw the target together in only " +
                              std::to_string(common) + " views; their relative pose needs at least " + std::to_string(std::min(opt.min_views, 2)) + ".");
   }
-  const bool chessboard = target.spec().kind == TargetSpec::Kind::Chessboard;
-  const double radius = opt.projected_circles ? target.dot_radius_m() : 0.0;
+}
+
+// The state before any start: identity extrinsics, unit-distance poses, the used views' target points at nominal.
+State nominal_state(const std::vector<CalibrationView>& views, const CalibrationTarget& target, int n, const ViewSelection& sel) {
   State s;
   s.intr.resize(n);
   s.extr.assign(n, Pose6{0, 0, 0, 0, 0, 0});
   s.pose.assign(views.size(), Pose6{0, 0, 0, 0, 0, 1});
-  for (int v : used)
+  for (int v : sel.used)
     for (int c = 0; c < n; ++c)
-      if (seen[v][c])
+      if (sel.seen[v][c])
         for (const auto& p : views[v].cameras[c]) {
           const Eigen::Vector3d P = target.nominal_point_m(p.id);
           s.nominal[p.id] = P;
           if (!s.points.count(p.id)) s.points[p.id] = {P.x(), P.y(), P.z()};
         }
-  if (init) {
-    s.intr = init->intr;
-    s.extr = init->extr;
-    for (int v : used) s.pose[v] = init->pose[v];
-    for (auto& [id, p] : s.points)
-      if (init->points.count(id)) p = init->points.at(id);
-  } else {
-    // OpenCV's calibrateCamera per camera (k3 fixed: only a start).
-    std::vector<std::map<int, vision::Rigid3>> cam_from_target(n);
-    for (int c = 0; c < n; ++c) {
-      std::vector<std::vector<cv::Point3f>> objs;
-      std::vector<std::vector<cv::Point2f>> imgs;
-      std::vector<int> which;
-      for (int v : used) {
-        if (!seen[v][c]) continue;
-        std::vector<cv::Point3f> o;
-        std::vector<cv::Point2f> im;
-        for (const auto& p : views[v].cameras[c]) {
-          const Eigen::Vector3d P = target.nominal_point_m(p.id);
-          o.emplace_back(static_cast<float>(P.x()), static_cast<float>(P.y()), 0.f);
-          im.emplace_back(static_cast<float>(p.uv_px.x()), static_cast<float>(p.uv_px.y()));
-        }
-        objs.push_back(o), imgs.push_back(im), which.push_back(v);
-      }
-      cv::Mat K, D;
-      std::vector<cv::Mat> rv, tv;
-      try {
-        cv::calibrateCamera(objs, imgs, cv::Size(cams[c].model.width_px, cams[c].model.height_px), K, D, rv, tv, cv::CALIB_FIX_K3);
-      } catch (const cv::Exception& e) {
-        throw CalibrationError("camera '" + cams[c].name + "': the initial calibration (OpenCV calibrateCamera) failed: " + e.err + ".");
-      }
-      Intr in{K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2), K.at<double>(1, 2), 0, 0, 0, 0, 0};
-      for (int k = 0; k < std::min(5, D.cols * D.rows); ++k) in[4 + k] = D.at<double>(k);
-      if (!std::all_of(in.begin(), in.end(), [](double x) { return std::isfinite(x); }) || !(in[0] > 0) || !(in[1] > 0))
-        throw CalibrationError("camera '" + cams[c].name + "': the initial calibration (OpenCV calibrateCamera) gave no usable camera.");
-      s.intr[c] = in;
-      for (size_t k = 0; k < which.size(); ++k)
-        cam_from_target[c][which[k]] = vision::Rigid3::from_rotation_vector(
-            {rv[k].at<double>(0), rv[k].at<double>(1), rv[k].at<double>(2)}, {tv[k].at<double>(0), tv[k].at<double>(1), tv[k].at<double>(2)});
+  return s;
+}
+
+// A previous solution as the start.
+void start_from(const State& init, const ViewSelection& sel, State& s) {
+  s.intr = init.intr;
+  s.extr = init.extr;
+  for (int v : sel.used) s.pose[v] = init.pose[v];
+  for (auto& [id, p] : s.points)
+    if (init.points.count(id)) p = init.points.at(id);
+}
+
+// OpenCV's calibrateCamera for camera c (k3 fixed: only a start): its intrinsics into s; the target's pose in each
+// view it saw.
+std::map<int, vision::Rigid3> opencv_camera_start(const std::vector<CalibrationView>& views, const CalibrationTarget& target,
+                                                  const vision::RigCamera& cam, int c, const ViewSelection& sel, State& s) {
+  std::vector<std::vector<cv::Point3f>> objs;
+  std::vector<std::vector<cv::Point2f>> imgs;
+  std::vector<int> which;
+  for (int v : sel.used) {
+    if (!sel.seen[v][c]) continue;
+    std::vector<cv::Point3f> o;
+    std::vector<cv::Point2f> im;
+    for (const auto& p : views[v].cameras[c]) {
+      const Eigen::Vector3d P = target.nominal_point_m(p.id);
+      o.emplace_back(static_cast<float>(P.x()), static_cast<float>(P.y()), 0.f);
+      im.emplace_back(static_cast<float>(p.uv_px.x()), static_cast<float>(p.uv_px.y()));
     }
-    // Degenerate views: the target's plane must change its orientation between views (parallel views cannot
-    // separate the focal length from the distance). Judged on the initial poses.
-    for (int c = 0; c < n; ++c) {
-      std::vector<Eigen::Vector3d> normals;
-      for (const auto& [v, T] : cam_from_target[c]) normals.push_back(T.R.col(2));
-      double spread = 0;
-      for (size_t a = 0; a < normals.size(); ++a)
-        for (size_t b = a + 1; b < normals.size(); ++b)
-          spread = std::max(spread, std::acos(std::clamp(std::abs(normals[a].dot(normals[b])), -1.0, 1.0)));
-      if (spread < opt.min_view_spread_deg * M_PI / 180)
-        throw CalibrationError("camera '" + cams[c].name + "': the target has nearly the same orientation in all " +
-                               std::to_string(normals.size()) + " views (within " + deg_text(spread) +
-                               " degrees), which cannot separate the focal length from the distance; tilt it by 10 to 50 degrees in some views.");
+    objs.push_back(o), imgs.push_back(im), which.push_back(v);
+  }
+  cv::Mat K, D;
+  std::vector<cv::Mat> rv, tv;
+  try {
+    cv::calibrateCamera(objs, imgs, cv::Size(cam.model.width_px, cam.model.height_px), K, D, rv, tv, cv::CALIB_FIX_K3);
+  } catch (const cv::Exception& e) {
+    throw CalibrationError("camera '" + cam.name + "': the initial calibration (OpenCV calibrateCamera) failed: " + e.err + ".");
+  }
+  Intr in{K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2), K.at<double>(1, 2), 0, 0, 0, 0, 0};
+  for (int k = 0; k < std::min(5, D.cols * D.rows); ++k) in[4 + k] = D.at<double>(k);
+  if (!std::all_of(in.begin(), in.end(), [](double x) { return std::isfinite(x); }) || !(in[0] > 0) || !(in[1] > 0))
+    throw CalibrationError("camera '" + cam.name + "': the initial calibration (OpenCV calibrateCamera) gave no usable camera.");
+  s.intr[c] = in;
+  std::map<int, vision::Rigid3> cam_from_target;
+  for (size_t k = 0; k < which.size(); ++k)
+    cam_from_target[which[k]] = vision::Rigid3::from_rotation_vector(
+        {rv[k].at<double>(0), rv[k].at<double>(1), rv[k].at<double>(2)}, {tv[k].at<double>(0), tv[k].at<double>(1), tv[k].at<double>(2)});
+  return cam_from_target;
+}
+
+// Degenerate views: the target's plane must change its orientation between views (parallel views cannot separate
+// the focal length from the distance). Judged on the initial poses.
+void check_view_spread(const std::map<int, vision::Rigid3>& cam_from_target, const vision::RigCamera& cam, const CalibrationOptions& opt) {
+  std::vector<Eigen::Vector3d> normals;
+  for (const auto& [v, T] : cam_from_target) normals.push_back(T.R.col(2));
+  double spread = 0;
+  for (size_t a = 0; a < normals.size(); ++a)
+    for (size_t b = a + 1; b < normals.size(); ++b)
+      spread = std::max(spread, std::acos(std::clamp(std::abs(normals[a].dot(normals[b])), -1.0, 1.0)));
+  if (spread < opt.min_view_spread_deg * M_PI / 180)
+    throw CalibrationError("camera '" + cam.name + "': the target has nearly the same orientation in all " +
+                           std::to_string(normals.size()) + " views (within " + deg_text(spread) +
+                           " degrees), which cannot separate the focal length from the distance; tilt it by 10 to 50 degrees in some views.");
+}
+
+// The start from OpenCV: each camera's intrinsics, the extrinsics (the medoid of the views' relative poses) and each
+// view's pose in camera 0 (through another camera when camera 0 did not see it).
+void opencv_start(const std::vector<CalibrationView>& views, const CalibrationTarget& target, const std::vector<vision::RigCamera>& cams,
+                  const CalibrationOptions& opt, const ViewSelection& sel, State& s) {
+  const int n = static_cast<int>(cams.size());
+  std::vector<std::map<int, vision::Rigid3>> cam_from_target(n);
+  for (int c = 0; c < n; ++c) cam_from_target[c] = opencv_camera_start(views, target, cams[c], c, sel, s);
+  for (int c = 0; c < n; ++c) check_view_spread(cam_from_target[c], cams[c], opt);
+  for (int c = 1; c < n; ++c) {
+    std::vector<vision::Rigid3> rel;
+    for (int v : sel.used)
+      if (sel.seen[v][0] && sel.seen[v][c]) rel.push_back(cam_from_target[c][v] * cam_from_target[0][v].inverse());
+    s.extr[c] = medoid_pose(rel);
+  }
+  for (int v : sel.used) {
+    if (sel.seen[v][0]) {
+      s.pose[v] = to_pose6(cam_from_target[0][v]);
+      continue;
     }
-    for (int c = 1; c < n; ++c) {
-      std::vector<vision::Rigid3> rel;
-      for (int v : used)
-        if (seen[v][0] && seen[v][c]) rel.push_back(cam_from_target[c][v] * cam_from_target[0][v].inverse());
-      s.extr[c] = medoid_pose(rel);
-    }
-    for (int v : used) {
-      if (seen[v][0]) {
-        s.pose[v] = to_pose6(cam_from_target[0][v]);
-        continue;
+    for (int c = 1; c < n; ++c)
+      if (sel.seen[v][c]) {
+        s.pose[v] = to_pose6(from_pose6(s.extr[c]).inverse() * cam_from_target[c][v]);
+        break;
       }
-      for (int c = 1; c < n; ++c)
-        if (seen[v][c]) {
-          s.pose[v] = to_pose6(from_pose6(s.extr[c]).inverse() * cam_from_target[c][v]);
-          break;
-        }
+  }
+}
+
+// Target points to refine: observed often enough, in at least two views (none when fewer than four qualify).
+void choose_refined_points(const std::vector<CalibrationView>& views, int n, const CalibrationOptions& opt, const ViewSelection& sel,
+                           State& s) {
+  std::map<int, int> count;
+  std::map<int, std::set<int>> in_views;
+  for (int v : sel.used)
+    for (int c = 0; c < n; ++c)
+      if (sel.seen[v][c])
+        for (const auto& p : views[v].cameras[c]) ++count[p.id], in_views[p.id].insert(v);
+  for (const auto& [id, k] : count)
+    if (k >= opt.min_target_observations && in_views[id].size() >= 2) s.refined.insert(id);
+  if (s.refined.size() < 4) s.refined.clear();
+}
+
+// Views whose observations are mostly outliers (a mislabelled grid, a different target) are not used: they are marked
+// in R and sel, and the adjustment runs again without them.
+void drop_outlier_views(const std::vector<CalibrationView>& views, const std::vector<vision::RigCamera>& cams,
+                        const CalibrationOptions& opt, bool chessboard, ViewSelection& sel, State& s, Setup& su,
+                        Settings& st, RunResult& run, CalibrationResult& R) {
+  const int n = static_cast<int>(cams.size());
+  std::map<int, int> total, bad;
+  for (size_t k = 0; k < su.obs.size(); ++k) {
+    ++total[su.obs[k].view];
+    if (!run.stats.inlier[k]) ++bad[su.obs[k].view];
+  }
+  std::vector<int> keep;
+  for (int v : sel.used) {
+    if (bad[v] > opt.max_outlier_fraction * total[v]) {
+      R.views[v].used = false;
+      R.views[v].reason = std::to_string(bad[v]) + " of its " + std::to_string(total[v]) + " target points are outliers (beyond " +
+                          std::to_string(static_cast<int>(opt.outlier_sigmas)) + " sigma): a mislabelled or different target";
+      for (int c = 0; c < n; ++c) sel.seen[v][c] = 0;
+    } else {
+      keep.push_back(v);
     }
   }
-  // Target points to refine: observed often enough, in at least two views.
-  if (opt.refine_target) {
-    std::map<int, int> count;
-    std::map<int, std::set<int>> in_views;
-    for (int v : used)
-      for (int c = 0; c < n; ++c)
-        if (seen[v][c])
-          for (const auto& p : views[v].cameras[c]) ++count[p.id], in_views[p.id].insert(v);
-    for (const auto& [id, k] : count)
-      if (k >= opt.min_target_observations && in_views[id].size() >= 2) s.refined.insert(id);
-    if (s.refined.size() < 4) s.refined.clear();
-  }
-  Settings st;
-  st.radius_m = radius;
-  st.fix_k3 = opt.fix_k3;
-  st.refine_z = opt.refine_target_z;
-  st.max_iterations = opt.max_iterations;
-  st.threads = opt.threads;
-  Setup su;
-  su.n_cams = n;
-  su.used = used;
-  su.obs = observations_of(views, used, seen);
-  RunResult run = run_adjustment(s, su, st, opt, chessboard);
-  // Views whose observations are mostly outliers (a mislabelled grid, a different target) are not used.
-  {
-    std::map<int, int> total, bad;
-    for (size_t k = 0; k < su.obs.size(); ++k) {
-      ++total[su.obs[k].view];
-      if (!run.stats.inlier[k]) ++bad[su.obs[k].view];
-    }
-    std::vector<int> keep;
-    for (int v : used) {
-      if (bad[v] > opt.max_outlier_fraction * total[v]) {
-        R.views[v].used = false;
-        R.views[v].reason = std::to_string(bad[v]) + " of its " + std::to_string(total[v]) + " target points are outliers (beyond " +
-                            std::to_string(static_cast<int>(opt.outlier_sigmas)) + " sigma): a mislabelled or different target";
-        for (int c = 0; c < n; ++c) seen[v][c] = 0;
-      } else {
-        keep.push_back(v);
-      }
-    }
-    if (keep.size() != used.size()) {
-      used = keep;
-      for (int c = 0; c < n; ++c) {
-        int k = 0;
-        for (int v : used) k += seen[v][c];
-        if (k < opt.min_views)
-          throw CalibrationError("camera '" + cams[c].name + "' has only " + std::to_string(k) + " views left after removing views whose points were mostly outliers (" +
-                                 std::to_string(opt.min_views) + " needed); not used: " + unused_list(c) + ".");
-      }
-      su.used = used;
-      su.obs = observations_of(views, used, seen);
-      st.floor_px = run.settings.floor_px;
-      run = run_adjustment(s, su, st, opt, chessboard);
-    }
-  }
-  R.iterations = run.iterations;
-  R.floor_px = run.floor_px > 0 ? run.floor_px : run.settings.floor_px;
-  R.variance_factor = run.stats.sigma * run.stats.sigma;
-  // The rig.
-  R.rig.cameras = cams;
+  if (keep.size() == sel.used.size()) return;
+  sel.used = keep;
   for (int c = 0; c < n; ++c) {
-    std::copy(s.intr[c].begin(), s.intr[c].end(), R.rig.cameras[c].model.params.begin());
-    R.rig.cameras[c].cam_from_rig = c == 0 ? vision::Rigid3{} : from_pose6(s.extr[c]);
+    int k = 0;
+    for (int v : sel.used) k += sel.seen[v][c];
+    if (k < opt.min_views)
+      throw CalibrationError("camera '" + cams[c].name + "' has only " + std::to_string(k) + " views left after removing views whose points were mostly outliers (" +
+                             std::to_string(opt.min_views) + " needed); not used: " + unused_views(views, sel, R, c) + ".");
   }
-  // Residual summaries.
+  su.used = sel.used;
+  su.obs = observations_of(views, sel.used, sel.seen);
+  st.floor_px = run.settings.floor_px;
+  run = run_adjustment(s, su, st, opt, chessboard);
+}
+
+// The residual summaries: overall, per camera, per view and camera; the outliers per view.
+void residual_summaries(const Setup& su, const RunResult& run, const State& s, int n, CalibrationResult& R) {
   double ss_all = 0;
   std::vector<double> ss_cam(n, 0);
   std::vector<int> n_cam(n, 0);
@@ -809,7 +827,7 @@ CalibrationResult calibrate_impl(const std::vector<CalibrationView>& views, cons
   R.observations = static_cast<int>(su.obs.size());
   R.rms_px = std::sqrt(ss_all / std::max<size_t>(1, su.obs.size()));
   for (int c = 0; c < n; ++c) R.camera_rms_px.push_back(n_cam[c] ? std::sqrt(ss_cam[c] / n_cam[c]) : std::nan(""));
-  for (int v : used) {
+  for (int v : su.used) {
     ViewResult& vr = R.views[v];
     double ss = 0;
     int k = 0;
@@ -823,17 +841,26 @@ CalibrationResult calibrate_impl(const std::vector<CalibrationView>& views, cons
     vr.rms_all_px = std::sqrt(ss / std::max(1, k));
     vr.cam0_from_target = from_pose6(s.pose[v]);
   }
-  // Covariance.
+}
+
+TargetPointEstimate target_point_of(const State& s, int id) {
+  TargetPointEstimate t;
+  t.id = id;
+  const Point3& p = s.points.at(id);
+  t.offset_m = Eigen::Vector3d(p[0], p[1], p[2]) - s.nominal.at(id);
+  return t;
+}
+
+// The covariance (rig and refined points) when asked for, the refined points' offsets and the print error.
+void covariance_and_points(RunResult& run, State& s, const Setup& su, const std::vector<vision::RigCamera>& cams,
+                           const CalibrationOptions& opt, CalibrationResult& R) {
   if (opt.covariance) {
     const Covariances cv = covariance_of(run.adjustment->problem(), s, cams, R.rig, R.variance_factor, opt.threads);
     if (cv.error.empty()) {
       R.rig.covariance = cv.rig;
       R.stddev = cv.rig.diagonal().cwiseMax(0).cwiseSqrt();
       for (const auto& [id, C] : cv.points) {
-        TargetPointEstimate t;
-        t.id = id;
-        const Point3& p = s.points.at(id);
-        t.offset_m = Eigen::Vector3d(p[0], p[1], p[2]) - s.nominal.at(id);
+        TargetPointEstimate t = target_point_of(s, id);
         t.sigma_m = C.diagonal().cwiseMax(0).cwiseSqrt();
         R.target_points.push_back(t);
       }
@@ -842,25 +869,55 @@ CalibrationResult calibrate_impl(const std::vector<CalibrationView>& views, cons
     }
   }
   if (R.target_points.empty())
-    for (const int id : s.refined) {
-      TargetPointEstimate t;
-      t.id = id;
-      const Point3& p = s.points.at(id);
-      t.offset_m = Eigen::Vector3d(p[0], p[1], p[2]) - s.nominal.at(id);
-      R.target_points.push_back(t);
-    }
-  {
-    std::map<int, int> count;
-    for (const Obs& o : su.obs) ++count[o.id];
-    double ss = 0;
-    for (auto& t : R.target_points) {
-      t.observations = count[t.id];
-      const double d = t.offset_m.head<2>().norm();
-      ss += d * d;
-      R.print_error_max_m = std::max(R.print_error_max_m, d);
-    }
-    if (!R.target_points.empty()) R.print_error_rms_m = std::sqrt(ss / R.target_points.size());
+    for (const int id : s.refined) R.target_points.push_back(target_point_of(s, id));
+  std::map<int, int> count;
+  for (const Obs& o : su.obs) ++count[o.id];
+  double ss = 0;
+  for (auto& t : R.target_points) {
+    t.observations = count[t.id];
+    const double d = t.offset_m.head<2>().norm();
+    ss += d * d;
+    R.print_error_max_m = std::max(R.print_error_max_m, d);
   }
+  if (!R.target_points.empty()) R.print_error_rms_m = std::sqrt(ss / R.target_points.size());
+}
+
+// The calibration proper (no cross-validation); `init` (a previous solution) skips OpenCV's initialisation.
+CalibrationResult calibrate_impl(const std::vector<CalibrationView>& views, const CalibrationTarget& target,
+                                 const std::vector<vision::RigCamera>& cams, const CalibrationOptions& opt,
+                                 const State* init, State* final_state) {
+  const int n = static_cast<int>(cams.size());
+  CalibrationResult R;
+  ViewSelection sel = select_views(views, cams, opt, R);
+  check_view_counts(views, cams, opt, sel, R);
+  const bool chessboard = target.spec().kind == TargetSpec::Kind::Chessboard;
+  State s = nominal_state(views, target, n, sel);
+  if (init) start_from(*init, sel, s);
+  else opencv_start(views, target, cams, opt, sel, s);
+  if (opt.refine_target) choose_refined_points(views, n, opt, sel, s);
+  Settings st;
+  st.radius_m = opt.projected_circles ? target.dot_radius_m() : 0.0;
+  st.fix_k3 = opt.fix_k3;
+  st.refine_z = opt.refine_target_z;
+  st.max_iterations = opt.max_iterations;
+  st.threads = opt.threads;
+  Setup su;
+  su.n_cams = n;
+  su.used = sel.used;
+  su.obs = observations_of(views, sel.used, sel.seen);
+  RunResult run = run_adjustment(s, su, st, opt, chessboard);
+  drop_outlier_views(views, cams, opt, chessboard, sel, s, su, st, run, R);
+  R.iterations = run.iterations;
+  R.floor_px = run.floor_px > 0 ? run.floor_px : run.settings.floor_px;
+  R.variance_factor = run.stats.sigma * run.stats.sigma;
+  // The rig.
+  R.rig.cameras = cams;
+  for (int c = 0; c < n; ++c) {
+    std::copy(s.intr[c].begin(), s.intr[c].end(), R.rig.cameras[c].model.params.begin());
+    R.rig.cameras[c].cam_from_rig = c == 0 ? vision::Rigid3{} : from_pose6(s.extr[c]);
+  }
+  residual_summaries(su, run, s, n, R);
+  covariance_and_points(run, s, su, cams, opt, R);
   if (final_state) *final_state = s;
   return R;
 }

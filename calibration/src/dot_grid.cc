@@ -290,6 +290,24 @@ class DotGridTarget final : public CalibrationTarget {
       if (!orient_full_grid(lab, &T, &o, &out.reason)) return none(out.reason);
     }
 
+    std::vector<double> diam, ratio;
+    refine_dots(grey, fs, typical, blobs, cand, lab, is_marker, T, o, out, diam, ratio);
+    if (static_cast<int>(out.points.size()) < opt.min_points)
+      return none("only " + std::to_string(out.points.size()) + " dots could be measured (" +
+                  std::to_string(out.dropped_at_border) + " cut by the image border, " +
+                  std::to_string(out.failed_refinements) + " failed fits)");
+    out.dot_diameter_px = analysis::median(diam, 0);
+    out.dot_diameter_per_pitch = analysis::median(ratio, 0);
+    out.found = true;
+    return out;
+  }
+
+ private:
+  // The sub-pixel ellipses of the lattice's dots (not the markers, not dots outside the printed grid) into
+  // out.points, counting those cut by the border and the failed fits; their diameters and diameters per lattice cell.
+  void refine_dots(const cv::Mat& grey, double fs, double typical, const std::vector<Blob>& blobs, const std::vector<Blob>& cand,
+                   const std::map<std::pair<int, int>, Node>& lab, const std::vector<char>& is_marker, const Eigen::Matrix2i& T,
+                   const Eigen::Vector2i& o, TargetDetection& out, std::vector<double>& diam, std::vector<double>& ratio) const {
     // Sub-pixel ellipses. Dots much larger than needed are refined on an image reduced by an integer factor (area
     // average, so the pixel model holds): dots stay >= 20 px across.
     const int f = std::clamp(static_cast<int>(std::floor(typical / 20)), 1, 8);
@@ -307,7 +325,7 @@ class DotGridTarget final : public CalibrationTarget {
     // Every dark blob there: the neighbours each dot's fit keeps out of its window.
     std::vector<vision::Ellipse> dark;
     for (const Blob& d : blobs) dark.push_back(to_work(d.ellipse));
-    std::vector<double> diam, ratio, blurs;
+    std::vector<double> blurs;
     for (const auto& [ij, n] : lab) {
       const Blob& b = cand[n.blob];
       if (is_marker[n.blob]) continue;  // the donut markers anchor the frame; their centres are not measured
@@ -346,17 +364,8 @@ class DotGridTarget final : public CalibrationTarget {
       const double cell = std::abs(cross2(n.a, n.b));
       if (cell > 0) ratio.push_back(2 * std::sqrt(e.a_px * e.b_px / cell));
     }
-    if (static_cast<int>(out.points.size()) < opt.min_points)
-      return none("only " + std::to_string(out.points.size()) + " dots could be measured (" +
-                  std::to_string(out.dropped_at_border) + " cut by the image border, " +
-                  std::to_string(out.failed_refinements) + " failed fits)");
-    out.dot_diameter_px = analysis::median(diam, 0);
-    out.dot_diameter_per_pitch = analysis::median(ratio, 0);
-    out.found = true;
-    return out;
   }
 
- private:
   bool inside_grid(const Eigen::Vector2i& xy) const {
     const MarkerLayout& L = *spec_.markers;
     const Eigen::Vector2i a = L.x_end - L.corner, b = L.y_end - L.corner;

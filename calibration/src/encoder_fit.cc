@@ -326,78 +326,93 @@ Eigen::Vector3d EncoderFitResult::plate_in_rig(const Eigen::Vector3d& counts) co
   return p;
 }
 
-EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& initial,
-                              const analysis::DeviceModel& device, const EncoderFitOptions& opt) {
-  if (const std::string c = initial.check(); !c.empty()) fail(run, "the initial encoder calibration is not usable: " + c);
-  check_axis_motion(run, rows, initial, opt.min_distinct_counts, opt.min_span_rad, "the least-squares fit");
-  const bool fit_axes = !opt.given_axes.has_value();
-  Eigen::Vector3d d_nominal;
-  for (int i = 0; i < 3; ++i) d_nominal[i] = device.geometry.s_m[i] - device.geometry.platform_offset_e_m;
+namespace {
 
-  // Start: the initial calibration's axis parameters at the centred counts, the axes and q from the linear fit (or
-  // the given axes).
+// The least-squares fit's parameter blocks (SweepResidual's order) and what they are relative to: the centre counts,
+// the nominal S - E and each axis's start direction a0 with its tangent basis (e1, e2).
+struct SweepBlocks {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (size_t k : rows) centre += run.rows[k].counts / double(rows.size());
+  Eigen::Vector3d d_nominal;
   double ax[3][3], dir[3][2] = {{0, 0}, {0, 0}, {0, 0}}, q[3];
+  std::array<Eigen::Vector3d, 3> a0, e1, e2;
+
+  Eigen::Vector3d axis_dir(int i, const double* dv) const {
+    return Eigen::Vector3d(a0[i] + e1[i] * dv[0] + e2[i] * dv[1]).normalized();
+  }
+  Eigen::Matrix3d axes() const {
+    Eigen::Matrix3d A;
+    for (int i = 0; i < 3; ++i) A.col(i) = axis_dir(i, dir[i]);
+    return A;
+  }
+  // The encoder calibration the current axis blocks give.
+  EncoderCalibration calibration() const {
+    EncoderCalibration c;
+    c.method = "least-squares";
+    for (int i = 0; i < 3; ++i) {
+      c.axes[i].gain_rad_per_count = ax[i][0];
+      c.axes[i].offset_rad = ax[i][1] - ax[i][0] * centre[i];
+      c.axes[i].crank_length_m = ax[i][2];
+      c.axes[i].s_minus_e_m = d_nominal[i];
+    }
+    return c;
+  }
+};
+
+// The start: the initial calibration's axis parameters at the centred counts, the axes and q from the linear fit (or
+// the given axes).
+SweepBlocks start_blocks(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& initial,
+                         const analysis::DeviceModel& device, const EncoderFitOptions& opt) {
+  SweepBlocks B;
+  for (int i = 0; i < 3; ++i) B.d_nominal[i] = device.geometry.s_m[i] - device.geometry.platform_offset_e_m;
+  for (size_t k : rows) B.centre += run.rows[k].counts / double(rows.size());
   for (int i = 0; i < 3; ++i) {
     const auto& a = initial.axes[i];
-    ax[i][0] = a.gain_rad_per_count;
-    ax[i][1] = a.angle_rad(centre[i]);
-    ax[i][2] = a.crank_length_m;
+    B.ax[i][0] = a.gain_rad_per_count;
+    B.ax[i][1] = a.angle_rad(B.centre[i]);
+    B.ax[i][2] = a.crank_length_m;
   }
   Eigen::Matrix3d A0;
   Eigen::Vector3d q0;
-  if (fit_axes) {
+  if (!opt.given_axes) {
     EncoderCalibration start = initial;
-    for (int i = 0; i < 3; ++i) start.axes[i].s_minus_e_m = d_nominal[i];
+    for (int i = 0; i < 3; ++i) start.axes[i].s_minus_e_m = B.d_nominal[i];
     const DeviceAxesResult lin = fit_device_axes(run, rows, start, {opt.wrist_from_plate_m, opt.count_step});
     A0 = lin.axes.measured_axes_in_rig;
-    q0 = lin.axes.device_from_rig.inverse() * (d_nominal - opt.wrist_from_plate_m);
+    q0 = lin.axes.device_from_rig.inverse() * (B.d_nominal - opt.wrist_from_plate_m);
   } else {
     A0 = opt.given_axes->measured_axes_in_rig;
     // q = rig position of the plate at theta = 0, with S - E from the initial calibration.
     q0 = opt.given_axes->device_from_rig.inverse() * (s_minus_e_of(initial) - opt.wrist_from_plate_m);
   }
-  for (int k = 0; k < 3; ++k) q[k] = q0[k];
-  std::array<Eigen::Vector3d, 3> a0, e1, e2;
+  for (int k = 0; k < 3; ++k) B.q[k] = q0[k];
   for (int i = 0; i < 3; ++i) {
-    a0[i] = A0.col(i).normalized();
-    tangent_basis(a0[i], e1[i], e2[i]);
+    B.a0[i] = A0.col(i).normalized();
+    tangent_basis(B.a0[i], B.e1[i], B.e2[i]);
   }
-  auto axis_dir = [&](int i, const double* dv) {
-    return Eigen::Vector3d(a0[i] + e1[i] * dv[0] + e2[i] * dv[1]).normalized();
-  };
-  auto current_cal = [&](const double (*axp)[3]) {
-    EncoderCalibration c;
-    c.method = "least-squares";
-    for (int i = 0; i < 3; ++i) {
-      c.axes[i].gain_rad_per_count = axp[i][0];
-      c.axes[i].offset_rad = axp[i][1] - axp[i][0] * centre[i];
-      c.axes[i].crank_length_m = axp[i][2];
-      c.axes[i].s_minus_e_m = d_nominal[i];
-    }
-    return c;
-  };
+  return B;
+}
 
+// Solves the sweep's least squares, re-weighting the rows' covariances at the current solution between rounds;
+// leaves the last round's problem and whitening (for the covariance and chi2). Returns the solver's iterations.
+int solve_sweep(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderFitOptions& opt, SweepBlocks& B,
+                std::vector<Eigen::Matrix3d>& whiten, std::unique_ptr<ceres::Problem>& problem) {
   ceres::Solver::Summary summary;
-  std::vector<Eigen::Matrix3d> whiten(rows.size());
-  std::unique_ptr<ceres::Problem> problem;
+  whiten.assign(rows.size(), Eigen::Matrix3d());
   int iterations = 0;
   for (int outer = 0; outer < std::max(1, opt.reweight_iterations); ++outer) {
-    const EncoderCalibration cal = current_cal(ax);
-    Eigen::Matrix3d A;
-    for (int i = 0; i < 3; ++i) A.col(i) = axis_dir(i, dir[i]);
+    const EncoderCalibration cal = B.calibration();
+    const Eigen::Matrix3d A = B.axes();
     ceres::Problem::Options po;
     problem = std::make_unique<ceres::Problem>(po);
     for (size_t r = 0; r < rows.size(); ++r) {
       const RunRow& row = run.rows[rows[r]];
       whiten[r] = whitening(row_covariance(row, A, dwrist_dcounts(cal, row.counts), opt.count_step));
-      auto* f = new SweepResidual{row.counts - centre, row.p_rig_m, whiten[r], a0, e1, e2};
+      auto* f = new SweepResidual{row.counts - B.centre, row.p_rig_m, whiten[r], B.a0, B.e1, B.e2};
       problem->AddResidualBlock(new ceres::AutoDiffCostFunction<SweepResidual, 3, 3, 3, 3, 2, 2, 2, 3>(f), nullptr,
-                                ax[0], ax[1], ax[2], dir[0], dir[1], dir[2], q);
+                                B.ax[0], B.ax[1], B.ax[2], B.dir[0], B.dir[1], B.dir[2], B.q);
     }
-    if (!fit_axes)
-      for (auto& dv : dir) problem->SetParameterBlockConstant(dv);
+    if (opt.given_axes)
+      for (auto& dv : B.dir) problem->SetParameterBlockConstant(dv);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
     so.max_num_iterations = opt.max_iterations;
@@ -412,12 +427,16 @@ EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& 
   }
   if (summary.termination_type != ceres::CONVERGENCE)
     fail(run, "the least-squares fit did not converge in " + std::to_string(opt.max_iterations) + " iterations");
+  return iterations;
+}
 
-  // Covariance of the free blocks.
-  std::vector<const double*> blocks = {ax[0], ax[1], ax[2]};
+// The covariance of the free blocks in the 18-parameter layout [ax0 ax1 ax2 dir0 dir1 dir2 q] (zero for the
+// directions when the axes are given).
+Eigen::MatrixXd sweep_covariance(const EncoderRun& run, ceres::Problem& problem, const SweepBlocks& B, bool fit_axes) {
+  std::vector<const double*> blocks = {B.ax[0], B.ax[1], B.ax[2]};
   std::vector<int> offsets = {0, 3, 6};
-  if (fit_axes) blocks.insert(blocks.end(), {dir[0], dir[1], dir[2]}), offsets.insert(offsets.end(), {9, 11, 13});
-  blocks.push_back(q);
+  if (fit_axes) blocks.insert(blocks.end(), {B.dir[0], B.dir[1], B.dir[2]}), offsets.insert(offsets.end(), {9, 11, 13});
+  blocks.push_back(B.q);
   offsets.push_back(15);
   ceres::Covariance::Options co;
   // SPARSE_QR (SuiteSparse), not DENSE_SVD: Ceres is linked statically and its dense SVD (Eigen's BDCSVD) shares
@@ -427,13 +446,12 @@ EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& 
   std::vector<std::pair<const double*, const double*>> pairs;
   for (size_t a = 0; a < blocks.size(); ++a)
     for (size_t b = a; b < blocks.size(); ++b) pairs.emplace_back(blocks[a], blocks[b]);
-  if (!covariance.Compute(pairs, problem.get()))
+  if (!covariance.Compute(pairs, &problem))
     fail(run, "the least-squares fit is rank deficient: the sweep does not determine every gain, offset and crank "
               "length (sweep each axis over a wide angle)");
   const int nfree = fit_axes ? 18 : 12;
   Eigen::MatrixXd cfree(nfree, nfree);
   covariance.GetCovarianceMatrix(blocks, cfree.data());  // row-major; symmetric, so the layout does not matter
-  // Into the 18-parameter layout [ax0 ax1 ax2 dir0 dir1 dir2 q].
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(18, 18);
   std::vector<int> map;
   for (size_t b = 0; b < blocks.size(); ++b) {
@@ -442,49 +460,45 @@ EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& 
   }
   for (int i = 0; i < nfree; ++i)
     for (int j = 0; j < nfree; ++j) cov(map[i], map[j]) = cfree(i, j);
+  return cov;
+}
 
-  Eigen::VectorXd x(18);
-  for (int i = 0; i < 3; ++i) x.segment<3>(3 * i) = Eigen::Vector3d(ax[i][0], ax[i][1], ax[i][2]);
-  for (int i = 0; i < 3; ++i) x.segment<2>(9 + 2 * i) = Eigen::Vector2d(dir[i][0], dir[i][1]);
-  x.segment<3>(15) = Eigen::Vector3d(q[0], q[1], q[2]);
+// The derived quantities of the parameters v (18-parameter layout): per axis [gain, offset at count 0, crank, counts
+// per turn, zero count] (15), device_from_rig [rv, t] (6), non-orthogonality (3), S - E (3).
+Eigen::VectorXd derived_quantities(const SweepBlocks& B, const EncoderFitOptions& opt, const Eigen::VectorXd& v) {
+  Eigen::VectorXd y(27);
+  Eigen::Matrix3d A;
+  for (int i = 0; i < 3; ++i) {
+    const double g = v[3 * i], oc = v[3 * i + 1], l = v[3 * i + 2];
+    const double o0 = oc - g * B.centre[i];
+    y.segment<5>(5 * i) << g, o0, l, 2 * kPi / g, -o0 / g;
+    const double dv[2] = {v[9 + 2 * i], v[10 + 2 * i]};
+    A.col(i) = B.axis_dir(i, dv);
+  }
+  const Eigen::Vector3d qv = v.segment<3>(15);
+  Eigen::Vector3d d = B.d_nominal;
+  vision::Rigid3 dfr;
+  Eigen::Vector3d nonorth;
+  if (!opt.given_axes) {
+    const Axes a = axes_from(A, qv, B.d_nominal, opt.wrist_from_plate_m);
+    dfr = a.device_from_rig;
+    nonorth = a.non_orthogonality_rad;
+  } else {
+    dfr = opt.given_axes->device_from_rig;
+    nonorth = axes_from(A, qv, B.d_nominal, opt.wrist_from_plate_m).non_orthogonality_rad;
+    d = dfr * qv + opt.wrist_from_plate_m;  // plate_device = W - wrist_from_plate at theta = 0
+  }
+  y.segment<6>(15) << dfr.rotation_vector(), dfr.t_m;
+  y.segment<3>(21) = nonorth;
+  y.segment<3>(24) = d;
+  return y;
+}
 
-  // Derived: per axis [gain, offset at count 0, crank, counts per turn, zero count] (15), device_from_rig [rv, t] (6),
-  // non-orthogonality (3), S - E (3).
-  auto derived = [&](const Eigen::VectorXd& v) {
-    Eigen::VectorXd y(27);
-    Eigen::Matrix3d A;
-    for (int i = 0; i < 3; ++i) {
-      const double g = v[3 * i], oc = v[3 * i + 1], l = v[3 * i + 2];
-      const double o0 = oc - g * centre[i];
-      y.segment<5>(5 * i) << g, o0, l, 2 * kPi / g, -o0 / g;
-      const double dv[2] = {v[9 + 2 * i], v[10 + 2 * i]};
-      A.col(i) = axis_dir(i, dv);
-    }
-    const Eigen::Vector3d qv = v.segment<3>(15);
-    Eigen::Vector3d d = d_nominal;
-    vision::Rigid3 dfr;
-    Eigen::Vector3d nonorth;
-    if (fit_axes) {
-      const Axes a = axes_from(A, qv, d_nominal, opt.wrist_from_plate_m);
-      dfr = a.device_from_rig;
-      nonorth = a.non_orthogonality_rad;
-    } else {
-      dfr = opt.given_axes->device_from_rig;
-      nonorth = axes_from(A, qv, d_nominal, opt.wrist_from_plate_m).non_orthogonality_rad;
-      d = dfr * qv + opt.wrist_from_plate_m;  // plate_device = W - wrist_from_plate at theta = 0
-    }
-    y.segment<6>(15) << dfr.rotation_vector(), dfr.t_m;
-    y.segment<3>(21) = nonorth;
-    y.segment<3>(24) = d;
-    return y;
-  };
-  const Eigen::VectorXd y = derived(x);
-  const Eigen::MatrixXd cy = propagate(derived, x, cov);
+// The result's calibration and device axes from the derived quantities y and their covariance cy.
+void fill_fit(const EncoderRun& run, const SweepBlocks& B, const EncoderFitOptions& opt, const Eigen::VectorXd& y,
+              const Eigen::MatrixXd& cy, EncoderFitResult& res) {
+  const bool fit_axes = !opt.given_axes.has_value();
   auto sd = [&](int k) { return std::sqrt(std::max(0.0, cy(k, k))); };
-
-  EncoderFitResult res;
-  res.rows = rows;
-  res.iterations = iterations;
   res.calibration.method = "least-squares";
   for (int i = 0; i < 3; ++i) {
     AxisFit& f = res.axes[i];
@@ -498,8 +512,7 @@ EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& 
     f.s_minus_e_sd_m = fit_axes ? 0 : sd(24 + i);
     res.calibration.axes[i] = f.model;
   }
-  Eigen::Matrix3d A;
-  for (int i = 0; i < 3; ++i) A.col(i) = axis_dir(i, dir[i]);
+  const Eigen::Matrix3d A = B.axes();
   if (fit_axes && A.determinant() <= 0)
     fail(run, "the measured axes form a left-handed frame: an encoder counts down along its axis (negate its counts)");
   DeviceAxesResult& dev = res.device;
@@ -514,7 +527,11 @@ EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& 
     dev.non_orthogonality_sd_rad[k] = sd(21 + k);
   }
   res.calibration.axes_in_device = dev.axes.device_from_rig.R * A;
-  res.plate_at_zero_rig_m = x.segment<3>(15);
+}
+
+// The residuals of the fitted rows, their RMS and chi2 per degree of freedom.
+void fit_residuals(const EncoderRun& run, const std::vector<size_t>& rows, const std::vector<Eigen::Matrix3d>& whiten, int nfree,
+                   EncoderFitResult& res) {
   double chi2 = 0, sq = 0;
   for (size_t r = 0; r < rows.size(); ++r) {
     const RunRow& row = run.rows[rows[r]];
@@ -526,9 +543,36 @@ EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& 
   const int n = static_cast<int>(rows.size());
   res.rms_m = std::sqrt(sq / n);
   res.chi2_per_dof = chi2 / std::max(1, 3 * n - nfree);
-  dev.axes.fit_rms_m = res.rms_m;
-  dev.chi2_per_dof = res.chi2_per_dof;
-  dev.rows = n;
+  res.device.axes.fit_rms_m = res.rms_m;
+  res.device.chi2_per_dof = res.chi2_per_dof;
+  res.device.rows = n;
+}
+
+}  // namespace
+
+EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& initial,
+                              const analysis::DeviceModel& device, const EncoderFitOptions& opt) {
+  if (const std::string c = initial.check(); !c.empty()) fail(run, "the initial encoder calibration is not usable: " + c);
+  check_axis_motion(run, rows, initial, opt.min_distinct_counts, opt.min_span_rad, "the least-squares fit");
+  const bool fit_axes = !opt.given_axes.has_value();
+  SweepBlocks B = start_blocks(run, rows, initial, device, opt);
+  std::vector<Eigen::Matrix3d> whiten;
+  std::unique_ptr<ceres::Problem> problem;
+  const int iterations = solve_sweep(run, rows, opt, B, whiten, problem);
+  const Eigen::MatrixXd cov = sweep_covariance(run, *problem, B, fit_axes);
+  Eigen::VectorXd x(18);
+  for (int i = 0; i < 3; ++i) x.segment<3>(3 * i) = Eigen::Vector3d(B.ax[i][0], B.ax[i][1], B.ax[i][2]);
+  for (int i = 0; i < 3; ++i) x.segment<2>(9 + 2 * i) = Eigen::Vector2d(B.dir[i][0], B.dir[i][1]);
+  x.segment<3>(15) = Eigen::Vector3d(B.q[0], B.q[1], B.q[2]);
+  auto derived = [&](const Eigen::VectorXd& v) { return derived_quantities(B, opt, v); };
+  const Eigen::VectorXd y = derived(x);
+  const Eigen::MatrixXd cy = propagate(derived, x, cov);
+  EncoderFitResult res;
+  res.rows = rows;
+  res.iterations = iterations;
+  fill_fit(run, B, opt, y, cy, res);
+  res.plate_at_zero_rig_m = x.segment<3>(15);
+  fit_residuals(run, rows, whiten, fit_axes ? 18 : 12, res);
   return res;
 }
 

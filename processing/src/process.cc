@@ -264,32 +264,14 @@ std::map<std::string, std::string> processing_provenance(const ProcessOptions& o
   return m;
 }
 
-ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_file, const vision::Target& target,
-                              const ProcessOptions& options, const fs::path& device_file) {
-  if (const std::string why = options.check(); !why.empty()) throw std::invalid_argument(why);
-  const recordings::SessionReader session = recordings::SessionReader::open(session_dir, recordings::Check::metadata);
-  const vision::StereoRig rig = vision::load_rig(rig_file);
-  if (!rig.device || !rig.plate)
-    throw std::runtime_error(rig_file.string() + ": the rig does not give the device axes (device) and the plate mount (plate), "
-                                                 "so no displacement at W_r can be measured.");
-  const std::vector<int> rig_of = rig_cameras_of_session(session, rig);
-  ProcessResult res;
-  try {
-    session.check_same_input("rig", rig_file);
-  } catch (const recordings::SessionError& e) {
-    if (e.kind() != recordings::SessionError::Kind::refused) throw;
-    res.rig_as_recorded = false;
-    res.notes.push_back("The rig " + analysis::portable_path(rig_file.string()) + " is not the one the session recorded (" +
-                        session.manifest().input("rig").source + ", SHA-256 " + session.manifest().input("rig").copy.sha256.substr(0, 12) +
-                        "...): the session is reprocessed with another calibration.");
-  }
-  const fs::path dev_path = device_file.empty() ? session.input_path("device") : device_file;
-  const analysis::DeviceModel device = analysis::load_device(dev_path.string());
+namespace {
 
-  // Every capture, in parallel; each result lands in its own slot, so the outcome does not depend on the threads.
-  const auto& caps = session.captures();
-  const size_t n = caps.size();
-  res.captures.resize(n);
+// Every capture measured, in parallel; each result lands in its own slot, so the outcome does not depend on the
+// threads. The first failure stops the work and is rethrown.
+void measure_captures(const recordings::SessionReader& session, const vision::StereoRig& rig, const std::vector<int>& rig_of,
+                      const vision::Target& target, const ProcessOptions& options, std::vector<CaptureResult>& captures) {
+  const size_t n = session.captures().size();
+  captures.resize(n);
   std::atomic<size_t> next{0};
   std::mutex mu;
   size_t done = 0;
@@ -305,7 +287,7 @@ ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_f
       try {
         std::vector<cv::Mat> images(rig.cameras.size());
         for (size_t s = 0; s < rig_of.size(); ++s) images[static_cast<size_t>(rig_of[s])] = session.image(static_cast<int>(k), static_cast<int>(s));
-        res.captures[k] = measure_capture(rig, target, images, static_cast<int>(k), options);
+        captures[k] = measure_capture(rig, target, images, static_cast<int>(k), options);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mu);
         if (!failure) failure = std::current_exception();
@@ -321,9 +303,13 @@ ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_f
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);
+}
 
-  // The displacements, in capture order.
-  analysis::Campaign& c = res.campaign;
+// The campaign's provenance: the session, rig and device files with their SHA-256, the software, the processing's
+// options and the session's acceptance test.
+void set_provenance(const recordings::SessionReader& session, const fs::path& session_dir, const fs::path& rig_file,
+                    const fs::path& dev_path, const ProcessOptions& options, const vision::Target& target, bool rig_as_recorded,
+                    analysis::Campaign& c) {
   c.source = "process " + analysis::portable_path(session_dir.string());
   c.provenance.device = session.manifest().input("device").source;
   c.provenance.device_sha256 = file_sha256(dev_path);
@@ -332,17 +318,19 @@ ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_f
   c.provenance.session = analysis::portable_path(session_dir.string());
   c.provenance.software_version = recordings::software_version();
   c.provenance.produced_by = "process";
-  if (!res.rig_as_recorded) c.provenance.session_rig_sha256 = session.manifest().input("rig").copy.sha256;
+  if (!rig_as_recorded) c.provenance.session_rig_sha256 = session.manifest().input("rig").copy.sha256;
   c.provenance.session_sha256 = file_sha256(session.dir() / "session.json");
   c.provenance.processing = processing_provenance(options, target);
   add_verify_provenance(session.dir(), c.provenance.processing);
+}
+
+// The usable displacements as the campaign's measurements (the others listed as left out), with the
+// cross-covariances of the measurements that share a reference capture.
+void add_measurements(const recordings::SessionReader& session, const vision::StereoRig& rig, ProcessResult& res) {
+  const auto& caps = session.captures();
+  analysis::Campaign& c = res.campaign;
   std::map<int, std::vector<int>> by_reference;  // reference capture -> measurement indices
   std::vector<const calibration::Displacement*> wrist;
-  for (size_t k = 0; k < n; ++k) {
-    const recordings::CaptureRecord& cr = caps[k];
-    if (cr.role != recordings::Role::loaded) continue;
-    res.measured.push_back(measure_displacement(rig, res.captures[static_cast<size_t>(cr.reference_capture)], res.captures[k]));
-  }
   for (const MeasuredDisplacement& md : res.measured) {
     if (!md.usable()) {
       res.left_out.push_back(md.capture);
@@ -375,6 +363,42 @@ ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_f
       for (size_t b = a + 1; b < group.size(); ++b)
         c.cross_covariances.push_back({group[a], group[b], calibration::cross_covariance(rig, *wrist[static_cast<size_t>(group[a])],
                                                                                           *wrist[static_cast<size_t>(group[b])])});
+}
+
+}  // namespace
+
+ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_file, const vision::Target& target,
+                              const ProcessOptions& options, const fs::path& device_file) {
+  if (const std::string why = options.check(); !why.empty()) throw std::invalid_argument(why);
+  const recordings::SessionReader session = recordings::SessionReader::open(session_dir, recordings::Check::metadata);
+  const vision::StereoRig rig = vision::load_rig(rig_file);
+  if (!rig.device || !rig.plate)
+    throw std::runtime_error(rig_file.string() + ": the rig does not give the device axes (device) and the plate mount (plate), "
+                                                 "so no displacement at W_r can be measured.");
+  const std::vector<int> rig_of = rig_cameras_of_session(session, rig);
+  ProcessResult res;
+  try {
+    session.check_same_input("rig", rig_file);
+  } catch (const recordings::SessionError& e) {
+    if (e.kind() != recordings::SessionError::Kind::refused) throw;
+    res.rig_as_recorded = false;
+    res.notes.push_back("The rig " + analysis::portable_path(rig_file.string()) + " is not the one the session recorded (" +
+                        session.manifest().input("rig").source + ", SHA-256 " + session.manifest().input("rig").copy.sha256.substr(0, 12) +
+                        "...): the session is reprocessed with another calibration.");
+  }
+  const fs::path dev_path = device_file.empty() ? session.input_path("device") : device_file;
+  const analysis::DeviceModel device = analysis::load_device(dev_path.string());
+  measure_captures(session, rig, rig_of, target, options, res.captures);
+  // The displacements, in capture order.
+  analysis::Campaign& c = res.campaign;
+  set_provenance(session, session_dir, rig_file, dev_path, options, target, res.rig_as_recorded, c);
+  const auto& caps = session.captures();
+  for (size_t k = 0; k < caps.size(); ++k) {
+    const recordings::CaptureRecord& cr = caps[k];
+    if (cr.role != recordings::Role::loaded) continue;
+    res.measured.push_back(measure_displacement(rig, res.captures[static_cast<size_t>(cr.reference_capture)], res.captures[k]));
+  }
+  add_measurements(session, rig, res);
   // The plan's directions that kept at least one measurement.
   const analysis::Plan plan = analysis::load_plan(session.input_path("plan").string(), device);
   for (const std::string& d : plan.directions) {
