@@ -4,13 +4,11 @@
 #include <glob.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <mutex>
 #include <nlohmann/json.hpp>
-#include <thread>
 
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/vision/image_io.hpp"
 
 namespace stiffscope::calibration {
@@ -65,30 +63,22 @@ ImageCalibration calibrate_loaded(const TargetSpec& spec, const std::vector<visi
   auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<CalibrationTarget> target = make_target(spec);
   std::vector<cv::Size> sizes(views * n);
+  // An image that cannot be read is noted, not thrown, so that the error reported is the first in view order
+  // whatever the threads.
   std::vector<std::string> errors(views * n);
-  std::atomic<size_t> next{0}, done{0};
-  std::mutex progress_mutex;
-  auto worker = [&]() {
-    for (size_t k = next++; k < views * n; k = next++) {
-      const size_t v = k / n, c = k % n;
-      try {
-        const cv::Mat img = load(v, static_cast<int>(c));
-        sizes[k] = img.size();
-        out.detections[v][c] = target->detect(img, opt.detect);
-      } catch (const std::exception& e) {
-        errors[k] = e.what();
-      }
-      const size_t d = ++done;
-      if (progress) {
-        std::lock_guard<std::mutex> lock(progress_mutex);
-        progress(d, views * n);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min<int>(opt.threads, static_cast<int>(views * n)); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  core::parallel_for(
+      views * n, opt.threads,
+      [&](size_t k) {
+        const size_t v = k / n, c = k % n;
+        try {
+          const cv::Mat img = load(v, static_cast<int>(c));
+          sizes[k] = img.size();
+          out.detections[v][c] = target->detect(img, opt.detect);
+        } catch (const std::exception& e) {
+          errors[k] = e.what();
+        }
+      },
+      progress);
   for (size_t k = 0; k < views * n; ++k)
     if (!errors[k].empty()) throw CalibrationError(errors[k]);
   // One image size per camera, and the same for all cameras.

@@ -15,6 +15,7 @@
 
 #include "stiffscope/analysis/statistics.hpp"
 #include "stiffscope/calibration/projected_circle.hpp"
+#include "stiffscope/core/text.hpp"
 
 namespace stiffscope::calibration {
 namespace {
@@ -287,12 +288,6 @@ double estimate_floor_px(const std::vector<Obs>& obs, const Stats& st, int free_
   if (n == 0) return 0;
   const double redundancy = std::max(0.05, double(2 * n - free_params) / (2.0 * n));
   return std::sqrt(std::max(0.0, (ee / redundancy - tr) / (2.0 * n)));
-}
-
-std::string deg_text(double rad) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2g", rad * 180 / M_PI);
-  return b;
 }
 
 // The rotation that minimises the sum of angular distances to the others (a robust mean of a few rotations).
@@ -727,7 +722,7 @@ void check_view_spread(const std::map<int, vision::Rigid3>& cam_from_target, con
       spread = std::max(spread, std::acos(std::clamp(std::abs(normals[a].dot(normals[b])), -1.0, 1.0)));
   if (spread < opt.min_view_spread_deg * M_PI / 180)
     throw CalibrationError("camera '" + cam.name + "': the target has nearly the same orientation in all " +
-                           std::to_string(normals.size()) + " views (within " + deg_text(spread) +
+                           std::to_string(normals.size()) + " views (within " + core::general(spread * 180 / M_PI, 2) +
                            " degrees), which cannot separate the focal length from the distance; tilt it by 10 to 50 degrees in some views.");
 }
 

@@ -10,19 +10,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "stiffscope/core/text.hpp"
+
 namespace stiffscope::calibration {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-std::string fmt(double v, int precision = 3) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(precision);
-  o << v;
-  return o.str();
-}
 
 [[noreturn]] void fail(const EncoderRun& run, const std::string& what) {
   throw std::runtime_error("run file " + run.source + ": " + what + ".");
@@ -103,9 +97,9 @@ void check_axis_motion(const EncoderRun& run, const std::vector<size_t>& rows, c
     const double span = rows.empty() ? 0 : (hi - lo) * cal.axes[i].gain_rad_per_count;
     if (static_cast<int>(distinct.size()) < min_distinct || span < min_span_rad)
       fail(run, "too few positions for " + purpose + ": axis " + std::to_string(i + 1) + " has " +
-                    std::to_string(distinct.size()) + " distinct counts spanning " + fmt(span * 180 / kPi, 1) +
+                    std::to_string(distinct.size()) + " distinct counts spanning " + core::fixed(span * 180 / kPi, 1) +
                     " deg among the " + std::to_string(rows.size()) + " rows used (at least " +
-                    std::to_string(min_distinct) + " spanning " + fmt(min_span_rad * 180 / kPi, 0) + " deg are needed)");
+                    std::to_string(min_distinct) + " spanning " + core::fixed(min_span_rad * 180 / kPi, 0) + " deg are needed)");
   }
 }
 
@@ -233,7 +227,7 @@ DeviceAxesResult fit_device_axes(const EncoderRun& run, const std::vector<size_t
     }
     if (n < 6 || hi - lo < 5e-3)
       fail(run, "too few positions for the device axes: axis " + std::to_string(i + 1) + " moves over " +
-                    fmt(n ? (hi - lo) * 1e3 : 0.0, 1) + " mm among the " + std::to_string(n) +
+                    core::fixed(n ? (hi - lo) * 1e3 : 0.0, 1) + " mm among the " + std::to_string(n) +
                     " rows used (at least 6 rows moving every axis by 5 mm or more are needed)");
   }
   // x = [q; m1; m2; m3]: p = q + M (W - d).

@@ -38,13 +38,6 @@ std::vector<std::string> split_csv(const std::string& line) {
 
 std::string shown(const std::string& v) { return core::quoted(v, 40, false); }
 
-std::string g17(double v) {
-  std::ostringstream o;
-  o.precision(17);
-  o << v;
-  return o.str();
-}
-
 }  // namespace
 
 std::string RunRole::name() const {
@@ -178,11 +171,11 @@ std::string encoder_run_to_csv(const EncoderRun& run) {
   o << "\n";
   for (const auto& r : run.rows) {
     const Eigen::Matrix3d c = r.cov_m2 * 1e6;
-    o << r.role.name() << "," << g17(r.counts[0]) << "," << g17(r.counts[1]) << "," << g17(r.counts[2]) << ","
-      << g17(r.p_rig_m[0] * 1e3) << "," << g17(r.p_rig_m[1] * 1e3) << "," << g17(r.p_rig_m[2] * 1e3) << ","
-      << g17(c(0, 0)) << "," << g17(c(0, 1)) << "," << g17(c(0, 2)) << "," << g17(c(1, 1)) << "," << g17(c(1, 2)) << ","
-      << g17(c(2, 2));
-    if (time) o << "," << (r.time_s ? g17(*r.time_s) : std::string("0"));
+    o << r.role.name() << "," << core::exact(r.counts[0]) << "," << core::exact(r.counts[1]) << "," << core::exact(r.counts[2]) << ","
+      << core::exact(r.p_rig_m[0] * 1e3) << "," << core::exact(r.p_rig_m[1] * 1e3) << "," << core::exact(r.p_rig_m[2] * 1e3) << ","
+      << core::exact(c(0, 0)) << "," << core::exact(c(0, 1)) << "," << core::exact(c(0, 2)) << "," << core::exact(c(1, 1)) << "," << core::exact(c(1, 2)) << ","
+      << core::exact(c(2, 2));
+    if (time) o << "," << (r.time_s ? core::exact(*r.time_s) : std::string("0"));
     o << "\n";
   }
   return o.str();

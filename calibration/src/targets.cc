@@ -9,16 +9,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "stiffscope/core/text.hpp"
+
 namespace stiffscope::calibration {
 namespace {
 
 constexpr int kIdHalf = 1 << 10;  // lattice indices -1024 < i, j < 1024
 
-std::string mm_text(double m) {
-  std::ostringstream o;
-  o << m * 1e3 << "mm";
-  return o.str();
-}
+std::string mm_text(double m) { return core::general(m * 1e3) + "mm"; }
 
 [[noreturn]] void fail(const std::string& where, const std::string& what) {
   throw std::invalid_argument(where + ": " + what + ".");

@@ -1,19 +1,16 @@
 #include "stiffscope/processing/process.hpp"
 
 #include <Eigen/Dense>
-#include <atomic>
 #include <cmath>
-#include <cstdio>
-#include <exception>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <stdexcept>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "stiffscope/analysis/device.hpp"
+#include "stiffscope/core/parallel.hpp"
+#include "stiffscope/core/text.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/recordings/sha256.hpp"
 
@@ -22,12 +19,6 @@ namespace stiffscope::processing {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 std::string capture_name(int capture) { return capture >= 0 ? "capture " + std::to_string(capture) : "the capture"; }
 
@@ -90,17 +81,17 @@ CaptureResult measure_capture(const vision::StereoRig& rig, const vision::Target
     for (const vision::DetectedCircle& c : d.circles) {
       aniso += c.fit.blur_anisotropy / d.circles.size();
       if (c.fit.blur_px > q.max_blur_px)
-        flag("blur", cam + " is out of focus (circle " + std::to_string(c.id) + " has an edge blur of " + fmt("%.2f", c.fit.blur_px) +
-                         " px, above " + fmt("%.2f", q.max_blur_px) + " px).");
+        flag("blur", cam + " is out of focus (circle " + std::to_string(c.id) + " has an edge blur of " + core::fixed(c.fit.blur_px, 2) +
+                         " px, above " + core::fixed(q.max_blur_px, 2) + " px).");
       const double limit = std::max(q.max_edge_residual_px, q.edge_residual_noise_factor * c.fit.residual_noise_px);
       if (c.fit.residual_px > limit)
         flag("edge_not_elliptic", cam + ": the edge of circle " + std::to_string(c.id) + " is not an ellipse (residual " +
-                                      fmt("%.3f", c.fit.residual_px) + " px, above " + fmt("%.3f", limit) +
+                                      core::fixed(c.fit.residual_px, 3) + " px, above " + core::fixed(limit, 3) +
                                       " px): covered, dirty or damaged.");
     }
     if (aniso > q.max_blur_anisotropy)
-      flag("blur", cam + " has motion blur (edges " + fmt("%.2f", aniso) + " times more blurred along one direction than across, above " +
-                       fmt("%.2f", q.max_blur_anisotropy) + "): the plate moved during the exposure.");
+      flag("blur", cam + " has motion blur (edges " + core::fixed(aniso, 2) + " times more blurred along one direction than across, above " +
+                       core::fixed(q.max_blur_anisotropy, 2) + "): the plate moved during the exposure.");
   }
   if (r.has_flag("target_not_found")) return r;
   try {
@@ -112,9 +103,9 @@ CaptureResult measure_capture(const vision::StereoRig& rig, const vision::Target
   }
   const double z = chi2_sigmas(r.pose->chi2, r.pose->dof);
   if (z > q.max_pose_chi2_sigmas)
-    flag("not_settled", "the cameras disagree about where the plate is (pose fit chi-square " + fmt("%.1f", r.pose->chi2) + " for " +
-                            std::to_string(r.pose->dof) + " degrees of freedom, " + fmt("%.1f", z) + " sigma, above " +
-                            fmt("%.1f", q.max_pose_chi2_sigmas) + "): the plate moved between the exposures, or the rig does not fit.");
+    flag("not_settled", "the cameras disagree about where the plate is (pose fit chi-square " + core::fixed(r.pose->chi2, 1) + " for " +
+                            std::to_string(r.pose->dof) + " degrees of freedom, " + core::fixed(z, 1) + " sigma, above " +
+                            core::fixed(q.max_pose_chi2_sigmas, 1) + "): the plate moved between the exposures, or the rig does not fit.");
   // Scale self-check: each circle triangulated on its own, the distances against the target's.
   std::vector<Eigen::Vector3d> p(target.circles.size());
   try {
@@ -134,9 +125,9 @@ CaptureResult measure_capture(const vision::StereoRig& rig, const vision::Target
       }
     r.scale_ratio = measured / nominal;
     if (std::abs(r.scale_ratio - 1) > q.scale_tolerance)
-      flag("scale", "the circles triangulated one by one lie " + fmt("%.3f", std::abs(r.scale_ratio - 1) * 100) +
+      flag("scale", "the circles triangulated one by one lie " + core::fixed(std::abs(r.scale_ratio - 1) * 100, 3) +
                         (r.scale_ratio > 1 ? " % further apart" : " % closer together") + " than the target's spacing (tolerance " +
-                        fmt("%.2f", q.scale_tolerance * 100) + " %): the rig's calibration or the target file does not fit the images.");
+                        core::fixed(q.scale_tolerance * 100, 2) + " %): the rig's calibration or the target file does not fit the images.");
   } catch (const std::exception& e) {
     flag("scale", std::string("the circles cannot be triangulated for the scale check: ") + e.what());
   }
@@ -199,12 +190,6 @@ std::string file_sha256(const fs::path& p) {
   return recordings::sha256_hex(recordings::read_text_file(p));
 }
 
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
-
 }  // namespace
 
 // How the rig stood that day: the acceptance test recorded in the session before its capture (`stiffscope verify
@@ -230,37 +215,37 @@ std::map<std::string, std::string> processing_provenance(const ProcessOptions& o
   m["algorithm"] = kAlgorithmVersion;
   std::string circles;
   for (const vision::TargetCircle& c : target.circles)
-    circles += std::to_string(c.id) + " " + num(c.center_m.x()) + " " + num(c.center_m.y()) + " " + num(c.diameter_m) + "\n";
+    circles += std::to_string(c.id) + " " + core::exact(c.center_m.x()) + " " + core::exact(c.center_m.y()) + " " + core::exact(c.diameter_m) + "\n";
   m["target"] = target.name;
   m["target_sha256"] = recordings::sha256_hex(circles);
   const vision::DetectorOptions& d = o.detector;
-  m["detector.blobs.min_diameter_px"] = num(d.blobs.min_diameter_px);
-  m["detector.blobs.max_diameter_px"] = num(d.blobs.max_diameter_px);
-  m["detector.blobs.threshold_fraction"] = num(d.blobs.threshold_fraction);
-  m["detector.blobs.min_contrast_fraction"] = num(d.blobs.min_contrast_fraction);
+  m["detector.blobs.min_diameter_px"] = core::exact(d.blobs.min_diameter_px);
+  m["detector.blobs.max_diameter_px"] = core::exact(d.blobs.max_diameter_px);
+  m["detector.blobs.threshold_fraction"] = core::exact(d.blobs.threshold_fraction);
+  m["detector.blobs.min_contrast_fraction"] = core::exact(d.blobs.min_contrast_fraction);
   m["detector.blobs.decimation"] = std::to_string(d.blobs.decimation);
-  m["detector.refine.initial_blur_px"] = num(d.refine.initial_blur_px);
-  m["detector.refine.band_min_px"] = num(d.refine.band_min_px);
-  m["detector.refine.band_sigmas"] = num(d.refine.band_sigmas);
-  m["detector.refine.background_ring_min_px"] = num(d.refine.background_ring_min_px);
-  m["detector.refine.background_ring_radii"] = num(d.refine.background_ring_radii);
+  m["detector.refine.initial_blur_px"] = core::exact(d.refine.initial_blur_px);
+  m["detector.refine.band_min_px"] = core::exact(d.refine.band_min_px);
+  m["detector.refine.band_sigmas"] = core::exact(d.refine.band_sigmas);
+  m["detector.refine.background_ring_min_px"] = core::exact(d.refine.background_ring_min_px);
+  m["detector.refine.background_ring_radii"] = core::exact(d.refine.background_ring_radii);
   m["detector.refine.max_iterations"] = std::to_string(d.refine.max_iterations);
   m["detector.refine.sectors"] = std::to_string(d.refine.sectors);
   m["detector.refine.weight_by_noise"] = d.refine.weight_by_noise ? "true" : "false";
-  m["detector.geometry_tolerance"] = num(d.geometry_tolerance);
-  m["detector.diameter_tolerance"] = num(d.diameter_tolerance);
-  m["detector.max_clipped_fraction"] = num(d.max_clipped_fraction);
-  m["detector.stray_blob_min_fraction"] = num(d.stray_blob_min_fraction);
+  m["detector.geometry_tolerance"] = core::exact(d.geometry_tolerance);
+  m["detector.diameter_tolerance"] = core::exact(d.diameter_tolerance);
+  m["detector.max_clipped_fraction"] = core::exact(d.max_clipped_fraction);
+  m["detector.stray_blob_min_fraction"] = core::exact(d.stray_blob_min_fraction);
   m["detector.max_candidates"] = std::to_string(d.max_candidates);
   m["pose.rim_points"] = std::to_string(o.pose.rim_points);
   m["pose.max_iterations"] = std::to_string(o.pose.max_iterations);
   const QualityOptions& q = o.quality;
-  m["quality.max_blur_px"] = num(q.max_blur_px);
-  m["quality.max_blur_anisotropy"] = num(q.max_blur_anisotropy);
-  m["quality.max_edge_residual_px"] = num(q.max_edge_residual_px);
-  m["quality.edge_residual_noise_factor"] = num(q.edge_residual_noise_factor);
-  m["quality.scale_tolerance"] = num(q.scale_tolerance);
-  m["quality.max_pose_chi2_sigmas"] = num(q.max_pose_chi2_sigmas);
+  m["quality.max_blur_px"] = core::exact(q.max_blur_px);
+  m["quality.max_blur_anisotropy"] = core::exact(q.max_blur_anisotropy);
+  m["quality.max_edge_residual_px"] = core::exact(q.max_edge_residual_px);
+  m["quality.edge_residual_noise_factor"] = core::exact(q.edge_residual_noise_factor);
+  m["quality.scale_tolerance"] = core::exact(q.scale_tolerance);
+  m["quality.max_pose_chi2_sigmas"] = core::exact(q.max_pose_chi2_sigmas);
   return m;
 }
 
@@ -272,37 +257,14 @@ void measure_captures(const recordings::SessionReader& session, const vision::St
                       const vision::Target& target, const ProcessOptions& options, std::vector<CaptureResult>& captures) {
   const size_t n = session.captures().size();
   captures.resize(n);
-  std::atomic<size_t> next{0};
-  std::mutex mu;
-  size_t done = 0;
-  std::exception_ptr failure;
-  auto worker = [&] {
-    for (;;) {
-      const size_t k = next++;
-      if (k >= n) return;
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        if (failure) return;
-      }
-      try {
+  core::parallel_for(
+      n, options.threads,
+      [&](size_t k) {
         std::vector<cv::Mat> images(rig.cameras.size());
         for (size_t s = 0; s < rig_of.size(); ++s) images[static_cast<size_t>(rig_of[s])] = session.image(static_cast<int>(k), static_cast<int>(s));
         captures[k] = measure_capture(rig, target, images, static_cast<int>(k), options);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (!failure) failure = std::current_exception();
-        return;
-      }
-      std::lock_guard<std::mutex> lock(mu);
-      ++done;
-      if (options.progress) options.progress(done, n);
-    }
-  };
-  std::vector<std::thread> pool;
-  const int threads = std::max(1, std::min<int>(options.threads, static_cast<int>(n)));
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+      },
+      options.progress);
 }
 
 // The campaign's provenance: the session, rig and device files with their SHA-256, the software, the processing's

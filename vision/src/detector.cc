@@ -8,16 +8,12 @@
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
+#include "stiffscope/core/text.hpp"
 #include "stiffscope/vision/image_io.hpp"
 
 namespace stiffscope::vision {
 namespace {
 
-std::string fmt(const char* f, double a) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, a);
-  return buf;
-}
 std::string at(const Eigen::Vector2d& c) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "(%.0f, %.0f)", c.x(), c.y());
@@ -74,10 +70,10 @@ std::string check_image_usable(const cv::Mat& grey, double full_scale) {
   const int p01 = pct(0.001), p999 = pct(0.999);
   const double sat_frac = hist[255] / n;  // (every 4th pixel in each direction)
   if (p999 < 0.08 * 255)
-    return "the image is black (its brightest pixels are at " + fmt("%.0f", p999 * 100.0 / 255) +
+    return "the image is black (its brightest pixels are at " + core::fixed(p999 * 100.0 / 255, 0) +
            " % of full scale): no light reaches the sensor";
   if (sat_frac > 0.10)
-    return "the image is saturated (" + fmt("%.0f", sat_frac * 100) + " % of its pixels at full scale): reduce exposure";
+    return "the image is saturated (" + core::fixed(sat_frac * 100, 0) + " % of its pixels at full scale): reduce exposure";
   if (p999 - p01 < 0.06 * 255) return "the image is nearly uniform (no contrast): nothing dark in view, or far out of focus";
   return "";
 }
@@ -185,8 +181,8 @@ std::string no_match_error(const Candidates& c, int nt, const Match& best_fail) 
   if (!c.border.empty()) return border_error(c);
   const std::string head = "no " + std::to_string(nt) + " of the " + std::to_string(c.cand.size()) + " circle-like blobs";
   if (!std::isfinite(best_fail.score)) return head + " match the target's layout (all arrangements are mirrored).";
-  return head + " match the target's layout and diameters (best: layout off by " + fmt("%.1f", best_fail.geo_rel * 100) +
-         " %, sizes off by " + fmt("%.1f", best_fail.diam_dev * 100) + " %).";
+  return head + " match the target's layout and diameters (best: layout off by " + core::fixed(best_fail.geo_rel * 100, 1) +
+         " %, sizes off by " + core::fixed(best_fail.diam_dev * 100, 1) + " %).";
 }
 
 // Another acceptable arrangement with a different blob for some id, or a candidate outside the best arrangement
@@ -218,7 +214,7 @@ std::string ambiguity_error(const Layout& lay, const Candidates& c, const std::v
         return two(i, k);
     }
     if (c.diam[k] >= lay.opt.stray_blob_min_fraction * smallest_d)
-      return "an extra circle-like blob at " + at(c.centres[k]) + ", " + fmt("%.0f", c.diam[k]) +
+      return "an extra circle-like blob at " + at(c.centres[k]) + ", " + core::fixed(c.diam[k], 0) +
              " px across, is not part of the target (dust or a stray mark?).";
   }
   return "";
@@ -242,18 +238,18 @@ std::string refine_circles(const cv::Mat& grey, const Target& target, const Dete
     const std::string who = circle_name(target.circles[i]) + " at " + at(b.ellipse.center_px);
     if (!dc.fit.ok) return who + " " + dc.fit.error + ".";
     if (dc.fit.clipped_fraction > opt.max_clipped_fraction)
-      return who + " is saturated (" + fmt("%.1f", dc.fit.clipped_fraction * 100) +
+      return who + " is saturated (" + core::fixed(dc.fit.clipped_fraction * 100, 1) +
              " % of its pixels at full scale): reduce exposure.";
     if (dc.fit.blur_px > opt.max_blur_px)
-      return "the image is out of focus (" + who + " has an edge blur of " + fmt("%.1f", dc.fit.blur_px) + " px).";
+      return "the image is out of focus (" + who + " has an edge blur of " + core::fixed(dc.fit.blur_px, 1) + " px).";
     aniso_sum += dc.fit.blur_anisotropy;
     aniso_dir += Eigen::Vector2d(std::cos(2 * dc.fit.blur_direction_rad), std::sin(2 * dc.fit.blur_direction_rad));
   }
   const double aniso = aniso_sum / nt;
   if (aniso > opt.max_blur_anisotropy) {
     const double dir = 0.5 * std::atan2(aniso_dir.y(), aniso_dir.x()) * 180 / M_PI;
-    return "the image has motion blur (edges are " + fmt("%.2f", aniso) + " times more blurred along " +
-           fmt("%.0f", dir) + " deg than across): the plate or camera moved during the exposure.";
+    return "the image has motion blur (edges are " + core::fixed(aniso, 2) + " times more blurred along " +
+           core::fixed(dir, 0) + " deg than across): the plate or camera moved during the exposure.";
   }
   return "";
 }
@@ -265,7 +261,7 @@ std::string check_refined(const Layout& lay, const Detection& det) {
     const auto& f = det.circles[i].fit;
     if (f.residual_px > std::max(lay.opt.max_residual_px, 4 * f.residual_noise_px))
       return circle_name(lay.target.circles[i]) + " at " + at(f.ellipse.center_px) + " is not an ellipse (edge residual " +
-             fmt("%.3f", f.residual_px) + " px): part of its edge is covered, dirty or damaged.";
+             core::fixed(f.residual_px, 3) + " px): part of its edge is covered, dirty or damaged.";
   }
   std::vector<Eigen::Vector2d> rc(nt);
   std::vector<double> rd(nt);
@@ -274,7 +270,7 @@ std::string check_refined(const Layout& lay, const Detection& det) {
   Match m;
   if (!lay.evaluate(id, rc, rd, m))
     return "the refined circles no longer match the target's layout and diameters (layout off by " +
-           fmt("%.1f", m.geo_rel * 100) + " %, sizes by " + fmt("%.1f", m.diam_dev * 100) + " %).";
+           core::fixed(m.geo_rel * 100, 1) + " %, sizes by " + core::fixed(m.diam_dev * 100, 1) + " %).";
   return "";
 }
 
