@@ -140,7 +140,7 @@ ImageCalibration calibrate_loaded(const TargetSpec& spec, const std::vector<visi
     std::string r;
     for (int c = 0; c < n; ++c)
       if (!out.detections[v][c].found) r += (r.empty() ? "" : "; ") + label[v][c] + ": " + out.detections[v][c].reason;
-    if (!r.empty() && vr.reason.find("outliers") == std::string::npos) vr.reason = r;
+    if (!r.empty() && vr.unused != ViewResult::Unused::outliers) vr.reason = r;
   }
   return out;
 }

@@ -782,6 +782,7 @@ void drop_outlier_views(const std::vector<CalibrationView>& views, const std::ve
   for (int v : sel.used) {
     if (bad[v] > opt.max_outlier_fraction * total[v]) {
       R.views[v].used = false;
+      R.views[v].unused = ViewResult::Unused::outliers;
       R.views[v].reason = std::to_string(bad[v]) + " of its " + std::to_string(total[v]) + " target points are outliers (beyond " +
                           std::to_string(static_cast<int>(opt.outlier_sigmas)) + " sigma): a mislabelled or different target";
       for (int c = 0; c < n; ++c) sel.seen[v][c] = 0;

@@ -345,7 +345,7 @@ class DotGridTarget final : public CalibrationTarget {
       if (blurs.size() >= 5) ro.initial_blur_px = analysis::median(blurs, 0);  // later dots start at the blur of the first ones
       vision::DotFit fit = vision::refine_dot(work, seed, ro);
       if (!fit.ok) {
-        if (fit.error.find("border") != std::string::npos) ++out.dropped_at_border;
+        if (fit.failure == vision::DotFit::Failure::border) ++out.dropped_at_border;
         else ++out.failed_refinements;
         continue;
       }

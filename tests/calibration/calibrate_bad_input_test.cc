@@ -79,6 +79,7 @@ TEST(CalibrateBadInput, EachIsOneSentenceNamingWhatIsWrong) {
   ASSERT_EQ(c.result.views.size(), 6u);
   EXPECT_FALSE(c.result.views[5].used);
   EXPECT_EQ(c.result.views[5].reason, "left99.png: no chessboard of 9x6 inner corners found");
+  EXPECT_EQ(c.result.views[5].unused, ViewResult::Unused::not_seen);
   for (int v = 0; v < 5; ++v) EXPECT_TRUE(c.result.views[v].used) << v;
   fs::remove_all(tmp);
 }

@@ -189,11 +189,13 @@ TEST(DotRefine, RefusesDotAtTheBorderAndFlatPatches) {
   DotFit f = refine_dot(img, seed);
   EXPECT_FALSE(f.ok);
   EXPECT_NE(f.error.find("border"), std::string::npos) << f.error;
+  EXPECT_EQ(f.failure, DotFit::Failure::border);
   cv::Mat flat(60, 60, CV_8U, cv::Scalar(200));
   seed.center_px = {30, 30};
   f = refine_dot(flat, seed);
   EXPECT_FALSE(f.ok);
   EXPECT_NE(f.error.find("contrast"), std::string::npos) << f.error;
+  EXPECT_EQ(f.failure, DotFit::Failure::no_contrast);
 }
 
 TEST(Blobs, FindsDotsWithRoughCentresAndSizes) {

@@ -143,6 +143,7 @@ bool make_window(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& 
   w.y_lo = static_cast<int>(std::floor(seed.center_px.y() - reach));
   w.y_hi = static_cast<int>(std::ceil(seed.center_px.y() + reach));
   if (w.x_lo < 0 || w.y_lo < 0 || w.x_hi >= grey.cols || w.y_hi >= grey.rows) {
+    out.failure = DotFit::Failure::border;
     out.error = "is too close to the image border for a complete edge";
     return false;
   }
@@ -196,12 +197,14 @@ bool initial_params(const Window& w, const Ellipse& seed, const RefineOptions& o
     else if (F < 0.6 * 0.6) si += px.v, ++ni;
   }
   if (no < 10 || ni < 3) {
+    out.failure = DotFit::Failure::too_small;
     out.error = "is too small to refine";
     return false;
   }
   p[6] = so / no;
   p[9] = 1 - (si / ni) / std::max(p[6], 1e-9);
   if (!(p[6] > 0) || p[9] < 0.02) {
+    out.failure = DotFit::Failure::no_contrast;
     out.error = "has no contrast against its surroundings";
     return false;
   }
@@ -422,6 +425,7 @@ bool fit_rounds(EdgeFit& fit, Vec& p, DotFit& out) {
       fit.wts.clear();
     }
     if (fit.band.size() < 30) {
+      out.failure = DotFit::Failure::few_edge_pixels;
       out.error = "has too few edge pixels to refine";
       return false;
     }
@@ -527,6 +531,7 @@ bool final_statistics(const EdgeFit& fit, const Vec& p, DotFit& out) {
   const Mat Hs = dsc.asDiagonal() * H * dsc.asDiagonal();
   Eigen::LDLT<Mat> ldlt(Hs);
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || ldlt.vectorD().minCoeff() < 1e-12) {
+    out.failure = DotFit::Failure::degenerate;
     out.error = "fit is degenerate";
     return false;
   }
@@ -553,10 +558,12 @@ bool final_statistics(const EdgeFit& fit, const Vec& p, DotFit& out) {
 DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& opt) {
   DotFit out;
   if (grey.empty() || grey.channels() != 1) {
+    out.failure = DotFit::Failure::bad_input;
     out.error = "needs a non-empty grey image";
     return out;
   }
   if (!(seed.a_px > 1) || !(seed.b_px > 1) || !seed.center_px.allFinite()) {
+    out.failure = DotFit::Failure::bad_input;
     out.error = "seed ellipse is too small or invalid";
     return out;
   }
@@ -566,12 +573,14 @@ DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions&
   EdgeFit fit(win, opt, seed.center_px.x(), seed.center_px.y());
   if (!fit_rounds(fit, p, out)) return out;
   if (!params_valid(p) || p[9] <= 0.02) {
+    out.failure = DotFit::Failure::not_converged;
     out.error = "fit did not converge to a dark dot";
     return out;
   }
   out.ellipse = ellipse_of(p);
   if ((out.ellipse.center_px - seed.center_px).norm() > 0.5 * seed.a_px + 2 ||
       std::abs(std::sqrt(out.ellipse.a_px * out.ellipse.b_px) / std::sqrt(seed.a_px * seed.b_px) - 1) > 0.5) {
+    out.failure = DotFit::Failure::moved_far;
     out.error = "fit moved far from the coarse blob";
     return out;
   }

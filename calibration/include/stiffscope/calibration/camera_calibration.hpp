@@ -61,7 +61,10 @@ struct Outlier {
 
 struct ViewResult {
   std::string name;
+  // Why a view is not used: no camera saw enough of the target in it, or most of its points were outliers.
+  enum class Unused { not_seen, outliers };
   bool used = false;
+  Unused unused = Unused::not_seen;  // when not used: the kind of reason
   std::string reason;                // when not used: why
   std::vector<int> points;           // per camera: observations used (0: not seen)
   std::vector<double> rms_px;        // per camera; NaN when the camera did not see the target

@@ -41,8 +41,11 @@ struct RefineOptions {
 };
 
 struct DotFit {
+  // What stopped the fit (none when ok): what a caller branches on; `error` says it in words.
+  enum class Failure { none, bad_input, border, too_small, no_contrast, few_edge_pixels, not_converged, moved_far, degenerate };
   bool ok = false;
-  std::string error;               // why not ok: one phrase ("touches the image border", ...)
+  Failure failure = Failure::none;
+  std::string error;               // why not ok: one phrase ("is too close to the image border for a complete edge", ...)
   Ellipse ellipse;
   Eigen::Matrix2d center_cov_px2 = Eigen::Matrix2d::Zero();  // from the fit (heteroscedasticity-robust)
   double diameter_px = 0;          // 2 sqrt(a b): the diameter of the circle of equal area
