@@ -2,6 +2,7 @@
 // (processing/process.hpp). Never writes into the session.
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <thread>
 
 #include "command.hpp"
@@ -19,7 +20,7 @@ namespace a = stiffscope::app;
 
 struct Options {
   std::string session, rig, json_out, device, target;
-  int threads = 0;
+  std::optional<int> threads;  // --threads when given (default: all cores)
 };
 
 int run(const Options& o, bool quiet) {
@@ -27,7 +28,7 @@ int run(const Options& o, bool quiet) {
     throw a::RunError("--json " + o.json_out + " is inside the session folder " + o.session +
                       ": a recorded session is never written to, put the campaign elsewhere");
   stiffscope::processing::ProcessOptions p;
-  p.threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  p.threads = o.threads.value_or(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   if (const std::string why = p.check(); !why.empty()) throw CLI::ValidationError(why);
   stiffscope::vision::Target target;
   try {
@@ -66,15 +67,20 @@ a::Register reg("process", "Turn a recorded session of stereo images into a camp
                   a::add_input(app, io, "--device", o->device, "device file",
                                "the device file the campaign is checked against (default: the session's copy)");
                   a::add_target(app, io, o->target);
-                  a::add_integer(app, "--threads", o->threads, 1, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
-                                 "captures processed at once (default: all cores; the campaign does not depend on it)");
+                  auto threads = std::make_shared<int>(1);
+                  CLI::Option* threads_option =
+                      a::add_integer(app, "--threads", *threads, 1, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+                                     "captures processed at once (default: all cores; the campaign does not depend on it)");
                   app.footer(a::examples(
                       {"stiffscope process --session S --json campaign.json",
                        "stiffscope process --session S --rig rig_recalibrated.yaml --json campaign2.json --threads 2"},
                       "A session of the twin: stiffscope simulate --plan thesis --effects realistic --session S --truth-out T; then "
                       "stiffscope diagnose --measured campaign.json. Each capture is detected, its plate pose fitted, its reference's pose subtracted; flagged captures "
                       "(blur, edge_not_elliptic, scale, not_settled, target_not_found) are listed and left out."));
-                  return [o, &io] { return run(*o, io.stdout_taken()); };
+                  return [o, threads, threads_option, &io] {
+                    if (threads_option->count() > 0) o->threads = *threads;
+                    return run(*o, io.stdout_taken());
+                  };
                 });
 
 }  // namespace
