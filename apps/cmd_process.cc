@@ -29,7 +29,11 @@ int run(const Options& o, bool quiet) {
                       ": a recorded session is never written to, put the campaign elsewhere");
   stiffscope::processing::ProcessOptions p;
   p.threads = o.threads.value_or(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  if (const std::string why = p.check(); !why.empty()) throw CLI::ValidationError(why);
+  try {
+    p.check();
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError(e.what());
+  }
   stiffscope::vision::Target target;
   try {
     target = stiffscope::vision::load_target(o.target);

@@ -39,13 +39,10 @@ std::vector<std::filesystem::path> files_matching(const std::string& pattern) {
   return out;
 }
 
-std::string ImageCalibrationOptions::Check() const {
-  std::string why = calibration.Check();
-  if (!why.empty()) return why;
-  why = detect.check();
-  if (!why.empty()) return why;
-  if (threads < 1 || threads > 256) return "threads must be 1 to 256";
-  return "";
+void ImageCalibrationOptions::check() const {
+  calibration.check();
+  detect.check();
+  if (threads < 1 || threads > 256) throw std::invalid_argument("calibration options: threads must be 1 to 256.");
 }
 
 namespace {
@@ -146,8 +143,7 @@ ImageCalibration calibrate_loaded(const TargetSpec& spec, const std::vector<visi
 }
 
 void check_counts(const std::vector<vision::RigCamera>& cameras, const std::vector<size_t>& counts, const ImageCalibrationOptions& opt) {
-  const std::string why = opt.Check();
-  if (!why.empty()) throw std::invalid_argument("calibration options: " + why + ".");
+  opt.check();
   if (cameras.empty() || counts.size() != cameras.size()) throw std::invalid_argument("calibrate_images: one image list per camera.");
   for (size_t c = 1; c < cameras.size(); ++c)
     if (counts[c] != counts[0])

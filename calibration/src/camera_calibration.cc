@@ -922,8 +922,7 @@ CalibrationResult calibrate_impl(const std::vector<CalibrationView>& views, cons
 
 CalibrationResult calibrate_cameras(const std::vector<CalibrationView>& views, const CalibrationTarget& target,
                                     const std::vector<vision::RigCamera>& cameras, const CalibrationOptions& opt) {
-  const std::string why = opt.Check();
-  if (!why.empty()) throw std::invalid_argument("calibration options: " + why + ".");
+  opt.check();
   if (cameras.empty() || cameras.size() > 8) throw std::invalid_argument("calibrate_cameras: 1 to 8 cameras.");
   for (const auto& c : cameras)
     if (c.model.width_px < 1 || c.model.height_px < 1) throw std::invalid_argument("calibrate_cameras: camera '" + c.name + "' has no image size.");
@@ -1015,18 +1014,18 @@ std::vector<double> held_out_rms_px(const CalibrationResult& model, const std::v
   return out;
 }
 
-std::string CalibrationOptions::Check() const {
-  if (!(huber_sigmas >= 0) || !std::isfinite(huber_sigmas)) return "huber_sigmas must be 0 (no robust loss) or positive";
-  if (!(outlier_sigmas > 1) || !std::isfinite(outlier_sigmas)) return "outlier_sigmas must be above 1";
-  if (!(max_outlier_fraction > 0 && max_outlier_fraction <= 1)) return "max_outlier_fraction must be in (0, 1]";
-  if (min_views < 2) return "min_views must be at least 2";
-  if (min_points_per_view < 4) return "min_points_per_view must be at least 4";
-  if (!(min_view_spread_deg >= 0 && min_view_spread_deg < 90)) return "min_view_spread_deg must be in [0, 90)";
-  if (min_target_observations < 3) return "min_target_observations must be at least 3";
-  if (max_iterations < 1) return "max_iterations must be positive";
-  if (threads < 1) return "threads must be positive";
-  if (refine_target_z && !refine_target) return "refine_target_z needs refine_target";
-  return "";
+void CalibrationOptions::check() const {
+  auto fail = [](const std::string& why) { throw std::invalid_argument("calibration options: " + why + "."); };
+  if (!(huber_sigmas >= 0) || !std::isfinite(huber_sigmas)) fail("huber_sigmas must be 0 (no robust loss) or positive");
+  if (!(outlier_sigmas > 1) || !std::isfinite(outlier_sigmas)) fail("outlier_sigmas must be above 1");
+  if (!(max_outlier_fraction > 0 && max_outlier_fraction <= 1)) fail("max_outlier_fraction must be in (0, 1]");
+  if (min_views < 2) fail("min_views must be at least 2");
+  if (min_points_per_view < 4) fail("min_points_per_view must be at least 4");
+  if (!(min_view_spread_deg >= 0 && min_view_spread_deg < 90)) fail("min_view_spread_deg must be in [0, 90)");
+  if (min_target_observations < 3) fail("min_target_observations must be at least 3");
+  if (max_iterations < 1) fail("max_iterations must be positive");
+  if (threads < 1) fail("threads must be positive");
+  if (refine_target_z && !refine_target) fail("refine_target_z needs refine_target");
 }
 
 }  // namespace stiffscope::calibration

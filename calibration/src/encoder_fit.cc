@@ -212,8 +212,25 @@ ThesisMethodResult thesis_method(const EncoderRun& run, const analysis::DeviceMo
 
 // ---- device axes (linear) -----------------------------------------------------------------------------------------
 
+void DeviceAxesOptions::check() const {
+  if (!wrist_from_plate_m.allFinite()) throw std::invalid_argument("device axes options: wrist_from_plate_m must be finite.");
+  if (!(count_step >= 0 && std::isfinite(count_step)))
+    throw std::invalid_argument("device axes options: count_step must be finite and not negative.");
+}
+
+void EncoderFitOptions::check() const {
+  auto fail = [](const std::string& why) { throw std::invalid_argument("encoder fit options: " + why + "."); };
+  if (!wrist_from_plate_m.allFinite()) fail("wrist_from_plate_m must be finite");
+  if (!(count_step >= 0 && std::isfinite(count_step))) fail("count_step must be finite and not negative");
+  if (reweight_iterations < 0) fail("reweight_iterations must not be negative");
+  if (max_iterations < 1) fail("max_iterations must be at least 1");
+  if (min_distinct_counts < 1) fail("min_distinct_counts must be at least 1");
+  if (!(min_span_rad >= 0 && std::isfinite(min_span_rad))) fail("min_span_rad must be finite and not negative");
+}
+
 DeviceAxesResult fit_device_axes(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& given,
                                  const DeviceAxesOptions& opt) {
+  opt.check();
   if (const std::string c = given.check(); !c.empty()) fail(run, "the encoder calibration is not usable: " + c);
   EncoderCalibration cal = given;  // the per-axis coordinates of eq 3.1: the axes are what this fit measures
   cal.axes_in_device.setIdentity();
@@ -546,6 +563,7 @@ void fit_residuals(const EncoderRun& run, const std::vector<size_t>& rows, const
 
 EncoderFitResult fit_encoders(const EncoderRun& run, const std::vector<size_t>& rows, const EncoderCalibration& initial,
                               const analysis::DeviceModel& device, const EncoderFitOptions& opt) {
+  opt.check();
   if (const std::string c = initial.check(); !c.empty()) fail(run, "the initial encoder calibration is not usable: " + c);
   check_axis_motion(run, rows, initial, opt.min_distinct_counts, opt.min_span_rad, "the least-squares fit");
   const bool fit_axes = !opt.given_axes.has_value();

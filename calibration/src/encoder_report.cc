@@ -26,15 +26,15 @@ double percent_vs_nominal(double counts_per_turn) { return (counts_per_turn / kN
 
 }  // namespace
 
-std::string EncoderReportOptions::check() const {
-  if (!(holdout_fraction >= 0 && holdout_fraction < 1)) return "holdout_fraction must be in [0, 1)";
-  if (!(count_step >= 0 && std::isfinite(count_step))) return "count_step must be finite and not negative";
-  return "";
+void EncoderReportOptions::check() const {
+  auto fail = [](const std::string& why) { throw std::invalid_argument("encoder calibration options: " + why + "."); };
+  if (!(holdout_fraction >= 0 && holdout_fraction < 1)) fail("holdout_fraction must be in [0, 1)");
+  if (!(count_step >= 0 && std::isfinite(count_step))) fail("count_step must be finite and not negative");
 }
 
 EncoderReport calibrate_encoders(const EncoderRun& run, const analysis::DeviceModel& device,
                                  const std::optional<vision::StereoRig>& rig, const EncoderReportOptions& opt) {
-  if (const std::string c = opt.check(); !c.empty()) throw std::invalid_argument("encoder calibration options: " + c + ".");
+  opt.check();
   EncoderReport r;
   r.run_source = run.source;
   r.options = opt;

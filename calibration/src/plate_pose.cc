@@ -181,10 +181,10 @@ uint64_t fnv1a(uint64_t h, const void* data, size_t n) {
 
 }  // namespace
 
-std::string PlatePoseOptions::check() const {
-  if (rim_points < 6 || rim_points > 360) return "rim_points must be 6 to 360";
-  if (max_iterations < 1) return "max_iterations must be at least 1";
-  return "";
+void PlatePoseOptions::check() const {
+  auto fail = [](const std::string& why) { throw std::invalid_argument("plate pose options: " + why + "."); };
+  if (rim_points < 6 || rim_points > 360) fail("rim_points must be 6 to 360");
+  if (max_iterations < 1) fail("max_iterations must be at least 1");
 }
 
 uint64_t rig_fingerprint(const vision::StereoRig& rig) {
@@ -213,7 +213,7 @@ Eigen::Vector2d predicted_ellipse_center_px(const vision::StereoRig& rig, int ca
 
 PlatePose estimate_plate_pose(const vision::StereoRig& rig, const vision::Target& target,
                               const std::vector<vision::Detection>& detections, const PlatePoseOptions& options) {
-  if (const std::string why = options.check(); !why.empty()) throw std::invalid_argument("plate pose options: " + why + ".");
+  options.check();
   if (detections.size() != rig.cameras.size())
     throw std::invalid_argument("the plate pose needs one detection per camera of the rig (" + std::to_string(rig.cameras.size()) +
                                 "), not " + std::to_string(detections.size()) + ".");

@@ -181,11 +181,11 @@ TargetSpec parse_target_spec(const std::string& text) {
   return s;
 }
 
-std::string DetectOptions::check() const {
-  if (!(full_scale >= 0) || !std::isfinite(full_scale)) return "full_scale must be 0 (from the image) or positive";
-  if (min_points < 4) return "min_points must be at least 4";
-  if (!(min_dot_diameter_px >= 3)) return "min_dot_diameter_px must be at least 3";
-  return "";
+void DetectOptions::check() const {
+  auto fail = [](const std::string& why) { throw std::invalid_argument("calibration options: " + why + "."); };
+  if (!(full_scale >= 0) || !std::isfinite(full_scale)) fail("full_scale must be 0 (from the image) or positive");
+  if (min_points < 4) fail("min_points must be at least 4");
+  if (!(min_dot_diameter_px >= 3)) fail("min_dot_diameter_px must be at least 3");
 }
 
 Eigen::Vector3d CalibrationTarget::nominal_point_m(int id) const {

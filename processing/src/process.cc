@@ -31,22 +31,22 @@ double chi2_sigmas(double x, int k) {
 
 }  // namespace
 
-std::string QualityOptions::check() const {
+void QualityOptions::check() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
-  if (!positive(max_blur_px)) return "max_blur_px must be a positive number of pixels";
-  if (!(std::isfinite(max_blur_anisotropy) && max_blur_anisotropy >= 1)) return "max_blur_anisotropy must be at least 1";
-  if (!positive(max_edge_residual_px)) return "max_edge_residual_px must be a positive number of pixels";
-  if (!positive(edge_residual_noise_factor)) return "edge_residual_noise_factor must be positive";
-  if (!(positive(scale_tolerance) && scale_tolerance < 0.5)) return "scale_tolerance must be within 0 to 0.5 (relative)";
-  if (!positive(max_pose_chi2_sigmas)) return "max_pose_chi2_sigmas must be positive";
-  return "";
+  auto fail = [](const std::string& why) { throw std::invalid_argument("quality limits: " + why + "."); };
+  if (!positive(max_blur_px)) fail("max_blur_px must be a positive number of pixels");
+  if (!(std::isfinite(max_blur_anisotropy) && max_blur_anisotropy >= 1)) fail("max_blur_anisotropy must be at least 1");
+  if (!positive(max_edge_residual_px)) fail("max_edge_residual_px must be a positive number of pixels");
+  if (!positive(edge_residual_noise_factor)) fail("edge_residual_noise_factor must be positive");
+  if (!(positive(scale_tolerance) && scale_tolerance < 0.5)) fail("scale_tolerance must be within 0 to 0.5 (relative)");
+  if (!positive(max_pose_chi2_sigmas)) fail("max_pose_chi2_sigmas must be positive");
 }
 
-std::string ProcessOptions::check() const {
-  if (threads < 1 || threads > 256) return "--threads must be 1 to 256 (got " + std::to_string(threads) + ").";
-  if (const std::string q = quality.check(); !q.empty()) return "quality limits: " + q + ".";
-  if (const std::string p = pose.check(); !p.empty()) return "plate pose options: " + p + ".";
-  return "";
+void ProcessOptions::check() const {
+  if (threads < 1 || threads > 256) throw std::invalid_argument("--threads must be 1 to 256 (got " + std::to_string(threads) + ").");
+  quality.check();
+  pose.check();
+  detector.check();
 }
 
 bool CaptureResult::has_flag(const std::string& name) const {
@@ -331,7 +331,7 @@ void add_measurements(const recordings::SessionReader& session, const vision::St
 
 ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_file, const vision::Target& target,
                               const ProcessOptions& options, const fs::path& device_file) {
-  if (const std::string why = options.check(); !why.empty()) throw std::invalid_argument(why);
+  options.check();
   const recordings::SessionReader session = recordings::SessionReader::open(session_dir, recordings::Check::metadata);
   const vision::StereoRig rig = vision::load_rig(rig_file);
   if (!rig.device || !rig.plate)

@@ -5,6 +5,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "stiffscope/calibration/calibrate_images.hpp"
+#include "stiffscope/calibration/encoder_fit.hpp"
+#include "stiffscope/calibration/encoder_report.hpp"
+#include "stiffscope/calibration/plate_pose.hpp"
 
 using namespace stiffscope;
 using namespace stiffscope::calibration;
@@ -82,4 +85,45 @@ TEST(CalibrateBadInput, EachIsOneSentenceNamingWhatIsWrong) {
   EXPECT_EQ(c.result.views[5].unused, ViewResult::Unused::not_seen);
   for (int v = 0; v < 5; ++v) EXPECT_TRUE(c.result.views[v].used) << v;
   fs::remove_all(tmp);
+}
+
+namespace {
+// The sentence an option check throws ("" when it does not throw).
+template <typename O>
+std::string refusal_of(const O& o) {
+  try {
+    o.check();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+// The defaults pass; spoiled by `spoil`, the check throws `sentence`.
+template <typename O, typename F>
+void expect_refused(F spoil, const std::string& sentence) {
+  O o;
+  EXPECT_EQ(refusal_of(o), "");
+  spoil(o);
+  EXPECT_EQ(refusal_of(o), sentence);
+}
+}  // namespace
+
+// Every option struct of the calibration checks itself the one way: check() throws one sentence naming the field.
+TEST(CalibrationOptionChecks, ThrowOneSentenceNamingTheField) {
+  EXPECT_EQ(refusal_of(ImageCalibrationOptions{}), "");
+  ImageCalibrationOptions images;
+  images.threads = 0;
+  EXPECT_EQ(refusal_of(images), "calibration options: threads must be 1 to 256.");
+  images.threads = 1;
+  images.calibration.min_views = 1;
+  EXPECT_EQ(refusal_of(images), "calibration options: min_views must be at least 2.");
+  images.calibration.min_views = 2;
+  images.detect.min_points = 3;
+  EXPECT_EQ(refusal_of(images), "calibration options: min_points must be at least 4.");
+  expect_refused<PlatePoseOptions>([](auto& o) { o.rim_points = 5; }, "plate pose options: rim_points must be 6 to 360.");
+  expect_refused<EncoderReportOptions>([](auto& o) { o.holdout_fraction = 1; },
+                                       "encoder calibration options: holdout_fraction must be in [0, 1).");
+  expect_refused<EncoderFitOptions>([](auto& o) { o.max_iterations = 0; }, "encoder fit options: max_iterations must be at least 1.");
+  expect_refused<DeviceAxesOptions>([](auto& o) { o.count_step = -1; },
+                                    "device axes options: count_step must be finite and not negative.");
 }

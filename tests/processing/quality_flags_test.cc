@@ -162,3 +162,28 @@ TEST(QualityFlags, ARigWhoseScaleIsOffFailsTheScaleCheck) {
 }
 
 }  // namespace
+
+// The processing's options check themselves and their parts: one sentence naming the field.
+TEST(ProcessOptions, CheckThrowsOneSentenceNamingTheField) {
+  auto refusal_of = [](const stiffscope::processing::ProcessOptions& o) {
+    try {
+      o.check();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  stiffscope::processing::ProcessOptions o;
+  EXPECT_EQ(refusal_of(o), "");
+  o.threads = 0;
+  EXPECT_EQ(refusal_of(o), "--threads must be 1 to 256 (got 0).");
+  o.threads = 1;
+  o.quality.max_blur_px = 0;
+  EXPECT_EQ(refusal_of(o), "quality limits: max_blur_px must be a positive number of pixels.");
+  o.quality = {};
+  o.pose.max_iterations = 0;
+  EXPECT_EQ(refusal_of(o), "plate pose options: max_iterations must be at least 1.");
+  o.pose = {};
+  o.detector.refine.sectors = 0;
+  EXPECT_EQ(refusal_of(o), "dot refinement options: sectors must be at least 1.");
+}

@@ -7,6 +7,7 @@
 
 #include "stiffscope/vision/blobs.hpp"
 #include "stiffscope/vision/dot_refine.hpp"
+#include "stiffscope/vision/detector.hpp"
 
 using namespace stiffscope::vision;
 
@@ -207,4 +208,27 @@ TEST(Blobs, FindsDotsWithRoughCentresAndSizes) {
   EXPECT_NEAR(blobs[0].diameter_px, 30, 3);
   EXPECT_FALSE(blobs[0].touches_border);
   EXPECT_GT(blobs[0].roundness, 0.85);
+}
+
+// The detector's options check themselves and their blob and refinement parts: one sentence naming the field.
+TEST(DetectorOptions, CheckThrowsOneSentenceNamingTheField) {
+  auto refusal_of = [](const DetectorOptions& o) {
+    try {
+      o.check();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(refusal_of(DetectorOptions{}), "");
+  DetectorOptions o;
+  o.blobs.threshold_fraction = 0;
+  EXPECT_EQ(refusal_of(o), "blob options: threshold_fraction must be in (0, 1].");
+  o = DetectorOptions{};
+  o.refine.max_iterations = 0;
+  EXPECT_EQ(refusal_of(o), "dot refinement options: max_iterations must be at least 1.");
+  o = DetectorOptions{};
+  o.max_candidates = 0;
+  EXPECT_EQ(refusal_of(o), "detector options: max_candidates must be at least 1.");
+  EXPECT_THROW(detect_target(cv::Mat(40, 40, CV_8U, cv::Scalar(128)), Target{}, o), std::invalid_argument);
 }

@@ -3,8 +3,19 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
 
 namespace stiffscope::vision {
+
+void BlobOptions::check() const {
+  auto fail = [](const std::string& why) { throw std::invalid_argument("blob options: " + why + "."); };
+  if (!(min_diameter_px > 0) || !std::isfinite(min_diameter_px)) fail("min_diameter_px must be a positive number of pixels");
+  if (!(max_diameter_px >= min_diameter_px) || !std::isfinite(max_diameter_px)) fail("max_diameter_px must be at least min_diameter_px");
+  if (!(threshold_fraction > 0 && threshold_fraction <= 1)) fail("threshold_fraction must be in (0, 1]");
+  if (!(min_contrast_fraction >= 0 && min_contrast_fraction < 1)) fail("min_contrast_fraction must be in [0, 1)");
+  if (decimation < 0) fail("decimation must be 0 (chosen from min_diameter_px) or positive");
+}
 
 std::vector<Blob> find_dark_blobs(const cv::Mat& grey, double full_scale, const BlobOptions& opt) {
   std::vector<Blob> out;

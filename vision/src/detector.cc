@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <functional>
 #include <numeric>
+#include <stdexcept>
 #include <opencv2/imgproc.hpp>
 
 #include "stiffscope/core/text.hpp"
@@ -331,7 +332,23 @@ Detection detect_in(const cv::Mat& grey, const Target& target, const DetectorOpt
 
 }  // namespace
 
+void DetectorOptions::check() const {
+  blobs.check();
+  refine.check();
+  auto fail = [](const std::string& why) { throw std::invalid_argument("detector options: " + why + "."); };
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  if (!positive(geometry_tolerance)) fail("geometry_tolerance must be positive");
+  if (!positive(diameter_tolerance)) fail("diameter_tolerance must be positive");
+  if (!positive(max_residual_px)) fail("max_residual_px must be a positive number of pixels");
+  if (!(std::isfinite(max_blur_anisotropy) && max_blur_anisotropy >= 1)) fail("max_blur_anisotropy must be at least 1");
+  if (!positive(max_blur_px)) fail("max_blur_px must be a positive number of pixels");
+  if (!(max_clipped_fraction >= 0 && max_clipped_fraction <= 1)) fail("max_clipped_fraction must be in [0, 1]");
+  if (!(std::isfinite(stray_blob_min_fraction) && stray_blob_min_fraction >= 0)) fail("stray_blob_min_fraction must be 0 or positive");
+  if (max_candidates < 1) fail("max_candidates must be at least 1");
+}
+
 Detection detect_target(const cv::Mat& grey, const Target& target, const DetectorOptions& opt) {
+  opt.check();
   Detection det;
   double fs = 0;
   if (det.error = check_input(grey, target, &fs); !det.error.empty()) return det;

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace stiffscope::vision {
@@ -554,6 +556,20 @@ bool final_statistics(const EdgeFit& fit, const Vec& p, DotFit& out) {
 }
 
 }  // namespace
+
+void RefineOptions::check() const {
+  auto fail = [](const std::string& why) { throw std::invalid_argument("dot refinement options: " + why + "."); };
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  auto not_negative = [](double v) { return std::isfinite(v) && v >= 0; };
+  if (!positive(initial_blur_px)) fail("initial_blur_px must be a positive number of pixels");
+  if (!positive(band_min_px)) fail("band_min_px must be a positive number of pixels");
+  if (!positive(band_sigmas)) fail("band_sigmas must be positive");
+  if (!not_negative(background_ring_min_px)) fail("background_ring_min_px must be 0 or a positive number of pixels");
+  if (!not_negative(background_ring_radii)) fail("background_ring_radii must be 0 or positive");
+  if (max_iterations < 1) fail("max_iterations must be at least 1");
+  if (sectors < 1) fail("sectors must be at least 1");
+  if (!positive(full_scale)) fail("full_scale must be positive");
+}
 
 DotFit refine_dot(const cv::Mat& grey, const Ellipse& seed, const RefineOptions& opt) {
   DotFit out;

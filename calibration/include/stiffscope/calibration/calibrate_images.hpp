@@ -21,7 +21,8 @@ struct ImageCalibrationOptions {
   CalibrationOptions calibration;
   DetectOptions detect;
   int threads = 1;  // images are read and searched on this many threads
-  std::string Check() const;
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 struct ImageCalibration {

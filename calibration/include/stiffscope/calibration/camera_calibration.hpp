@@ -49,8 +49,8 @@ struct CalibrationOptions {
   bool cross_validate = true;
   int max_iterations = 100;
   int threads = 1;
-  // Empty when usable; else one phrase naming the field.
-  std::string Check() const;
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 struct Outlier {

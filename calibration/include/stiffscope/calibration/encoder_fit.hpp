@@ -60,6 +60,8 @@ struct DeviceAxesResult {
 struct DeviceAxesOptions {
   Eigen::Vector3d wrist_from_plate_m = Eigen::Vector3d::Zero();  // the rig's plate mount (W_r - plate origin)
   double count_step = 1;  // the counts' resolution; its variance step^2 / 12 (through dW/dc) is added to each row
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 // Section 4 with a given encoder calibration (its per-axis models; its axes_in_device are ignored, since the axes are
@@ -82,6 +84,8 @@ struct EncoderFitOptions {
   // Least positions per axis: distinct counts on each axis among the fitted rows, and the angle they span.
   int min_distinct_counts = 5;
   double min_span_rad = 0.7;  // 40 deg
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 struct AxisFit {

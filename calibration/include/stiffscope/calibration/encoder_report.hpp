@@ -17,8 +17,8 @@ struct EncoderReportOptions {
   std::uint64_t seed = 1;          // of the held-out draw
   double count_step = 1;           // the counts' resolution (EncoderFitOptions)
   bool keep_rig_axes = false;      // fit S_i - E with the rig's device axes instead of fitting the axes
-  // Checks itself: empty when usable, else one phrase naming the field.
-  std::string check() const;
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 struct EncoderReport {

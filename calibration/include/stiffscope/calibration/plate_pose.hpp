@@ -34,7 +34,8 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 struct PlatePoseOptions {
   int rim_points = 12;        // points of each circle's rim projected to predict its ellipse centre (>= 6)
   int max_iterations = 50;    // Ceres iterations
-  std::string check() const;  // empty when usable, else one phrase
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 // The fit's residual of one circle in one camera: detected minus predicted ellipse centre.

@@ -84,7 +84,8 @@ struct DetectOptions {
   double full_scale = 0;        // 0: from the image type (vision::full_scale_of)
   int min_points = 8;           // fewer points than this: the view is not used
   double min_dot_diameter_px = 8;  // dot targets: smaller dark blobs are specks
-  std::string check() const;
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 // The target interface: its nominal points and its detector.

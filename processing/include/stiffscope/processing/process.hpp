@@ -56,7 +56,8 @@ struct QualityOptions {
   // "not_settled": the cameras disagree about the plate (the pose fit's chi-square, in standard deviations of its
   // distribution by the Wilson-Hilferty transform, above this): it moved between the two exposures (a swinging weight).
   double max_pose_chi2_sigmas = 5;
-  std::string check() const;  // empty when usable, else one phrase naming the field
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 struct ProcessOptions {
@@ -65,7 +66,8 @@ struct ProcessOptions {
   QualityOptions quality;
   int threads = 1;  // captures processed at once (>= 1); the result does not depend on it
   std::function<void(size_t done, size_t total)> progress;  // after each capture (called from one thread at a time)
-  std::string check() const;  // empty when usable, else one sentence naming the option
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 // One quality flag of a capture: its name (see QualityOptions) and one sentence naming the capture, the camera and the

@@ -14,6 +14,8 @@ struct BlobOptions {
   double threshold_fraction = 0.6; // dark = below this fraction of the local background
   double min_contrast_fraction = 0.15;  // ... and darker than the background by this fraction of full scale x
   int decimation = 0;              // 0: choose from min_diameter_px (2 if it is >= 8, else 1)
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 struct Blob {

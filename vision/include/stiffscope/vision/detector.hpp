@@ -26,6 +26,9 @@ struct DetectorOptions {
   // from the expected pose); empty: the whole image. The coarse search runs inside it; if the target is not found
   // there, the whole image is searched, so a wrong region costs time, never a detection.
   cv::Rect search_region_px;
+  // Throws std::invalid_argument (one sentence naming the field) when a field, or one of blobs and refine, is out of
+  // its range.
+  void check() const;
 };
 
 struct DetectedCircle {

@@ -38,6 +38,8 @@ struct RefineOptions {
   // on a grid whose gaps are narrower than the ring, the neighbours pulled each centre towards the nearer side
   // (0.016 px at a 6 px wide dot, a bias that follows the target's tilt and that a calibration absorbs).
   std::vector<Ellipse> neighbours;
+  // Throws std::invalid_argument (one sentence naming the field) when a field is out of its range.
+  void check() const;
 };
 
 struct DotFit {
