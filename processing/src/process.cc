@@ -1,19 +1,16 @@
 #include "stiffscope/processing/process.hpp"
 
 #include <Eigen/Dense>
-#include <atomic>
 #include <cmath>
-#include <cstdio>
-#include <exception>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <stdexcept>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "stiffscope/analysis/device.hpp"
+#include "stiffscope/core/parallel.hpp"
+#include "stiffscope/core/text.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/recordings/sha256.hpp"
 
@@ -22,12 +19,6 @@ namespace stiffscope::processing {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 std::string capture_name(int capture) { return capture >= 0 ? "capture " + std::to_string(capture) : "the capture"; }
 
@@ -40,22 +31,22 @@ double chi2_sigmas(double x, int k) {
 
 }  // namespace
 
-std::string QualityOptions::check() const {
+void QualityOptions::check() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
-  if (!positive(max_blur_px)) return "max_blur_px must be a positive number of pixels";
-  if (!(std::isfinite(max_blur_anisotropy) && max_blur_anisotropy >= 1)) return "max_blur_anisotropy must be at least 1";
-  if (!positive(max_edge_residual_px)) return "max_edge_residual_px must be a positive number of pixels";
-  if (!positive(edge_residual_noise_factor)) return "edge_residual_noise_factor must be positive";
-  if (!(positive(scale_tolerance) && scale_tolerance < 0.5)) return "scale_tolerance must be within 0 to 0.5 (relative)";
-  if (!positive(max_pose_chi2_sigmas)) return "max_pose_chi2_sigmas must be positive";
-  return "";
+  auto fail = [](const std::string& why) { throw std::invalid_argument("quality limits: " + why + "."); };
+  if (!positive(max_blur_px)) fail("max_blur_px must be a positive number of pixels");
+  if (!(std::isfinite(max_blur_anisotropy) && max_blur_anisotropy >= 1)) fail("max_blur_anisotropy must be at least 1");
+  if (!positive(max_edge_residual_px)) fail("max_edge_residual_px must be a positive number of pixels");
+  if (!positive(edge_residual_noise_factor)) fail("edge_residual_noise_factor must be positive");
+  if (!(positive(scale_tolerance) && scale_tolerance < 0.5)) fail("scale_tolerance must be within 0 to 0.5 (relative)");
+  if (!positive(max_pose_chi2_sigmas)) fail("max_pose_chi2_sigmas must be positive");
 }
 
-std::string ProcessOptions::check() const {
-  if (threads < 1 || threads > 256) return "--threads must be 1 to 256 (got " + std::to_string(threads) + ").";
-  if (const std::string q = quality.check(); !q.empty()) return "quality limits: " + q + ".";
-  if (const std::string p = pose.check(); !p.empty()) return "plate pose options: " + p + ".";
-  return "";
+void ProcessOptions::check() const {
+  if (threads < 1 || threads > 256) throw std::invalid_argument("--threads must be 1 to 256 (got " + std::to_string(threads) + ").");
+  quality.check();
+  pose.check();
+  detector.check();
 }
 
 bool CaptureResult::has_flag(const std::string& name) const {
@@ -90,17 +81,17 @@ CaptureResult measure_capture(const vision::StereoRig& rig, const vision::Target
     for (const vision::DetectedCircle& c : d.circles) {
       aniso += c.fit.blur_anisotropy / d.circles.size();
       if (c.fit.blur_px > q.max_blur_px)
-        flag("blur", cam + " is out of focus (circle " + std::to_string(c.id) + " has an edge blur of " + fmt("%.2f", c.fit.blur_px) +
-                         " px, above " + fmt("%.2f", q.max_blur_px) + " px).");
+        flag("blur", cam + " is out of focus (circle " + std::to_string(c.id) + " has an edge blur of " + core::fixed(c.fit.blur_px, 2) +
+                         " px, above " + core::fixed(q.max_blur_px, 2) + " px).");
       const double limit = std::max(q.max_edge_residual_px, q.edge_residual_noise_factor * c.fit.residual_noise_px);
       if (c.fit.residual_px > limit)
         flag("edge_not_elliptic", cam + ": the edge of circle " + std::to_string(c.id) + " is not an ellipse (residual " +
-                                      fmt("%.3f", c.fit.residual_px) + " px, above " + fmt("%.3f", limit) +
+                                      core::fixed(c.fit.residual_px, 3) + " px, above " + core::fixed(limit, 3) +
                                       " px): covered, dirty or damaged.");
     }
     if (aniso > q.max_blur_anisotropy)
-      flag("blur", cam + " has motion blur (edges " + fmt("%.2f", aniso) + " times more blurred along one direction than across, above " +
-                       fmt("%.2f", q.max_blur_anisotropy) + "): the plate moved during the exposure.");
+      flag("blur", cam + " has motion blur (edges " + core::fixed(aniso, 2) + " times more blurred along one direction than across, above " +
+                       core::fixed(q.max_blur_anisotropy, 2) + "): the plate moved during the exposure.");
   }
   if (r.has_flag("target_not_found")) return r;
   try {
@@ -112,9 +103,9 @@ CaptureResult measure_capture(const vision::StereoRig& rig, const vision::Target
   }
   const double z = chi2_sigmas(r.pose->chi2, r.pose->dof);
   if (z > q.max_pose_chi2_sigmas)
-    flag("not_settled", "the cameras disagree about where the plate is (pose fit chi-square " + fmt("%.1f", r.pose->chi2) + " for " +
-                            std::to_string(r.pose->dof) + " degrees of freedom, " + fmt("%.1f", z) + " sigma, above " +
-                            fmt("%.1f", q.max_pose_chi2_sigmas) + "): the plate moved between the exposures, or the rig does not fit.");
+    flag("not_settled", "the cameras disagree about where the plate is (pose fit chi-square " + core::fixed(r.pose->chi2, 1) + " for " +
+                            std::to_string(r.pose->dof) + " degrees of freedom, " + core::fixed(z, 1) + " sigma, above " +
+                            core::fixed(q.max_pose_chi2_sigmas, 1) + "): the plate moved between the exposures, or the rig does not fit.");
   // Scale self-check: each circle triangulated on its own, the distances against the target's.
   std::vector<Eigen::Vector3d> p(target.circles.size());
   try {
@@ -134,9 +125,9 @@ CaptureResult measure_capture(const vision::StereoRig& rig, const vision::Target
       }
     r.scale_ratio = measured / nominal;
     if (std::abs(r.scale_ratio - 1) > q.scale_tolerance)
-      flag("scale", "the circles triangulated one by one lie " + fmt("%.3f", std::abs(r.scale_ratio - 1) * 100) +
+      flag("scale", "the circles triangulated one by one lie " + core::fixed(std::abs(r.scale_ratio - 1) * 100, 3) +
                         (r.scale_ratio > 1 ? " % further apart" : " % closer together") + " than the target's spacing (tolerance " +
-                        fmt("%.2f", q.scale_tolerance * 100) + " %): the rig's calibration or the target file does not fit the images.");
+                        core::fixed(q.scale_tolerance * 100, 2) + " %): the rig's calibration or the target file does not fit the images.");
   } catch (const std::exception& e) {
     flag("scale", std::string("the circles cannot be triangulated for the scale check: ") + e.what());
   }
@@ -199,12 +190,6 @@ std::string file_sha256(const fs::path& p) {
   return recordings::sha256_hex(recordings::read_text_file(p));
 }
 
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
-
 }  // namespace
 
 // How the rig stood that day: the acceptance test recorded in the session before its capture (`stiffscope verify
@@ -230,100 +215,63 @@ std::map<std::string, std::string> processing_provenance(const ProcessOptions& o
   m["algorithm"] = kAlgorithmVersion;
   std::string circles;
   for (const vision::TargetCircle& c : target.circles)
-    circles += std::to_string(c.id) + " " + num(c.center_m.x()) + " " + num(c.center_m.y()) + " " + num(c.diameter_m) + "\n";
+    circles += std::to_string(c.id) + " " + core::exact(c.center_m.x()) + " " + core::exact(c.center_m.y()) + " " + core::exact(c.diameter_m) + "\n";
   m["target"] = target.name;
   m["target_sha256"] = recordings::sha256_hex(circles);
   const vision::DetectorOptions& d = o.detector;
-  m["detector.blobs.min_diameter_px"] = num(d.blobs.min_diameter_px);
-  m["detector.blobs.max_diameter_px"] = num(d.blobs.max_diameter_px);
-  m["detector.blobs.threshold_fraction"] = num(d.blobs.threshold_fraction);
-  m["detector.blobs.min_contrast_fraction"] = num(d.blobs.min_contrast_fraction);
+  m["detector.blobs.min_diameter_px"] = core::exact(d.blobs.min_diameter_px);
+  m["detector.blobs.max_diameter_px"] = core::exact(d.blobs.max_diameter_px);
+  m["detector.blobs.threshold_fraction"] = core::exact(d.blobs.threshold_fraction);
+  m["detector.blobs.min_contrast_fraction"] = core::exact(d.blobs.min_contrast_fraction);
   m["detector.blobs.decimation"] = std::to_string(d.blobs.decimation);
-  m["detector.refine.initial_blur_px"] = num(d.refine.initial_blur_px);
-  m["detector.refine.band_min_px"] = num(d.refine.band_min_px);
-  m["detector.refine.band_sigmas"] = num(d.refine.band_sigmas);
-  m["detector.refine.background_ring_min_px"] = num(d.refine.background_ring_min_px);
-  m["detector.refine.background_ring_radii"] = num(d.refine.background_ring_radii);
+  m["detector.refine.initial_blur_px"] = core::exact(d.refine.initial_blur_px);
+  m["detector.refine.band_min_px"] = core::exact(d.refine.band_min_px);
+  m["detector.refine.band_sigmas"] = core::exact(d.refine.band_sigmas);
+  m["detector.refine.background_ring_min_px"] = core::exact(d.refine.background_ring_min_px);
+  m["detector.refine.background_ring_radii"] = core::exact(d.refine.background_ring_radii);
   m["detector.refine.max_iterations"] = std::to_string(d.refine.max_iterations);
   m["detector.refine.sectors"] = std::to_string(d.refine.sectors);
   m["detector.refine.weight_by_noise"] = d.refine.weight_by_noise ? "true" : "false";
-  m["detector.geometry_tolerance"] = num(d.geometry_tolerance);
-  m["detector.diameter_tolerance"] = num(d.diameter_tolerance);
-  m["detector.max_clipped_fraction"] = num(d.max_clipped_fraction);
-  m["detector.stray_blob_min_fraction"] = num(d.stray_blob_min_fraction);
+  m["detector.geometry_tolerance"] = core::exact(d.geometry_tolerance);
+  m["detector.diameter_tolerance"] = core::exact(d.diameter_tolerance);
+  m["detector.max_clipped_fraction"] = core::exact(d.max_clipped_fraction);
+  m["detector.stray_blob_min_fraction"] = core::exact(d.stray_blob_min_fraction);
   m["detector.max_candidates"] = std::to_string(d.max_candidates);
   m["pose.rim_points"] = std::to_string(o.pose.rim_points);
   m["pose.max_iterations"] = std::to_string(o.pose.max_iterations);
   const QualityOptions& q = o.quality;
-  m["quality.max_blur_px"] = num(q.max_blur_px);
-  m["quality.max_blur_anisotropy"] = num(q.max_blur_anisotropy);
-  m["quality.max_edge_residual_px"] = num(q.max_edge_residual_px);
-  m["quality.edge_residual_noise_factor"] = num(q.edge_residual_noise_factor);
-  m["quality.scale_tolerance"] = num(q.scale_tolerance);
-  m["quality.max_pose_chi2_sigmas"] = num(q.max_pose_chi2_sigmas);
+  m["quality.max_blur_px"] = core::exact(q.max_blur_px);
+  m["quality.max_blur_anisotropy"] = core::exact(q.max_blur_anisotropy);
+  m["quality.max_edge_residual_px"] = core::exact(q.max_edge_residual_px);
+  m["quality.edge_residual_noise_factor"] = core::exact(q.edge_residual_noise_factor);
+  m["quality.scale_tolerance"] = core::exact(q.scale_tolerance);
+  m["quality.max_pose_chi2_sigmas"] = core::exact(q.max_pose_chi2_sigmas);
   return m;
 }
 
-ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_file, const vision::Target& target,
-                              const ProcessOptions& options, const fs::path& device_file) {
-  if (const std::string why = options.check(); !why.empty()) throw std::invalid_argument(why);
-  const recordings::SessionReader session = recordings::SessionReader::open(session_dir, recordings::Check::metadata);
-  const vision::StereoRig rig = vision::load_rig(rig_file);
-  if (!rig.device || !rig.plate)
-    throw std::runtime_error(rig_file.string() + ": the rig does not give the device axes (device) and the plate mount (plate), "
-                                                 "so no displacement at W_r can be measured.");
-  const std::vector<int> rig_of = rig_cameras_of_session(session, rig);
-  ProcessResult res;
-  try {
-    session.check_same_input("rig", rig_file);
-  } catch (const recordings::SessionError& e) {
-    if (e.kind() != recordings::SessionError::Kind::refused) throw;
-    res.rig_as_recorded = false;
-    res.notes.push_back("The rig " + analysis::portable_path(rig_file.string()) + " is not the one the session recorded (" +
-                        session.manifest().input("rig").source + ", SHA-256 " + session.manifest().input("rig").copy.sha256.substr(0, 12) +
-                        "...): the session is reprocessed with another calibration.");
-  }
-  const fs::path dev_path = device_file.empty() ? session.input_path("device") : device_file;
-  const analysis::DeviceModel device = analysis::load_device(dev_path.string());
+namespace {
 
-  // Every capture, in parallel; each result lands in its own slot, so the outcome does not depend on the threads.
-  const auto& caps = session.captures();
-  const size_t n = caps.size();
-  res.captures.resize(n);
-  std::atomic<size_t> next{0};
-  std::mutex mu;
-  size_t done = 0;
-  std::exception_ptr failure;
-  auto worker = [&] {
-    for (;;) {
-      const size_t k = next++;
-      if (k >= n) return;
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        if (failure) return;
-      }
-      try {
+// Every capture measured, in parallel; each result lands in its own slot, so the outcome does not depend on the
+// threads. The first failure stops the work and is rethrown.
+void measure_captures(const recordings::SessionReader& session, const vision::StereoRig& rig, const std::vector<int>& rig_of,
+                      const vision::Target& target, const ProcessOptions& options, std::vector<CaptureResult>& captures) {
+  const size_t n = session.captures().size();
+  captures.resize(n);
+  core::parallel_for(
+      n, options.threads,
+      [&](size_t k) {
         std::vector<cv::Mat> images(rig.cameras.size());
         for (size_t s = 0; s < rig_of.size(); ++s) images[static_cast<size_t>(rig_of[s])] = session.image(static_cast<int>(k), static_cast<int>(s));
-        res.captures[k] = measure_capture(rig, target, images, static_cast<int>(k), options);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (!failure) failure = std::current_exception();
-        return;
-      }
-      std::lock_guard<std::mutex> lock(mu);
-      ++done;
-      if (options.progress) options.progress(done, n);
-    }
-  };
-  std::vector<std::thread> pool;
-  const int threads = std::max(1, std::min<int>(options.threads, static_cast<int>(n)));
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+        captures[k] = measure_capture(rig, target, images, static_cast<int>(k), options);
+      },
+      options.progress);
+}
 
-  // The displacements, in capture order.
-  analysis::Campaign& c = res.campaign;
+// The campaign's provenance: the session, rig and device files with their SHA-256, the software, the processing's
+// options and the session's acceptance test.
+void set_provenance(const recordings::SessionReader& session, const fs::path& session_dir, const fs::path& rig_file,
+                    const fs::path& dev_path, const ProcessOptions& options, const vision::Target& target, bool rig_as_recorded,
+                    analysis::Campaign& c) {
   c.source = "process " + analysis::portable_path(session_dir.string());
   c.provenance.device = session.manifest().input("device").source;
   c.provenance.device_sha256 = file_sha256(dev_path);
@@ -332,17 +280,19 @@ ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_f
   c.provenance.session = analysis::portable_path(session_dir.string());
   c.provenance.software_version = recordings::software_version();
   c.provenance.produced_by = "process";
-  if (!res.rig_as_recorded) c.provenance.session_rig_sha256 = session.manifest().input("rig").copy.sha256;
+  if (!rig_as_recorded) c.provenance.session_rig_sha256 = session.manifest().input("rig").copy.sha256;
   c.provenance.session_sha256 = file_sha256(session.dir() / "session.json");
   c.provenance.processing = processing_provenance(options, target);
   add_verify_provenance(session.dir(), c.provenance.processing);
+}
+
+// The usable displacements as the campaign's measurements (the others listed as left out), with the
+// cross-covariances of the measurements that share a reference capture.
+void add_measurements(const recordings::SessionReader& session, const vision::StereoRig& rig, ProcessResult& res) {
+  const auto& caps = session.captures();
+  analysis::Campaign& c = res.campaign;
   std::map<int, std::vector<int>> by_reference;  // reference capture -> measurement indices
   std::vector<const calibration::Displacement*> wrist;
-  for (size_t k = 0; k < n; ++k) {
-    const recordings::CaptureRecord& cr = caps[k];
-    if (cr.role != recordings::Role::loaded) continue;
-    res.measured.push_back(measure_displacement(rig, res.captures[static_cast<size_t>(cr.reference_capture)], res.captures[k]));
-  }
   for (const MeasuredDisplacement& md : res.measured) {
     if (!md.usable()) {
       res.left_out.push_back(md.capture);
@@ -375,6 +325,42 @@ ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_f
       for (size_t b = a + 1; b < group.size(); ++b)
         c.cross_covariances.push_back({group[a], group[b], calibration::cross_covariance(rig, *wrist[static_cast<size_t>(group[a])],
                                                                                           *wrist[static_cast<size_t>(group[b])])});
+}
+
+}  // namespace
+
+ProcessResult process_session(const fs::path& session_dir, const fs::path& rig_file, const vision::Target& target,
+                              const ProcessOptions& options, const fs::path& device_file) {
+  options.check();
+  const recordings::SessionReader session = recordings::SessionReader::open(session_dir, recordings::Check::metadata);
+  const vision::StereoRig rig = vision::load_rig(rig_file);
+  if (!rig.device || !rig.plate)
+    throw std::runtime_error(rig_file.string() + ": the rig does not give the device axes (device) and the plate mount (plate), "
+                                                 "so no displacement at W_r can be measured.");
+  const std::vector<int> rig_of = rig_cameras_of_session(session, rig);
+  ProcessResult res;
+  try {
+    session.check_same_input("rig", rig_file);
+  } catch (const recordings::SessionError& e) {
+    if (e.kind() != recordings::SessionError::Kind::refused) throw;
+    res.rig_as_recorded = false;
+    res.notes.push_back("The rig " + analysis::portable_path(rig_file.string()) + " is not the one the session recorded (" +
+                        session.manifest().input("rig").source + ", SHA-256 " + session.manifest().input("rig").copy.sha256.substr(0, 12) +
+                        "...): the session is reprocessed with another calibration.");
+  }
+  const fs::path dev_path = device_file.empty() ? session.input_path("device") : device_file;
+  const analysis::DeviceModel device = analysis::load_device(dev_path.string());
+  measure_captures(session, rig, rig_of, target, options, res.captures);
+  // The displacements, in capture order.
+  analysis::Campaign& c = res.campaign;
+  set_provenance(session, session_dir, rig_file, dev_path, options, target, res.rig_as_recorded, c);
+  const auto& caps = session.captures();
+  for (size_t k = 0; k < caps.size(); ++k) {
+    const recordings::CaptureRecord& cr = caps[k];
+    if (cr.role != recordings::Role::loaded) continue;
+    res.measured.push_back(measure_displacement(rig, res.captures[static_cast<size_t>(cr.reference_capture)], res.captures[k]));
+  }
+  add_measurements(session, rig, res);
   // The plan's directions that kept at least one measurement.
   const analysis::Plan plan = analysis::load_plan(session.input_path("plan").string(), device);
   for (const std::string& d : plan.directions) {
