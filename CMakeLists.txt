@@ -63,14 +63,16 @@ endfunction()
 set(STIFFSCOPE_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(STIFFSCOPE_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared CACHE PATH "shared/ data folder (real images, thesis tables)")
 
-# Modules, in dependency order (each depends only on modules above it).
+# Modules, in dependency order (each depends only on modules above it):
+# core -> recordings, analysis, vision -> calibration -> processing -> acquisition -> twin -> report, compensation -> apps.
 add_subdirectory(core)         # none of ours
 add_subdirectory(recordings)   # core
 add_subdirectory(analysis)     # core
 add_subdirectory(vision)       # core
-add_subdirectory(calibration)  # vision
+add_subdirectory(calibration)  # vision, analysis
 add_subdirectory(processing)   # recordings, vision, calibration, analysis
-add_subdirectory(acquisition)  # recordings, vision, calibration, analysis, processing
+add_subdirectory(acquisition)  # recordings, vision, calibration, analysis (the lab's cameras, encoders and capture)
+add_subdirectory(twin)         # acquisition and all above (the simulated bench, cameras and sessions)
 add_subdirectory(report)       # analysis
 add_subdirectory(compensation) # analysis
 add_subdirectory(apps)         # all

@@ -1,5 +1,6 @@
-# acquisition: cameras (GigE via Aravis, and the simulated camera that renders the twin) and capture.
-# May use recordings, vision, calibration, analysis.
+# acquisition: what a lab runs to capture: the frame-source interface, GigE cameras via Aravis (and Aravis's fake
+# camera for their tests), encoder sources, the capture driver and session, settle detection, the live view.
+# May use core, recordings, vision, calibration, analysis.
 file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(stiffscope_acquisition STATIC ${SRC})
 target_include_directories(stiffscope_acquisition PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

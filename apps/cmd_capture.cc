@@ -1,6 +1,7 @@
 // stiffscope capture: the operator's measurement session (acquisition/capture_session.hpp): for each capture of the
 // plan, guidance to the node, the unloaded reference, the load prompt, the settle wait, the loaded capture and its
-// displacement at once; --camera sim runs it on the twin, --camera aravis on the rig's GigE cameras.
+// displacement at once; --camera sim runs it on the twin (twin/twin_capture.hpp), --camera aravis on the rig's GigE
+// cameras.
 #include <unistd.h>
 
 #include <cstdio>
@@ -11,10 +12,12 @@
 #include "options.hpp"
 #include "stiffscope/acquisition/capture_session.hpp"
 #include "stiffscope/acquisition/live_view.hpp"
+#include "stiffscope/twin/twin_capture.hpp"
 
 namespace {
 
 namespace acq = stiffscope::acquisition;
+namespace twin = stiffscope::twin;
 namespace a = stiffscope::app;
 
 struct Options {
@@ -58,8 +61,8 @@ class Terminal {
   std::string last_;
 };
 
-acq::CaptureSessionOptions session_options(const Options& o) {
-  acq::CaptureSessionOptions s;
+twin::CaptureSessionOptions session_options(const Options& o) {
+  twin::CaptureSessionOptions s;
   s.plan_file = o.plan;
   s.session_dir = o.session;
   s.rig_file = o.rig;
@@ -91,7 +94,7 @@ acq::CaptureSessionOptions session_options(const Options& o) {
 }
 
 int run(const Options& o) {
-  const acq::CaptureSessionOptions s = session_options(o);
+  const twin::CaptureSessionOptions s = session_options(o);
   Terminal term;
   std::unique_ptr<acq::LiveView> view;
   acq::CaptureCallbacks cb;
@@ -118,7 +121,7 @@ int run(const Options& o) {
   };
   acq::CaptureSessionResult r;
   try {
-    r = acq::run_capture_session(s, cb);
+    r = twin::run_capture_session(s, cb);
   } catch (const std::exception& e) {
     throw a::RunError(e.what());
   }

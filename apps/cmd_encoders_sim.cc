@@ -1,4 +1,4 @@
-// stiffscope encoders-sim: a simulated encoder calibration run of the twin (calibration/encoder_sim.hpp) with chosen
+// stiffscope encoders-sim: a simulated encoder calibration run of the twin (twin/encoder_sim.hpp) with chosen
 // encoder errors, written as a run file; optionally the truth (the twin's encoders and device axes) as JSON.
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -6,12 +6,13 @@
 #include "command.hpp"
 #include "options.hpp"
 #include "stiffscope/calibration/encoder_report.hpp"
-#include "stiffscope/calibration/encoder_sim.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
+#include "stiffscope/twin/encoder_sim.hpp"
 
 namespace {
 
 namespace cal = stiffscope::calibration;
+namespace twin = stiffscope::twin;
 using V3 = std::array<double, 3>;
 Eigen::Vector3d vec(const V3& v) { return {v[0], v[1], v[2]}; }
 
@@ -28,7 +29,7 @@ struct Options {
 int run(const Options& o, bool quiet) {
   const auto device = stiffscope::app::load_device_option(o.device);
   const auto rig = stiffscope::vision::load_rig(o.rig);
-  cal::EncoderSweepSpec spec;
+  twin::EncoderSweepSpec spec;
   spec.gain_error = vec(o.gain_percent) * 1e-2;
   spec.offset_error_rad = vec(o.offset_mrad) * 1e-3;
   spec.crank_length_m = vec(o.crank_mm) * 1e-3;
@@ -40,9 +41,9 @@ int run(const Options& o, bool quiet) {
   spec.thesis_rows = !o.no_thesis_rows;
   spec.pixel_sigma_px = o.pixel_sigma_px;
   spec.seed = o.seed;
-  cal::SimulatedSweep s;
+  twin::SimulatedSweep s;
   try {
-    s = cal::simulate_sweep(device, rig, spec);
+    s = twin::simulate_sweep(device, rig, spec);
   } catch (const std::invalid_argument& e) {
     throw stiffscope::app::RunError(e.what());
   }

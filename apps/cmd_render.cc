@@ -12,14 +12,14 @@
 #include "command.hpp"
 #include "options.hpp"
 #include "progress.hpp"
-#include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
+#include "stiffscope/twin/sim_camera.hpp"
 #include "stiffscope/vision/rig.hpp"
 #include "stiffscope/vision/target.hpp"
 
 namespace {
 using nlohmann::json;
-namespace acq = stiffscope::acquisition;
+namespace twin = stiffscope::twin;
 constexpr double kDeg = M_PI / 180;
 
 struct Args {
@@ -135,9 +135,9 @@ stiffscope::app::Register reg(
         }
         stiffscope::app::make_output_dir(a->out, "--out");
         stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("render", "images");
-        auto options = [&](uint64_t seed, const acq::CameraModel& cam, std::mt19937_64& g) {
+        auto options = [&](uint64_t seed, const twin::CameraModel& cam, std::mt19937_64& g) {
           std::uniform_real_distribution<double> U(0, 1);
-          acq::RenderOptions o;
+          twin::RenderOptions o;
           o.white_dn8 = a->white, o.contrast_dn8 = a->contrast, o.read_noise_dn8 = a->read_noise;
           o.full_well_e = a->full_well.value_or(0), o.blur_sigma_px = a->blur, o.bits = a->bits, o.vignetting = a->vignetting;
           o.illumination_gradient = {a->gx, a->gy};
@@ -148,11 +148,11 @@ stiffscope::app::Register reg(
           return o;
         };
         // Renders one image and writes PREFIX.png and its truth PREFIX.json.
-        auto emit = [&](const std::string& name, const acq::Pose& pose, const acq::CameraModel& cam, const acq::RenderOptions& o,
+        auto emit = [&](const std::string& name, const twin::Pose& pose, const twin::CameraModel& cam, const twin::RenderOptions& o,
                         const json& extra) {
-          acq::Rendered r;
+          twin::Rendered r;
           try {
-            r = acq::render(t, pose, cam, o);
+            r = twin::render(t, pose, cam, o);
           } catch (const std::exception& e) {
             throw stiffscope::app::RunError(e.what());
           }
@@ -206,11 +206,11 @@ stiffscope::app::Register reg(
           }
           return 0;
         }
-        acq::CameraModel cam = stiffscope::vision::genie_c1600_16mm();
+        twin::CameraModel cam = stiffscope::vision::genie_c1600_16mm();
         cam.params[stiffscope::vision::BrownConrady::kK1] = a->k1;
         std::uniform_real_distribution<double> U(0, 1);
         for (int k = 0; k < a->count; ++k) {
-          acq::Pose pose;
+          twin::Pose pose;
           json pose_j;
           if (a->random_poses) {
             const double tilt = a->max_tilt_deg * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
@@ -218,9 +218,9 @@ stiffscope::app::Register reg(
             const double rz = M_PI * (2 * U(g) - 1);
             const double fov = dist / cam.fx();  // m per px
             const double ox = (2 * U(g) - 1) * 0.3 * cam.width_px * fov, oy = (2 * U(g) - 1) * 0.25 * cam.height_px * fov;
-            pose = acq::make_pose(t, dist, tilt * std::cos(az), tilt * std::sin(az), rz, ox, oy);
+            pose = twin::make_pose(t, dist, tilt * std::cos(az), tilt * std::sin(az), rz, ox, oy);
           } else {
-            pose = acq::make_pose(t, a->distance_mm * 1e-3, a->rx_deg * kDeg, a->ry_deg * kDeg, a->rz_deg * kDeg,
+            pose = twin::make_pose(t, a->distance_mm * 1e-3, a->rx_deg * kDeg, a->ry_deg * kDeg, a->rz_deg * kDeg,
                                   a->x_mm * 1e-3, a->y_mm * 1e-3);
           }
           emit(image_name(k, ""), pose, cam, options(a->seed * 1000003ULL + k, cam, g), json::object());

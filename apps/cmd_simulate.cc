@@ -1,15 +1,15 @@
 // stiffscope simulate: a measured campaign from the twin (nominal model + effects, analysis/EFFECTS.md), or with
-// --session a full session of stereo images of the twin (acquisition/twin_session.hpp), its truth kept apart.
+// --session a full session of stereo images of the twin (twin/twin_session.hpp), its truth kept apart.
 #include <iostream>
 #include <thread>
 
 #include "command.hpp"
 #include "options.hpp"
 #include "progress.hpp"
-#include "stiffscope/acquisition/twin_session.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
+#include "stiffscope/twin/twin_session.hpp"
 #include "stiffscope/vision/rig.hpp"
 
 namespace {
@@ -27,8 +27,8 @@ struct Options {
 int max_threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 int run_session(const Options& o, bool quiet) {
-  namespace acq = stiffscope::acquisition;
-  acq::TwinSessionOptions s;
+  namespace twin = stiffscope::twin;
+  twin::TwinSessionOptions s;
   s.device_file = o.device;
   s.rig_file = o.rig.empty() ? stiffscope::vision::default_sim_rig_path() : std::filesystem::path(o.rig);
   s.plan_file = o.plan;
@@ -43,7 +43,7 @@ int run_session(const Options& o, bool quiet) {
   if (const std::string why = s.check(); !why.empty()) throw CLI::ValidationError(why);
   stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("simulate", "captures");
   s.progress = progress.callback();
-  const acq::TwinSessionResult r = acq::simulate_session(s);
+  const twin::TwinSessionResult r = twin::simulate_session(s);
   progress.finish();
   if (quiet) return 0;
   std::cout << "simulated a session of " << r.captures << " captures (" << r.loaded << " loaded, " << r.captures - r.loaded

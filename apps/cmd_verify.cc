@@ -1,5 +1,5 @@
 // stiffscope verify: the acceptance test of the measuring system as set up (calibration/verify.hpp), on the twin
-// (acquisition/verify_twin.hpp): the lab's rig file and target file judged against the plate moved by the device over
+// (twin/verify_twin.hpp): the lab's rig file and target file judged against the plate moved by the device over
 // the measuring volume and against the plate's own circles. Exit 0 when it passes, 1 with the cause when it fails.
 #include <cmath>
 #include <cstdio>
@@ -10,7 +10,6 @@
 #include "command.hpp"
 #include "options.hpp"
 #include "report_output.hpp"
-#include "stiffscope/acquisition/verify_twin.hpp"
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/device.hpp"
 #include "stiffscope/calibration/verify.hpp"
@@ -18,13 +17,14 @@
 #include "stiffscope/recordings/session.hpp"
 #include "stiffscope/recordings/sha256.hpp"
 #include "stiffscope/report/verify_report.hpp"
+#include "stiffscope/twin/verify_twin.hpp"
 #include "stiffscope/vision/vision.hpp"
 
 namespace {
 namespace a = stiffscope::app;
 namespace v = stiffscope::vision;
 namespace cal = stiffscope::calibration;
-namespace acq = stiffscope::acquisition;
+namespace twin = stiffscope::twin;
 
 struct Options {
   std::string rig, target, device, camera = "sim", json, report, session;
@@ -102,7 +102,7 @@ int run(const Options& o) {
   const v::Target target = v::load_target(o.target);
   const stiffscope::analysis::DeviceModel device = a::load_device_option(o.device);
   if (!o.session.empty()) stiffscope::recordings::check_verify_target(o.session);  // before the work: a SessionError, exit 1
-  acq::TwinVerifyOptions t;
+  twin::TwinVerifyOptions t;
   t.seed = o.seed;
   t.threads = o.threads > 0 ? o.threads : max_threads();
   t.render.illumination_gradient = {0.08, -0.05};
@@ -110,7 +110,7 @@ int run(const Options& o) {
   if (o.count_step) t.count_step = *o.count_step;
   cal::VerifyResult r;
   try {
-    const acq::TwinVerifyCaptures c = acq::twin_verify_captures(device, v::load_default_sim_rig(), v::hiphad_four_circle_target(), t);
+    const twin::TwinVerifyCaptures c = twin::twin_verify_captures(device, v::load_default_sim_rig(), v::hiphad_four_circle_target(), t);
     r = cal::verify_captures(rig, target, c.captures, cal::verify_limits_of(rig, limits_of(o)));
   } catch (const std::invalid_argument& e) {
     throw a::RunError(e.what());

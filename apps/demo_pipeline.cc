@@ -12,9 +12,7 @@
 
 #include "options.hpp"
 #include "report_output.hpp"
-#include "stiffscope/acquisition/calibration_views.hpp"
 #include "stiffscope/acquisition/capture_session.hpp"
-#include "stiffscope/acquisition/twin_bench.hpp"
 #include "stiffscope/analysis/device_writer.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
@@ -23,7 +21,6 @@
 #include "stiffscope/analysis/twin.hpp"
 #include "stiffscope/calibration/calibrate_images.hpp"
 #include "stiffscope/calibration/encoder_report.hpp"
-#include "stiffscope/calibration/encoder_sim.hpp"
 #include "stiffscope/calibration/targets.hpp"
 #include "stiffscope/compensation/contact_scenario.hpp"
 #include "stiffscope/processing/process.hpp"
@@ -31,6 +28,10 @@
 #include "stiffscope/recordings/session.hpp"
 #include "stiffscope/report/compensation_section.hpp"
 #include "stiffscope/report/diagnosis_report.hpp"
+#include "stiffscope/twin/calibration_views.hpp"
+#include "stiffscope/twin/encoder_sim.hpp"
+#include "stiffscope/twin/twin_bench.hpp"
+#include "stiffscope/twin/twin_capture.hpp"
 #include "stiffscope/vision/rig.hpp"
 #include "stiffscope/vision/target.hpp"
 
@@ -116,10 +117,10 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   recordings::write_file_atomically(dir / "truth" / "rig_sim.yaml", recordings::read_text_file(o.true_rig));
 
   // 1. The cameras, calibrated from rendered views of a dot target (the twin's true rig renders them).
-  acq::CalibrationViewOptions vo;
+  twin::CalibrationViewOptions vo;
   vo.views = o.calibration_views;
   vo.seed = o.seed;
-  const acq::CalibrationViews views = acq::simulate_calibration_views(true_rig, dots, vo);
+  const twin::CalibrationViews views = twin::simulate_calibration_views(true_rig, dots, vo);
   std::vector<vision::RigCamera> blank = true_rig.cameras;  // names, connections and sizes only: nothing else is known
   for (auto& c : blank) {
     c.model.params.fill(0);
@@ -145,10 +146,10 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
 
   // 2-3. An encoder calibration sweep of the twin seen by the cameras; the least-squares fit gives the encoders and
   // the device axes, which go into the measured rig file.
-  cal::EncoderSweepSpec sweep_spec;
+  twin::EncoderSweepSpec sweep_spec;
   sweep_spec.seed = o.seed;
   if (o.quick) sweep_spec.points_per_axis = 12, sweep_spec.random_points = 30;
-  const cal::SimulatedSweep sweep = cal::simulate_sweep(device, true_rig, sweep_spec);
+  const twin::SimulatedSweep sweep = twin::simulate_sweep(device, true_rig, sweep_spec);
   recordings::write_file_atomically(dir / "encoders" / "run.csv", cal::encoder_run_to_csv(sweep.run));
   const cal::EncoderRun run = cal::load_encoder_run((dir / "encoders" / "run.csv").string());
   const cal::EncoderReport enc = cal::calibrate_encoders(run, device, rig, {});
@@ -163,7 +164,7 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   // 4. The session: the capture driver the lab uses, with the twin's cameras (they render through the true rig) and
   // no prompts. The measured rig is for the processing; the twin needs its truth to place the plate.
   const fs::path session = dir / "session";
-  acq::CaptureSessionOptions so;
+  twin::CaptureSessionOptions so;
   so.plan_file = o.plan;
   so.session_dir = session;
   so.camera = acq::CameraBackend::sim;
@@ -180,7 +181,7 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   cb.on_status = [&](const acq::CaptureStatus& s) {
     if (progress && s.phase == acq::CaptureStatus::Phase::captured) progress("captures", s.capture + 1, s.total);
   };
-  const acq::CaptureSessionResult cap = acq::run_capture_session(so, cb);
+  const acq::CaptureSessionResult cap = twin::run_capture_session(so, cb);
   if (!cap.run.stopped.empty()) throw std::runtime_error("the simulated capture stopped: " + cap.run.stopped);
   res.captures = cap.total;
   res.stage_seconds.push_back({"capture", clock.lap()});
@@ -201,7 +202,7 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   const recordings::SessionReader reader = recordings::SessionReader::open(session, recordings::Check::metadata);
   std::vector<recordings::CaptureState> steps(reader.captures().begin(), reader.captures().end());
   const an::JointSet& joints = device.joint_set("thesis");
-  const std::vector<acq::TwinState> states = acq::twin_states(an::ModelKind::Vjm, device, joints, effects, steps, true_rig);
+  const std::vector<twin::TwinState> states = twin::twin_states(an::ModelKind::Vjm, device, joints, effects, steps, true_rig);
   std::vector<TrueMotion> truth;
   std::ostringstream truth_csv, meas_csv;
   truth_csv << "# the twin's true motion at W_r (true device axes) of each measurement of campaign.json\n"
@@ -215,8 +216,8 @@ DemoResult run_demo(const DemoOptions& o, const DemoProgress& progress) {
   nlohmann::json pred = {{"format", "stiffscope-prediction-1"}, {"joints", "thesis"}, {"units", "um at W_r along u1 u2 u3"},
                          {"measurements", nlohmann::json::array()}};
   for (const an::Measurement& m : pr.campaign.measurements) {
-    const acq::TwinState& loaded = states.at(static_cast<size_t>(m.capture_index));
-    const acq::TwinState& ref = states.at(static_cast<size_t>(m.reference_capture));
+    const twin::TwinState& loaded = states.at(static_cast<size_t>(m.capture_index));
+    const twin::TwinState& ref = states.at(static_cast<size_t>(m.reference_capture));
     TrueMotion t;
     t.translation_m = loaded.wrist_m - ref.wrist_m;
     t.rotation_rad = vision::Rigid3{loaded.device_from_plate.R * ref.device_from_plate.R.transpose(), {}}.rotation_vector();

@@ -1,6 +1,6 @@
 // apps/demo_pipeline.hpp - the main job end to end on the built-in HIPHAD twin (issue 13), as a lab would run it:
 //   1. calibrate the stereo rig from rendered dot-target views (calibration::calibrate_image_set);
-//   2. an encoder calibration sweep on the twin (calibration::simulate_sweep, calibrate_encoders);
+//   2. an encoder calibration sweep on the twin (twin::simulate_sweep, calibrate_encoders);
 //   3. the device axes from that sweep (its least-squares fit), written into the measured rig file;
 //   4. a capture session with the simulated cameras and the twin's effects, through the capture driver the lab uses
 //      (acquisition::run_capture_session, no prompts);

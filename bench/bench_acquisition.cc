@@ -8,9 +8,10 @@
 
 #include "stiffscope/acquisition/aravis_source.hpp"
 #include "stiffscope/acquisition/fake_gige.hpp"
-#include "stiffscope/acquisition/twin_imager.hpp"
+#include "stiffscope/twin/twin_imager.hpp"
 
 namespace acq = stiffscope::acquisition;
+namespace twin = stiffscope::twin;
 
 static void BM_GigEStereoThroughput(benchmark::State& state) {
   if (::geteuid() != 0) {
@@ -63,8 +64,8 @@ BENCHMARK(BM_GigEStereoThroughput)->Unit(benchmark::kMillisecond)->Iterations(15
 
 static void BM_TwinFrame(benchmark::State& state) {
   const auto rig = stiffscope::vision::load_default_sim_rig();
-  acq::TwinImager imager(rig, stiffscope::vision::hiphad_four_circle_target());
-  acq::PlateView v;
+  twin::TwinImager imager(rig, stiffscope::vision::hiphad_four_circle_target());
+  twin::PlateView v;
   v.settled = stiffscope::vision::device_from_plate(*rig.plate, Eigen::Vector3d(0.22, 0.22, 0.22));
   imager.frame(0, v, acq::PixelFormat::Mono12, 0.01, 0, 1);  // the exact render, cached
   uint64_t seed = 2;

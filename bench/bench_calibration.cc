@@ -16,9 +16,9 @@ struct StereoSet {
     const sv::Rigid3 b = sv::device_from_plate(*rig.plate, centre_node_m()),
                      a = sv::device_from_plate(*rig.plate, centre_node_m() + Eigen::Vector3d(1e-3, -0.5e-3, 1e-3), {3e-4, 0, 0});
     for (int c = 0; c < 2; ++c) {
-      before.push_back(sv::detect_target(sa::render(target, sv::cam_from_plate(rig, c, b), rig.cameras[c].model,
+      before.push_back(sv::detect_target(twin::render(target, sv::cam_from_plate(rig, c, b), rig.cameras[c].model,
                                                     study_render_options(10 + c)).image, target));
-      after.push_back(sv::detect_target(sa::render(target, sv::cam_from_plate(rig, c, a), rig.cameras[c].model,
+      after.push_back(sv::detect_target(twin::render(target, sv::cam_from_plate(rig, c, a), rig.cameras[c].model,
                                                    study_render_options(20 + c)).image, target));
     }
   }

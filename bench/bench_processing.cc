@@ -6,9 +6,9 @@
 
 #include <filesystem>
 
-#include "stiffscope/acquisition/twin_session.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/processing/process.hpp"
+#include "stiffscope/twin/twin_session.hpp"
 #include "stiffscope/vision/rig.hpp"
 
 namespace {
@@ -20,7 +20,7 @@ const fs::path& thesis_session() {
     const fs::path d = fs::temp_directory_path() / ("stiffscope_bench_session_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
-    stiffscope::acquisition::TwinSessionOptions o;
+    stiffscope::twin::TwinSessionOptions o;
     o.device_file = stiffscope::analysis::default_device_path();
     o.rig_file = stiffscope::vision::default_sim_rig_path();
     o.plan_file = std::string(STIFFSCOPE_SOURCE_DIR) + "/config/plans/thesis.yaml";
@@ -28,7 +28,7 @@ const fs::path& thesis_session() {
     o.seed = 1;
     o.threads = 2;
     o.session_dir = d / "session";
-    stiffscope::acquisition::simulate_session(o);
+    stiffscope::twin::simulate_session(o);
     return o.session_dir;
   }();
   return dir;

@@ -8,16 +8,15 @@
 #include <opencv2/features2d.hpp>
 #include <random>
 
-#include "stiffscope/acquisition/sim_camera.hpp"
+#include "stiffscope/twin/sim_camera.hpp"
 #include "stiffscope/vision/vision.hpp"
 
 namespace {
 using namespace stiffscope;
-namespace acq = stiffscope::acquisition;
 constexpr double kDeg = M_PI / 180;
 
-acq::RenderOptions reference_options(uint64_t seed, double full_well = 0) {
-  acq::RenderOptions o;  // contrast 200 DN, read noise 2 DN, blur 1 px, 8-bit
+twin::RenderOptions reference_options(uint64_t seed, double full_well = 0) {
+  twin::RenderOptions o;  // contrast 200 DN, read noise 2 DN, blur 1 px, 8-bit
   o.illumination_gradient = {0.08, -0.05};
   o.seed = seed;
   o.full_well_e = full_well;
@@ -26,7 +25,7 @@ acq::RenderOptions reference_options(uint64_t seed, double full_well = 0) {
 const cv::Mat& reference_image() {
   static const cv::Mat img = [] {
     const auto t = vision::hiphad_four_circle_target();
-    return acq::render(t, acq::make_pose(t, 0.35, 10 * kDeg, -6 * kDeg, 0.4, 0.01, -0.005), stiffscope::vision::genie_c1600_16mm(),
+    return twin::render(t, twin::make_pose(t, 0.35, 10 * kDeg, -6 * kDeg, 0.4, 0.01, -0.005), stiffscope::vision::genie_c1600_16mm(),
                        reference_options(1)).image;
   }();
   return img;
@@ -107,9 +106,9 @@ BENCHMARK(BM_SimpleBlobDetector)->Unit(benchmark::kMillisecond);
 
 static void BM_RenderImage(benchmark::State& state) {
   const auto t = vision::hiphad_four_circle_target();
-  const auto pose = acq::make_pose(t, 0.35, 10 * kDeg, -6 * kDeg, 0.4);
+  const auto pose = twin::make_pose(t, 0.35, 10 * kDeg, -6 * kDeg, 0.4);
   uint64_t seed = 1;
-  for (auto _ : state) benchmark::DoNotOptimize(acq::render(t, pose, stiffscope::vision::genie_c1600_16mm(), reference_options(seed++)));
+  for (auto _ : state) benchmark::DoNotOptimize(twin::render(t, pose, stiffscope::vision::genie_c1600_16mm(), reference_options(seed++)));
 }
 BENCHMARK(BM_RenderImage)->Unit(benchmark::kMillisecond);
 
@@ -127,9 +126,9 @@ static void BM_AccuracyReport(benchmark::State& state) {
     int n = 0, nz = 0, sbd_n = 0, sbd_miss = 0, fails = 0;
     for (int k = 0; k < 200; ++k) {
       const double tilt = 20 * kDeg * std::sqrt(U(g)), az = 2 * M_PI * U(g);
-      const auto pose = acq::make_pose(t, 0.30 + 0.10 * U(g), tilt * std::cos(az), tilt * std::sin(az), M_PI * (2 * U(g) - 1),
+      const auto pose = twin::make_pose(t, 0.30 + 0.10 * U(g), tilt * std::cos(az), tilt * std::sin(az), M_PI * (2 * U(g) - 1),
                                        0.035 * (2 * U(g) - 1), 0.022 * (2 * U(g) - 1));
-      const auto r = acq::render(t, pose, cam, reference_options(1000 + k, static_cast<double>(state.range(0))));
+      const auto r = twin::render(t, pose, cam, reference_options(1000 + k, static_cast<double>(state.range(0))));
       auto t0 = std::chrono::steady_clock::now();
       const auto d = vision::detect_target(r.image, t);
       t_ours += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

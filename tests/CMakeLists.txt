@@ -39,17 +39,19 @@ target_link_libraries(session_crash_writer PRIVATE stiffscope_recordings)
 add_dependencies(test_recordings session_crash_writer)
 stiffscope_module_test(analysis stiffscope_analysis)
 stiffscope_module_test(vision stiffscope_vision)
-stiffscope_module_test(calibration stiffscope_calibration stiffscope_acquisition)  # acquisition: renders the plate and calibration views with ground truth
-stiffscope_module_test(acquisition stiffscope_acquisition stiffscope_processing)  # processing: sessions captured through Aravis reprocessed as `process` does
+stiffscope_module_test(calibration stiffscope_calibration stiffscope_twin)  # twin: renders the plate and calibration views with ground truth
+stiffscope_module_test(acquisition stiffscope_acquisition)
+# twin: processing reprocesses the sessions captured through Aravis as `process` does.
+stiffscope_module_test(twin stiffscope_twin stiffscope_processing)
 stiffscope_module_test(report stiffscope_report ${OpenCV_LIBS})  # OpenCV: decodes the browser screenshot
-# The processing tests read sessions of the twin's images (acquisition renders them) and run the built binary.
-stiffscope_module_test(processing stiffscope_processing stiffscope_acquisition nlohmann_json::nlohmann_json)
+# The processing tests read sessions of the twin's images (the twin renders them) and run the built binary.
+stiffscope_module_test(processing stiffscope_processing stiffscope_twin nlohmann_json::nlohmann_json)
 if(TARGET test_processing)
   add_dependencies(test_processing stiffscope)
 endif()
-# A fake GigE camera in a process of its own, for the tests that kill one mid-session.
-add_executable(fake_camera_process acquisition/helpers/fake_camera_process.cc)
-target_link_libraries(fake_camera_process PRIVATE stiffscope_acquisition)
+# A fake GigE camera serving the twin's plate in a process of its own, for the capture tests that kill one mid-session.
+add_executable(fake_camera_process twin/helpers/fake_camera_process.cc)
+target_link_libraries(fake_camera_process PRIVATE stiffscope_twin)
 add_dependencies(test_acquisition fake_camera_process stiffscope)
 # The compensation tests (the allocation-counting test replaces the global operator new of test_compensation), and a
 # C program (compiled as C, the only C in the project) that uses compensation.h.

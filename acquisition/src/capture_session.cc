@@ -18,13 +18,10 @@ std::string CaptureSessionOptions::check() const {
   if (camera == CameraBackend::aravis) {
     why = aravis.check();
     if (!why.empty()) return "--camera aravis: " + why;
-    if (!effects_file.empty()) return "--effects is the twin's (--camera sim), not a real bench's";
     if (!encoders.empty() && encoder_calibration.empty())
       return "--encoders needs --encoder-calibration (the counts become the wrist through it)";
   } else {
     if (!encoders.empty()) return "--encoders is for --camera aravis (the twin has its own encoders)";
-    why = twin.motion.check();
-    if (!why.empty()) return "twin motion: " + why;
   }
   return "";
 }
@@ -44,7 +41,7 @@ CaptureSessionResult run_capture_session(const CaptureSessionOptions& o, const C
   out.session_dir = o.session_dir;
 
   // The cameras and the encoders (before the session folder is touched: a camera that does not answer leaves no folder).
-  std::unique_ptr<TwinBench> bench;
+  CaptureBench bench;
   std::unique_ptr<Clock> clock;
   std::unique_ptr<FrameSource> cameras;
   std::unique_ptr<EncoderSource> encoder_source;
@@ -53,16 +50,12 @@ CaptureSessionResult run_capture_session(const CaptureSessionOptions& o, const C
   env.rig = rig;
   env.target = target;
   if (o.camera == CameraBackend::sim) {
-    const analysis::Effects effects = o.effects_file.empty() ? analysis::Effects{} : analysis::load_effects(o.effects_file.string());
-    bench = std::make_unique<TwinBench>(o.model, device, device.joint_set(o.joints), effects, steps, rig, target, o.twin);
-    clock = std::make_unique<SimulatedClock>();
-    TwinCamerasOptions tc = o.twin_cameras;
-    tc.seed = o.seed;
-    cameras = std::make_unique<TwinCameras>(bench->imager(), bench->device(), *clock, tc);
-    TwinBench* b = bench.get();
-    Clock* c = clock.get();
-    env.read_encoders = [b, c](double) { return b->read_encoders(c->now_s()); };
-    env.act = [b](int k, double t) { b->act(k, t); };
+    if (!o.simulated_bench) throw std::invalid_argument("--camera sim: no simulated bench given (the twin's: twin::run_capture_session)");
+    bench = o.simulated_bench(BenchSetup{device, steps, rig, target});
+    clock = std::move(bench.clock);
+    cameras = std::move(bench.cameras);
+    env.read_encoders = bench.read_encoders;
+    env.act = bench.act;
   } else {
     clock = std::make_unique<SteadyClock>();
     std::vector<GigECamera> gige;

@@ -11,8 +11,8 @@
 #include <regex>
 
 #include "sim_fixture.hpp"
-#include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/calibration/targets.hpp"
+#include "stiffscope/twin/sim_camera.hpp"
 
 namespace dot_grid_surround {
 
@@ -34,8 +34,8 @@ vision::CameraModel genie(double cx_shift_px = 0) {
 }
 
 // The optics: 8-bit, blur 1 px, a little vignetting and noise, a white card on a dark surround.
-acquisition::RenderOptions card_optics(uint64_t seed) {
-  acquisition::RenderOptions o = simcal::sim_optics(seed);
+twin::RenderOptions card_optics(uint64_t seed) {
+  twin::RenderOptions o = simcal::sim_optics(seed);
   o.white_dn8 = 215, o.contrast_dn8 = 185, o.blur_sigma_px = 1.0, o.vignetting = 0.6, o.read_noise_dn8 = 2;
   o.surround_darkness = 0.9, o.card_margin_m = 0.006;
   return o;
@@ -71,7 +71,7 @@ bool card_in_view(const calibration::TargetSpec& s, const vision::Rigid3& cam_fr
 // detection (found or not) and counts the points that are wrong.
 calibration::TargetDetection detect_and_check(const calibration::TargetSpec& s, const vision::Rigid3& cam_from_card,
                                               const vision::CameraModel& cam, uint64_t seed, int* wrong) {
-  const auto r = acquisition::render_calibration_target(s, cam_from_card, cam, card_optics(seed));
+  const auto r = twin::render_calibration_target(s, cam_from_card, cam, card_optics(seed));
   const auto d = calibration::make_target(s)->detect(r.image);
   for (const auto& p : d.points) {
     const auto it = std::find(r.ids.begin(), r.ids.end(), p.id);
@@ -84,7 +84,7 @@ TEST(DotGridSurround, TheRendererDrawsTheCardsEdgeAndADarkSurround) {
   const auto s = card_spec();
   const auto cam = genie();
   const auto pose = card_pose(s, {0, 0, 0.35}, 0, 0, 0);
-  const auto r = acquisition::render_calibration_target(s, pose, cam, card_optics(1));
+  const auto r = twin::render_calibration_target(s, pose, cam, card_optics(1));
   // The card's edge 6 mm beyond the outer dot centres: 2727 px x 54 mm / 350 mm = 420.7 px right of the centre.
   const double edge_px = 801.7 + 2727.0 * (0.048 + 0.006) / 0.35;
   const int row = 600;
@@ -171,7 +171,7 @@ TEST(DotGridSurround, ARefusalNamesTheBlobsItSawAndWhyTheyAreNoGrid) {
   const double sizes[5] = {12, 20, 30, 45, 70};
   for (int k = 0; k < 5; ++k) o.specks.push_back({{200.0 + 280 * k, 300.0 + 120 * k}, sizes[k], 1});
   const auto away = card_pose(s, {2.0, 0, 0.35}, 0, 0, 0);  // far to the side: no dot in the image
-  const auto r = acquisition::render_calibration_target(s, away, cam, o);
+  const auto r = twin::render_calibration_target(s, away, cam, o);
   ASSERT_TRUE(r.truth.empty());
   const auto d = calibration::make_target(s)->detect(r.image);
   ASSERT_FALSE(d.found);
@@ -190,7 +190,7 @@ TEST(DotGridSurround, ARefusalNamesTheBlobsItSawAndWhyTheyAreNoGrid) {
   std::mt19937 g(8);
   std::uniform_real_distribution<double> U(0, 1);
   for (int k = 0; k < 12; ++k) o.specks.push_back({{100 + 1400 * U(g), 100 + 1000 * U(g)}, 30, 1});
-  const auto d2 = calibration::make_target(s)->detect(acquisition::render_calibration_target(s, away, cam, o).image);
+  const auto d2 = calibration::make_target(s)->detect(twin::render_calibration_target(s, away, cam, o).image);
   ASSERT_FALSE(d2.found);
   std::printf("refusal: %s\n", d2.reason.c_str());
   ASSERT_TRUE(std::regex_search(d2.reason, m, std::regex("([0-9]+) dark blobs? \\(([0-9.]+)-([0-9.]+) px across"))) << d2.reason;

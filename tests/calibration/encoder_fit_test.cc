@@ -8,10 +8,11 @@
 
 #include "stiffscope/calibration/encoder_fit.hpp"
 #include "stiffscope/calibration/encoder_report.hpp"
-#include "stiffscope/calibration/encoder_sim.hpp"
+#include "stiffscope/twin/encoder_sim.hpp"
 
 using namespace stiffscope;
 using namespace stiffscope::calibration;
+using namespace stiffscope::twin;
 
 namespace {
 

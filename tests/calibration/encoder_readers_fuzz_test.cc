@@ -8,7 +8,7 @@
 #include "common/fuzz.hpp"
 #include "stiffscope/calibration/encoder.hpp"
 #include "stiffscope/calibration/encoder_run.hpp"
-#include "stiffscope/calibration/encoder_sim.hpp"
+#include "stiffscope/twin/encoder_sim.hpp"
 
 namespace fz = stiffscope::test::fuzz;
 namespace fs = std::filesystem;
@@ -20,11 +20,11 @@ fs::path fuzz_file(const std::string& name) {
   return fs::temp_directory_path() / ("stiffscope_fuzz_" + std::to_string(::getpid()) + "_" + name);
 }
 
-calibration::SimulatedSweep small_sweep() {
-  calibration::EncoderSweepSpec spec;
+twin::SimulatedSweep small_sweep() {
+  twin::EncoderSweepSpec spec;
   spec.points_per_axis = 4;
   spec.random_points = 3;
-  return calibration::simulate_sweep(analysis::load_device(analysis::default_device_path()), vision::load_default_sim_rig(),
+  return twin::simulate_sweep(analysis::load_device(analysis::default_device_path()), vision::load_default_sim_rig(),
                                      spec);
 }
 

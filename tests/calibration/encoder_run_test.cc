@@ -7,10 +7,11 @@
 #include "common/refusal.hpp"
 #include "stiffscope/calibration/encoder_fit.hpp"
 #include "stiffscope/calibration/encoder_run.hpp"
-#include "stiffscope/calibration/encoder_sim.hpp"
+#include "stiffscope/twin/encoder_sim.hpp"
 
 using namespace stiffscope;
 using namespace stiffscope::calibration;
+using namespace stiffscope::twin;
 
 namespace {
 

@@ -8,9 +8,9 @@
 #include <random>
 
 #include "plate_study.hpp"
-#include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/calibration/plate_pose.hpp"
 #include "stiffscope/calibration/stereo_track.hpp"
+#include "stiffscope/twin/sim_camera.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <unistd.h>
@@ -97,7 +97,7 @@ TEST(PlatePose, PredictedEllipseCentreEqualsTheRenderersConicFit) {
     const vision::Rigid3 rp = plate_in_rig(rig, w, {0.02, -0.03, 0.01});
     for (int c = 0; c < 2; ++c) {
       const vision::Rigid3 cp = rig.cameras[c].cam_from_rig * rp;
-      const auto truth = acquisition::project_truth(target(), cp, rig.cameras[c].model);
+      const auto truth = twin::project_truth(target(), cp, rig.cameras[c].model);
       for (const auto& circ : target().circles) {
         const Eigen::Vector2d p = predicted_ellipse_center_px(rig, c, rp, circ);
         worst = std::max(worst, (p - truth[circ.id].ellipse_center_px).norm());
@@ -331,7 +331,7 @@ TEST(MeasureCapture, FromImageFilesGivesTheRenderedPose) {
   const vision::Rigid3 truth = plate_in_rig(rig, {0.23, 0.21, 0.215}, {1e-3, 0, -1e-3});
   std::vector<std::filesystem::path> files;
   for (int c = 0; c < 2; ++c) {
-    const auto r = acquisition::render(target(), rig.cameras[c].cam_from_rig * truth, rig.cameras[c].model,
+    const auto r = twin::render(target(), rig.cameras[c].cam_from_rig * truth, rig.cameras[c].model,
                                        stiffscope_test::study_render_options(40 + c));
     files.push_back(dir / (rig.cameras[c].name + ".png"));
     ASSERT_TRUE(cv::imwrite(files.back().string(), r.image));

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/calibration/plate_pose.hpp"
+#include "stiffscope/twin/sim_camera.hpp"
 #include "stiffscope/vision/detector.hpp"
 #include "stiffscope/vision/rig.hpp"
 
@@ -19,7 +19,7 @@ namespace stiffscope_test {
 
 namespace sv = stiffscope::vision;
 namespace sc = stiffscope::calibration;
-namespace sa = stiffscope::acquisition;
+namespace twin = stiffscope::twin;
 
 // The centre node of the thesis's 27 (W_r at 220, 220, 220 mm).
 inline Eigen::Vector3d centre_node_m() { return {0.22, 0.22, 0.22}; }
@@ -55,8 +55,8 @@ inline Eigen::Matrix3d viewing_frame(const sv::StereoRig& rig) {
 }
 
 // The reference image condition: contrast 200 DN, read noise 2 DN, blur 1 px, 8-bit, a light gradient.
-inline sa::RenderOptions study_render_options(uint64_t seed, double full_well_e = 0) {
-  sa::RenderOptions o;
+inline twin::RenderOptions study_render_options(uint64_t seed, double full_well_e = 0) {
+  twin::RenderOptions o;
   o.illumination_gradient = {0.08, -0.05};
   o.seed = seed;
   o.full_well_e = full_well_e;
@@ -102,7 +102,7 @@ inline StudyResult run_displacement_study(const sv::StereoRig& rig, const StudyO
   auto capture = [&](const sv::Rigid3& dev_from_plate, uint64_t seed) {
     std::vector<sv::Detection> d;
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
-      const auto r = sa::render(tgt, sv::cam_from_plate(rig, static_cast<int>(c), dev_from_plate), rig.cameras[c].model,
+      const auto r = twin::render(tgt, sv::cam_from_plate(rig, static_cast<int>(c), dev_from_plate), rig.cameras[c].model,
                                 study_render_options(seed * 7 + c, o.full_well_e));
       d.push_back(sv::detect_target(r.image, tgt));
     }

@@ -1,13 +1,13 @@
 // The projected-circle model against the renderer's ground truth: the centre of a printed circle's image (an
-// ellipse, fitted by acquisition::project_truth through 720 exactly projected boundary points), with and without
+// ellipse, fitted by twin::project_truth through 720 exactly projected boundary points), with and without
 // lens distortion; and its derivatives through Ceres Jets against numeric differences.
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/calibration/projected_circle.hpp"
+#include "stiffscope/twin/sim_camera.hpp"
 
 using namespace stiffscope;
 
@@ -38,10 +38,10 @@ TEST(ProjectedCircle, EqualsTheClosedFormConicCentreWithoutDistortion) {
   const vision::Target t = dots_target();
   double max_bias = 0;
   for (double tilt : {0.0, 25.0, 50.0}) {
-    const acquisition::Pose pose = acquisition::make_pose(t, 0.45, tilt * kRadPerDeg, 0.4 * tilt * kRadPerDeg, 0.7);
+    const twin::Pose pose = twin::make_pose(t, 0.45, tilt * kRadPerDeg, 0.4 * tilt * kRadPerDeg, 0.7);
     for (const auto& c : t.circles) {
       const Eigen::Vector2d ours = model_centre(cam, pose, c.center_m, c.diameter_m / 2);
-      EXPECT_LT((ours - acquisition::conic_center_px(c, pose, cam)).norm(), 1e-8);
+      EXPECT_LT((ours - twin::conic_center_px(c, pose, cam)).norm(), 1e-8);
       const Eigen::Vector2d point = cam.project(pose.R * Eigen::Vector3d(c.center_m.x(), c.center_m.y(), 0) + pose.t_m);
       max_bias = std::max(max_bias, (ours - point).norm());
       // radius 0: the plain projection of the centre
@@ -57,8 +57,8 @@ TEST(ProjectedCircle, FollowsTheDistortedEllipseCentreOfTheRendererTo1e5Px) {
   const vision::Target t = dots_target();
   double worst = 0, worst_point = 0, worst_undistorted = 0;
   for (double tilt : {0.0, 30.0, 50.0}) {
-    const acquisition::Pose pose = acquisition::make_pose(t, 0.35, tilt * kRadPerDeg, -0.3 * tilt * kRadPerDeg, 0.4, 0.03, -0.02);
-    const auto truth = acquisition::project_truth(t, pose, cam);
+    const twin::Pose pose = twin::make_pose(t, 0.35, tilt * kRadPerDeg, -0.3 * tilt * kRadPerDeg, 0.4, 0.03, -0.02);
+    const auto truth = twin::project_truth(t, pose, cam);
     for (size_t k = 0; k < t.circles.size(); ++k) {
       const auto& c = t.circles[k];
       if (!cam.in_image(truth[k].ellipse_center_px, 20)) continue;
@@ -68,7 +68,7 @@ TEST(ProjectedCircle, FollowsTheDistortedEllipseCentreOfTheRendererTo1e5Px) {
       // the pinhole conic centre pushed through the distortion (without the second-order term) is not enough
       vision::CameraModel pin = cam;
       for (int i = 4; i < 9; ++i) pin.params[i] = 0;
-      const Eigen::Vector2d m = pin.distorted_from_pixel(acquisition::conic_center_px(c, pose, pin));
+      const Eigen::Vector2d m = pin.distorted_from_pixel(twin::conic_center_px(c, pose, pin));
       worst_undistorted = std::max(worst_undistorted, (cam.pixel_from_distorted(cam.distort(m)) - truth[k].ellipse_center_px).norm());
     }
   }

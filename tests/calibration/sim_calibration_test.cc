@@ -18,9 +18,9 @@ TEST(SimDotGrid, SteepTurnedPartialViewsAreLabelledAsTheRendererDrewThem) {
   double worst = 0;
   for (int k = 0; k < 24; ++k) {
     const vision::Rigid3 pose = random_pose(g, spec, 50 * kDeg);
-    acquisition::RenderOptions o = sim_optics(100 + k);
+    twin::RenderOptions o = sim_optics(100 + k);
     o.specks = {{{100.0 + 20 * k, 80.0}, 6, 1}, {{500.0, 400.0 - 10 * k}, 4, 0.8}};  // stray marks
-    const auto r = acquisition::render_calibration_target(spec, pose, cam, o);
+    const auto r = twin::render_calibration_target(spec, pose, cam, o);
     const TargetDetection d = target->detect(r.image);
     ++views;
     if (!d.found) {
@@ -63,7 +63,7 @@ TEST(SimDotGrid, OtherMarkerPlacesGiveTheSameFrame) {
   const vision::CameraModel cam = random_camera(g);
   int found = 0;
   for (int k = 0; k < 6; ++k) {
-    const auto r = acquisition::render_calibration_target(spec, random_pose(g, spec, 35 * kDeg), cam, sim_optics(k));
+    const auto r = twin::render_calibration_target(spec, random_pose(g, spec, 35 * kDeg), cam, sim_optics(k));
     const TargetDetection d = target->detect(r.image);
     if (!d.found) {
       std::printf("view %d: %s\n", k, d.reason.c_str());

@@ -1,6 +1,6 @@
 // Simulated stereo calibrations with the renderer's ground truth: random rigs (two 640 x 480 cameras with random
 // intrinsics and lens distortion, random baseline and convergence), a donut-marked dot grid in random poses (tilted
-// up to 50 degrees, turned in its plane, partly out of view), rendered by acquisition::render_calibration_target and
+// up to 50 degrees, turned in its plane, partly out of view), rendered by twin::render_calibration_target and
 // searched by the calibration's own detector. Shared by the tests and the uncertainty benchmark. The lenses' radial
 // distortion k1 is drawn from -0.25..0.02 (strong barrel to mild pincushion).
 #pragma once
@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "stiffscope/acquisition/sim_camera.hpp"
 #include "stiffscope/calibration/camera_calibration.hpp"
 #include "stiffscope/calibration/targets.hpp"
+#include "stiffscope/twin/sim_camera.hpp"
 
 namespace simcal {
 
@@ -87,8 +87,8 @@ inline vision::Rigid3 random_pose(std::mt19937& g, const calibration::TargetSpec
   return T;
 }
 
-inline acquisition::RenderOptions sim_optics(uint64_t seed) {
-  acquisition::RenderOptions o;
+inline twin::RenderOptions sim_optics(uint64_t seed) {
+  twin::RenderOptions o;
   o.white_dn8 = 210;
   o.contrast_dn8 = 150;
   o.blur_sigma_px = 0.8;
@@ -121,7 +121,7 @@ inline SimSet simulate(const vision::StereoRig& truth, int n_views, std::mt19937
     std::vector<calibration::TargetDetection> dets;
     for (size_t c = 0; c < truth.cameras.size(); ++c) {
       const auto& cam = truth.cameras[c];
-      const auto r = acquisition::render_calibration_target(spec, cam.cam_from_rig * pose, cam.model, sim_optics(g()));
+      const auto r = twin::render_calibration_target(spec, cam.cam_from_rig * pose, cam.model, sim_optics(g()));
       calibration::TargetDetection d = target->detect(r.image);
       if (true_centres) {
         std::normal_distribution<double> n01(0, 1);

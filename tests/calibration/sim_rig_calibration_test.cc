@@ -1,12 +1,12 @@
 // The simulated rig (config/rig_sim.yaml) calibrated from rendered views of its dot target (config/
-// calibration_dots.yaml) as the demo does it: acquisition::simulate_calibration_views + calibrate_image_set, judged
+// calibration_dots.yaml) as the demo does it: twin::simulate_calibration_views + calibrate_image_set, judged
 // against the rig file the renderer used.
 #include <gtest/gtest.h>
 
 #include <chrono>
 
-#include "stiffscope/acquisition/calibration_views.hpp"
 #include "stiffscope/calibration/calibrate_images.hpp"
+#include "stiffscope/twin/calibration_views.hpp"
 
 using namespace stiffscope;
 using namespace stiffscope::calibration;
@@ -14,11 +14,11 @@ using namespace stiffscope::calibration;
 TEST(SimRigCalibration, TwelveRenderedViewsRecoverTheSimulatedRigWithinItsUncertainty) {
   const vision::StereoRig truth = vision::load_rig(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/rig_sim.yaml");
   const TargetSpec spec = parse_target_spec(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/calibration_dots.yaml");
-  acquisition::CalibrationViewOptions vo;
+  twin::CalibrationViewOptions vo;
   vo.views = 12;
   vo.seed = 3;
   const auto t0 = std::chrono::steady_clock::now();
-  const acquisition::CalibrationViews views = acquisition::simulate_calibration_views(truth, spec, vo);
+  const twin::CalibrationViews views = twin::simulate_calibration_views(truth, spec, vo);
   const auto t1 = std::chrono::steady_clock::now();
   std::vector<vision::RigCamera> cams = truth.cameras;
   for (auto& c : cams) c.model.params = {0, 0, 0, 0, 0, 0, 0, 0, 0}, c.cam_from_rig = vision::Rigid3{};

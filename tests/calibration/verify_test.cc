@@ -1,4 +1,4 @@
-// The acceptance test (calibration/verify.hpp, acquisition/verify_twin.hpp) against an independent truth.
+// The acceptance test (calibration/verify.hpp, twin/verify_twin.hpp) against an independent truth.
 // Synthetic positions with known noise: a true rig passes with its scale error within its own u of 0; a 0.1 % stereo
 // scale fails naming it. On the twin (the plate moved by the device over a 100 mm cube, rendered, detected): the true
 // rig passes and its measured lengths agree with the twin's true lengths within the u it states; a rig file whose
@@ -8,9 +8,9 @@
 
 #include <random>
 
-#include "stiffscope/acquisition/verify_twin.hpp"
 #include "stiffscope/analysis/device.hpp"
 #include "stiffscope/calibration/verify.hpp"
+#include "stiffscope/twin/verify_twin.hpp"
 
 namespace verify_test {
 
@@ -21,7 +21,7 @@ using namespace stiffscope::calibration;
 std::vector<VerifyPosition> positions(double scale, uint32_t seed) {
   std::mt19937 g(seed);
   std::normal_distribution<double> n(0, 1);
-  stiffscope::acquisition::TwinVerifyOptions o;
+  stiffscope::twin::TwinVerifyOptions o;
   o.centre_m = {0, 0, 0.5};
   std::vector<VerifyPosition> out;
   for (const Eigen::Vector3d& t : stiffscope::acquisition::verify_wrist_positions(o)) {
@@ -98,13 +98,12 @@ namespace verify_twin_test {
 
 using namespace stiffscope;
 namespace cal = stiffscope::calibration;
-namespace acq = stiffscope::acquisition;
 
-acq::TwinVerifyCaptures twin_captures(const vision::StereoRig& truth) {
-  acq::TwinVerifyOptions o;
+twin::TwinVerifyCaptures twin_captures(const vision::StereoRig& truth) {
+  twin::TwinVerifyOptions o;
   o.render.illumination_gradient = {0.08, -0.05};
   o.threads = 2;
-  return acq::twin_verify_captures(analysis::load_device(analysis::default_device_path()), truth, vision::hiphad_four_circle_target(), o);
+  return twin::twin_verify_captures(analysis::load_device(analysis::default_device_path()), truth, vision::hiphad_four_circle_target(), o);
 }
 
 // The simulated rig with its right camera turned by `rotation_rad` (a rotation vector in that camera's frame) since
@@ -118,8 +117,8 @@ vision::StereoRig right_camera_turned(const Eigen::Vector3d& rotation_rad) {
 }
 
 // The true rig's captures, shared by the tests that judge other files against them.
-const acq::TwinVerifyCaptures& true_captures() {
-  static const acq::TwinVerifyCaptures c = twin_captures(vision::load_default_sim_rig());
+const twin::TwinVerifyCaptures& true_captures() {
+  static const twin::TwinVerifyCaptures c = twin_captures(vision::load_default_sim_rig());
   return c;
 }
 

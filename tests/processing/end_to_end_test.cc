@@ -19,19 +19,19 @@
 #include <map>
 #include <thread>
 
-#include "stiffscope/acquisition/twin_session.hpp"
 #include "stiffscope/analysis/diagnosis.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/processing/process.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/recordings/sha256.hpp"
+#include "stiffscope/twin/twin_session.hpp"
 #include "stiffscope/vision/rig.hpp"
 #include "../calibration/plate_study.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-namespace acq = stiffscope::acquisition;
+namespace twin = stiffscope::twin;
 namespace an = stiffscope::analysis;
 namespace sv = stiffscope::vision;
 namespace pr = stiffscope::processing;
@@ -96,7 +96,7 @@ const Fixture& fixture() {
     x.plan = plan_file(x.dir);
     x.session = x.dir / "session";
     x.truth = x.dir / "truth";
-    acq::TwinSessionOptions o;
+    twin::TwinSessionOptions o;
     o.device_file = an::default_device_path();
     o.rig_file = sv::default_sim_rig_path();
     o.plan_file = x.plan;
@@ -106,7 +106,7 @@ const Fixture& fixture() {
     o.session_dir = x.session;
     o.truth_dir = x.truth;
     auto t0 = std::chrono::steady_clock::now();
-    acq::simulate_session(o);
+    twin::simulate_session(o);
     auto t1 = std::chrono::steady_clock::now();
     pr::ProcessOptions p;
     p.threads = threads();

@@ -16,7 +16,7 @@ namespace {
 using namespace stiffscope_test;
 namespace pr = stiffscope::processing;
 namespace sv = stiffscope::vision;
-namespace acq = stiffscope::acquisition;
+namespace twin = stiffscope::twin;
 namespace rec = stiffscope::recordings;
 
 // The small plan's captures: 0 ref, 1 +u1 (centre); 2 ref, 3 -u3 (centre); 4 ref, 5 -u3 1.962 N, 6 -u3 4.905 N (corner).
@@ -72,7 +72,7 @@ TEST(QualityFlags, TheCampaignDoesNotDependOnTheThreadCount) {
 
 TEST(QualityFlags, MotionBlurIsFlaggedAsBlur) {
   Spoil s;
-  s.before = [](int k, int cam, sv::Rigid3&, acq::RenderOptions& o) {
+  s.before = [](int k, int cam, sv::Rigid3&, twin::RenderOptions& o) {
     if (k == 1 && cam == 1) o.motion_px = {4, 1};
   };
   const pr::ProcessResult r = process(twin_session(spoiled().dir, "blur", spoiled().plan, s));
@@ -111,7 +111,7 @@ TEST(QualityFlags, APlateThatMovedBetweenTheTwoExposuresIsNotSettled) {
   Spoil s;
   // The right camera's exposure sees the plate 10 um further along u3 than the left's (a weight still swinging). u3 is
   // across the epipolar lines (the baseline is horizontal): a shift along them would be taken for depth instead.
-  s.before = [](int k, int cam, sv::Rigid3& dp, acq::RenderOptions&) {
+  s.before = [](int k, int cam, sv::Rigid3& dp, twin::RenderOptions&) {
     if (k == 5 && cam == 1) dp.t_m += Eigen::Vector3d(0, 0, 10e-6);
   };
   const pr::ProcessResult r = process(twin_session(spoiled().dir, "swing", spoiled().plan, s));

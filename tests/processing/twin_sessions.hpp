@@ -9,9 +9,9 @@
 #include <functional>
 #include <string>
 
-#include "stiffscope/acquisition/twin_session.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/recordings/session.hpp"
+#include "stiffscope/twin/twin_session.hpp"
 #include "stiffscope/vision/rig.hpp"
 
 namespace stiffscope_test {
@@ -42,19 +42,19 @@ inline fs::path small_plan(const fs::path& dir) {
 // options per camera, before rendering; or the images after.
 struct Spoil {
   std::function<void(int capture, int camera, stiffscope::vision::Rigid3& device_from_plate,
-                     stiffscope::acquisition::RenderOptions& options)> before;
+                     stiffscope::twin::RenderOptions& options)> before;
   std::function<void(int capture, int camera, cv::Mat& image)> after;
 };
 
 // Writes the twin's session of `plan_file` (config/effects/realistic.yaml, config/rig_sim.yaml) into dir/name.
 inline fs::path twin_session(const fs::path& dir, const std::string& name, const fs::path& plan_file, const Spoil& spoil = {},
                              std::uint64_t seed = 3) {
-  namespace acq = stiffscope::acquisition;
+  namespace twin = stiffscope::twin;
   namespace an = stiffscope::analysis;
   namespace rec = stiffscope::recordings;
   const an::Effects e = an::load_effects(std::string(STIFFSCOPE_SOURCE_DIR) + "/config/effects/realistic.yaml");
   const stiffscope::vision::StereoRig rig = stiffscope::vision::load_default_sim_rig();
-  const acq::TwinScene scene(an::ModelKind::Vjm, device(), device().joint_set("thesis"), e,
+  const twin::TwinScene scene(an::ModelKind::Vjm, device(), device().joint_set("thesis"), e,
                              an::load_plan(plan_file.string(), device()), rig);
   rec::SessionInfo info;
   info.device = an::default_device_path();
@@ -68,22 +68,22 @@ inline fs::path twin_session(const fs::path& dir, const std::string& name, const
   for (size_t k = 0; k < scene.captures().size(); ++k) {
     std::vector<rec::CameraShot> shots;
     if (!spoil.before && !spoil.after) {
-      shots = acq::twin_shots(scene, target, static_cast<int>(k), acq::RenderOptions{}, acq::SimCameraSettings{}, seed);
+      shots = twin::twin_shots(scene, target, static_cast<int>(k), twin::RenderOptions{}, twin::SimCameraSettings{}, seed);
     } else {  // rendered camera by camera, so that each may see something else
       for (int cam = 0; cam < 2; ++cam) {
         stiffscope::vision::Rigid3 dp = scene.truth()[k].device_from_plate;
-        acq::RenderOptions o;
+        twin::RenderOptions o;
         if (spoil.before) spoil.before(static_cast<int>(k), cam, dp, o);
-        o.seed = acq::image_seed(seed, static_cast<int>(k)) * 2 + static_cast<uint64_t>(cam);
+        o.seed = twin::image_seed(seed, static_cast<int>(k)) * 2 + static_cast<uint64_t>(cam);
         rec::CameraShot s;
-        s.image = acq::render(target, stiffscope::vision::cam_from_plate(rig, cam, dp), rig.cameras[cam].model, o).image;
+        s.image = twin::render(target, stiffscope::vision::cam_from_plate(rig, cam, dp), rig.cameras[cam].model, o).image;
         if (spoil.after) spoil.after(static_cast<int>(k), cam, s.image);
         s.pixel_format = "Mono8";
         s.exposure_s = 0.01;
         shots.push_back(s);
       }
     }
-    const rec::Capture c = acq::twin_capture(scene, static_cast<int>(k), std::move(shots));
+    const rec::Capture c = twin::twin_capture(scene, static_cast<int>(k), std::move(shots));
     w.append(c);
   }
   return out;

@@ -1,9 +1,10 @@
 // acquisition/capture_driver.hpp - the one capture driver (thesis ch. 4, Fig. 4.5): for each capture of a plan, guide
 // the operator to the node with the encoders, grab the unloaded reference, ask for the load ("hang 700 g on the +u1
 // pulley, then press Enter"), wait until the images settle, grab the loaded set, show the displacement at once with
-// its quality flags, next. Every capture goes through the one session writer (crash-safe, resumable). The lab's
-// `stiffscope capture`, the twin's `simulate --session` and the demo all run it; what differs (the cameras, the
-// encoders, who moves the device, who answers the prompts) is the environment handed to it.
+// its quality flags, next. Every capture goes through the one session writer (crash-safe, resumable).
+// `stiffscope capture` (the lab's cameras, or the twin's with --camera sim) and the demo run it; what differs (the
+// cameras, the encoders, who moves the device, who answers the prompts) is the environment handed to it.
+// (`simulate --session` does not: it renders each capture's images directly, twin/twin_session.hpp.)
 #pragma once
 #include <Eigen/Core>
 #include <functional>
@@ -11,10 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "stiffscope/acquisition/clock.hpp"
 #include "stiffscope/acquisition/feedback.hpp"
 #include "stiffscope/acquisition/frame_source.hpp"
 #include "stiffscope/acquisition/settle.hpp"
-#include "stiffscope/acquisition/twin_device.hpp"
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/recordings/session.hpp"
 

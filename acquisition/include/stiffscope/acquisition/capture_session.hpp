@@ -1,20 +1,43 @@
 // acquisition/capture_session.hpp - a whole capture session as `stiffscope capture` runs it: the plan's captures, the
-// session folder (created, or resumed), the cameras (the twin's simulated pair, or the rig's GigE cameras through
-// Aravis), the encoders (the twin's, or counts from a file / pipe / stdin through an encoder calibration), and the
-// capture driver. The app parses options into CaptureSessionOptions and prints what comes back.
+// session folder (created, or resumed), the cameras (the rig's GigE cameras through Aravis, or a simulated bench's),
+// the encoders (counts from a file / pipe / stdin through an encoder calibration, or the simulated bench's), and the
+// capture driver. The twin's bench comes in through a BenchFactory (twin/twin_capture.hpp); the app parses options
+// into CaptureSessionOptions and prints what comes back.
 #pragma once
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "stiffscope/acquisition/aravis_source.hpp"
 #include "stiffscope/acquisition/capture_driver.hpp"
-#include "stiffscope/acquisition/twin_bench.hpp"
+#include "stiffscope/acquisition/encoder_source.hpp"
+#include "stiffscope/analysis/device.hpp"
+#include "stiffscope/vision/rig.hpp"
+#include "stiffscope/vision/target.hpp"
 
 namespace stiffscope::acquisition {
 
 enum class CameraBackend { sim, aravis };
+
+// A bench that is not the lab's (the twin's): its cameras, its clock, its encoders and the operator's hands, and
+// whatever they use (kept alive for the session).
+struct CaptureBench {
+  std::unique_ptr<FrameSource> cameras;
+  std::unique_ptr<Clock> clock;
+  std::function<EncoderSample(double timeout_s)> read_encoders;
+  std::function<void(int capture, double t_s)> act;
+  std::shared_ptr<void> keep;
+};
+// What a simulated bench is built from: the device, the plan's captures in order, the rig and the target.
+struct BenchSetup {
+  const analysis::DeviceModel& device;
+  const std::vector<recordings::CaptureState>& steps;
+  const vision::StereoRig& rig;
+  const vision::Target& target;
+};
+using BenchFactory = std::function<CaptureBench(const BenchSetup&)>;
 
 struct CaptureSessionOptions {
   std::filesystem::path plan_file, session_dir;
@@ -26,13 +49,8 @@ struct CaptureSessionOptions {
   std::string operator_name;
   std::string notes;
   CaptureOptions capture;             // camera settings (exposure, gain, pixel format, averaging), settle, guidance
-  // The twin (camera sim): model, joints, effects (copied nowhere: the truth stays out of the session), seed, motion.
-  analysis::ModelKind model = analysis::ModelKind::Vjm;
-  std::string joints = "thesis";
-  std::filesystem::path effects_file;
-  uint64_t seed = 1;
-  TwinBenchOptions twin;
-  TwinCamerasOptions twin_cameras;
+  // Camera sim: the simulated bench (twin::run_capture_session sets the twin's).
+  BenchFactory simulated_bench;
   // Camera aravis: how the cameras are reached, and the encoders: a file, a named pipe or "-" (stdin) of counts read
   // through an encoder calibration file; none: no guidance (the operator is asked to move to each node).
   AravisOptions aravis;
@@ -58,7 +76,7 @@ struct CaptureCallbacks {
   std::function<void(const CaptureEnvironment&)> on_ready;
 };
 
-// Throws std::runtime_error (one sentence) for bad inputs: files, a plan node outside the workspace, a rig naming one
+// Throws std::invalid_argument for camera sim without a simulated bench, std::runtime_error (one sentence) for bad inputs: files, a plan node outside the workspace, a rig naming one
 // camera twice, a session folder of another plan (recordings::SessionError), a camera that does not answer
 // (AcquisitionError). A run that stops (camera lost, encoders stopped) returns with run.stopped set.
 CaptureSessionResult run_capture_session(const CaptureSessionOptions& options, const CaptureCallbacks& callbacks = {});
