@@ -83,6 +83,7 @@ std::vector<TwinState> twin_states(analysis::ModelKind kind, const analysis::Dev
     t.wrist_m = ref.wrist_m + m.measured.head<3>();
     t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m, m.measured.tail<3>());
     t.load_direction = plan.items[i].load_n().normalized();
+    t.motion = m;
     t.sensed_wrist_m = ref.sensed_wrist_m;  // the encoders do not see the compliant motion
   }
   return out;

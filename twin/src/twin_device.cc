@@ -114,29 +114,31 @@ PlateView TwinDevice::plate(double t_s) const {
 
 // ---- the twin's cameras ----
 
-namespace {
-uint64_t mix(uint64_t x) {
+uint64_t mix_seed(uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
   return x ^ (x >> 31);
 }
-}  // namespace
 
 uint64_t twin_frame_seed(uint64_t seed, uint64_t trigger, int camera) {
-  return mix(mix(mix(seed) ^ trigger) ^ static_cast<uint64_t>(camera + 1));
+  return mix_seed(mix_seed(mix_seed(seed) ^ trigger) ^ static_cast<uint64_t>(camera + 1));
+}
+
+TwinCameras::TwinCameras(TwinImager& imager, PlateSource plate, Clock& clock, const TwinCamerasOptions& options)
+    : SimulatedCameras(imager.rig().camera_names(), "the twin"), imager_(imager), plate_(std::move(plate)), clock_(clock), opt_(options) {
+  if (!(opt_.frame_period_s > 0)) throw std::invalid_argument("TwinCamerasOptions: frame_period_s must be positive");
+  if (!plate_) throw std::invalid_argument("TwinCameras: no plate source");
 }
 
 TwinCameras::TwinCameras(TwinImager& imager, const TwinDevice& device, Clock& clock, const TwinCamerasOptions& options)
-    : SimulatedCameras(imager.rig().camera_names(), "the twin"), imager_(imager), device_(device), clock_(clock), opt_(options) {
-  if (!(opt_.frame_period_s > 0)) throw std::invalid_argument("TwinCamerasOptions: frame_period_s must be positive");
-}
+    : TwinCameras(imager, [&device](double t_s) { return device.plate(t_s); }, clock, options) {}
 
 uint64_t TwinCameras::trigger() {
   const uint64_t id = next_trigger_++;
   Pending p;
   p.time_s = clock_.now_s();
-  p.view = device_.plate(p.time_s);
+  p.view = plate_(p.time_s);
   pending_[id] = p;
   while (pending_.size() > 16) pending_.erase(pending_.begin());
   if (dynamic_cast<SimulatedClock*>(&clock_)) clock_.sleep_s(opt_.frame_period_s);  // a frame takes its period

@@ -107,7 +107,23 @@ Eigen::Vector2d TwinImager::offset_px(int camera, const PlateView& view) const {
   return vision::project_in_rig(rig_, camera, rig_from_device * (p + view.offset_m)) - vision::project_in_rig(rig_, camera, rig_from_device * p);
 }
 
+cv::Mat TwinImager::exact_frame(int camera, const PlateView& view, PixelFormat format, double exposure_s, double gain_db,
+                                uint64_t seed) const {
+  RenderOptions o = opt_.render;
+  o.bits = format == PixelFormat::Mono8 ? 8 : format == PixelFormat::Mono16 ? 16 : 12;
+  // The signal grows with the exposure and the gain; the read noise with the gain.
+  const double g = std::pow(10.0, gain_db / 20);
+  o.white_dn8 *= exposure_s / opt_.nominal_exposure_s * g;
+  o.contrast_dn8 *= exposure_s / opt_.nominal_exposure_s * g;
+  o.read_noise_dn8 *= g;
+  o.seed = seed;
+  vision::Rigid3 plate = view.settled;
+  plate.t_m += view.offset_m;
+  return render(target_, vision::cam_from_plate(rig_, camera, plate), rig_.cameras.at(static_cast<size_t>(camera)).model, o).image;
+}
+
 cv::Mat TwinImager::frame(int camera, const PlateView& view, PixelFormat format, double exposure_s, double gain_db, uint64_t seed) {
+  if (opt_.exact_frames) return exact_frame(camera, view, format, exposure_s, gain_db, seed);
   const vision::CameraModel& m = rig_.cameras.at(static_cast<size_t>(camera)).model;
   cv::Mat out(m.height_px, m.width_px, format == PixelFormat::Mono8 ? CV_8U : CV_16U);
   frame_into(out, camera, view, format, exposure_s, gain_db, seed);
@@ -116,6 +132,12 @@ cv::Mat TwinImager::frame(int camera, const PlateView& view, PixelFormat format,
 
 void TwinImager::frame_into(cv::Mat& out, int camera, const PlateView& view, PixelFormat format, double exposure_s, double gain_db,
                             uint64_t seed) {
+  if (opt_.exact_frames) {
+    const cv::Mat f = exact_frame(camera, view, format, exposure_s, gain_db, seed);
+    if (out.size() != f.size() || out.type() != f.type()) throw std::invalid_argument("TwinImager: the buffer is not the camera's image size and format");
+    f.copyTo(out);
+    return;
+  }
   const std::shared_ptr<const cv::Mat> base = clean(camera, view.settled);
   if (out.size() != base->size()) throw std::invalid_argument("TwinImager: the buffer is not the camera's image size");
   const cv::Mat* signal = base.get();

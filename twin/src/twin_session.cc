@@ -16,6 +16,7 @@
 #include "stiffscope/analysis/kinematics.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/twin/sim_stereo.hpp"
+#include "stiffscope/twin/twin_bench.hpp"
 
 namespace stiffscope::twin {
 
@@ -30,13 +31,6 @@ using analysis::Vec6;
 
 namespace {
 
-uint64_t splitmix64(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
 nlohmann::json vec_json(const Eigen::Vector3d& v, double scale) { return {v.x() * scale, v.y() * scale, v.z() * scale}; }
 nlohmann::json twist_json(const Vec6& v) {
   return {{"translation_mm", vec_json(v.head<3>(), 1e3)}, {"rotation_mrad", vec_json(v.tail<3>(), 1e3)}};
@@ -44,41 +38,35 @@ nlohmann::json twist_json(const Vec6& v) {
 
 }  // namespace
 
-std::uint64_t image_seed(std::uint64_t seed, int capture) { return splitmix64(splitmix64(seed) ^ static_cast<uint64_t>(capture)); }
+std::uint64_t image_seed(std::uint64_t seed, int capture) { return mix_seed(mix_seed(seed) ^ static_cast<uint64_t>(capture)); }
 
 TwinScene::TwinScene(analysis::ModelKind kind, const analysis::DeviceModel& device, const analysis::JointSet& joints,
                      const analysis::Effects& effects, const analysis::Plan& plan, const vision::StereoRig& rig)
     : plan_(session_plan(plan)), effects_(effects), rig_(rig), device_source_(device.source) {
-  if (!rig.device) throw std::invalid_argument(rig.source + ": the rig does not give the device axes (device.device_from_rig), so the twin cannot place the plate.");
-  if (!rig.plate || !rig.plate->device_from_plate_R)
-    throw std::invalid_argument(rig.source + ": the rig does not give the plate's mount with its axes (plate.device_from_plate_rotation_vector_rad), so the twin cannot place the plate.");
   captures_ = planned_captures(plan_);
-  motions_ = analysis::twin_plan_motions(kind, device, joints, effects, plan_);
+  std::vector<recordings::CaptureState> steps;
+  for (const PlannedCapture& c : captures_) steps.push_back(c.state);
+  // Where the plate is: the twin's one placement (the rig's truth, the node where the device really is, the motion
+  // under the load), as on the bench.
+  const std::vector<TwinState> states = twin_states(kind, device, joints, effects, steps, rig);
   const analysis::DeviceModel dm = analysis::apply_modulus(device, effects.modulus_scale);
+  motions_.resize(plan_.items.size());
   truth_.resize(captures_.size());
   for (size_t k = 0; k < captures_.size(); ++k) {
     const recordings::CaptureState& s = captures_[k].state;
     CaptureTruth& t = truth_[k];
     t.index = static_cast<int>(k);
-    const Vec3 node(s.node_mm[0] * 1e-3, s.node_mm[1] * 1e-3, s.node_mm[2] * 1e-3);
-    analysis::DevicePose pose;
-    try {
-      pose = analysis::inverse_kinematics(dm, node);
-    } catch (const std::exception& e) {
-      throw std::invalid_argument("plan " + plan.name + " capture " + std::to_string(k) + ": the node cannot be reached (" + e.what() + ").");
+    t.wrist_m = states[k].wrist_m;
+    t.device_from_plate = states[k].device_from_plate;
+    if (s.role == recordings::Role::loaded) {
+      t.motion = states[k].motion;
+      t.rotation_rad = t.motion.measured.tail<3>();
+      motions_.at(static_cast<size_t>(captures_[k].plan_item)) = t.motion;
     }
+    // The encoders read the commanded node (reachable: twin_states placed it).
+    const analysis::DevicePose pose = analysis::inverse_kinematics(dm, Vec3(s.node_mm[0] * 1e-3, s.node_mm[1] * 1e-3, s.node_mm[2] * 1e-3));
     for (int leg = 0; leg < 3; ++leg)
       t.encoder_counts.push_back(std::llround(pose.legs[leg].theta1 / (2 * M_PI) * kEncoderCountsPerTurn));
-    if (s.role == recordings::Role::reference) {
-      const double time = std::isfinite(s.time_s) ? s.time_s : 0.0;
-      t.wrist_m = analysis::true_node(dm, node, effects) + effects.drift_m_per_s * time;
-    } else {
-      const CaptureTruth& ref = truth_.at(static_cast<size_t>(s.reference_capture));
-      t.motion = motions_.at(static_cast<size_t>(captures_[k].plan_item));
-      t.wrist_m = ref.wrist_m + t.motion.measured.head<3>();
-      t.rotation_rad = t.motion.measured.tail<3>();
-    }
-    t.device_from_plate = vision::device_from_plate(*rig.plate, t.wrist_m, t.rotation_rad);
   }
 }
 

@@ -1,4 +1,4 @@
-// twin/sim_faults.hpp - the faults a simulated camera pair injects (SimStereoSource, TwinCameras) so that what
+// twin/sim_faults.hpp - the faults a simulated camera pair injects (TwinCameras, and so SimStereoSource) so that what
 // uses the frame-source interface can be tested against them: a camera that dies at a trigger, a trigger it never saw,
 // frames that arrive incomplete.
 #pragma once
@@ -37,7 +37,7 @@ bool simulated_frame_incomplete(Frame& f, const std::string& name, double p, uin
 // AcquisitionError (Kind::config) naming the camera and the setting.
 void check_simulated_config(int camera, const std::string& name, const CameraConfig& c);
 
-// What the simulated camera sets share (SimStereoSource, TwinCameras): their cameras' names, configurations (checked
+// What the simulated camera source (TwinCameras) is built on: its cameras' names, configurations (checked
 // by check_simulated_config) and frame counters; each renders its own frames.
 class SimulatedCameras : public FrameSource {
  public:

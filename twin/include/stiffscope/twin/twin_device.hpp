@@ -5,14 +5,15 @@
 // twin's images in real time.
 #pragma once
 #include <Eigen/Core>
-#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <vector>
 
 #include "stiffscope/acquisition/clock.hpp"
 #include "stiffscope/acquisition/frame_source.hpp"
+#include "stiffscope/analysis/twin.hpp"
 #include "stiffscope/recordings/session.hpp"
 #include "stiffscope/twin/sim_faults.hpp"
 #include "stiffscope/twin/twin_imager.hpp"
@@ -41,6 +42,7 @@ struct TwinState {
   // for a loaded capture the reference's wrist, for a reference its own.
   Eigen::Vector3d sensed_wrist_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d load_direction = Eigen::Vector3d::Zero();  // unit, device axes; zero for a reference (no load)
+  analysis::WristMotion motion;  // a loaded capture's: the twin's motion at W_r from its reference; zero for a reference
 };
 
 struct TwinMotionOptions {
@@ -88,24 +90,32 @@ class TwinDevice {
   vision::Rigid3 plate_at_start_;
 };
 
-// The twin's cameras behind the frame-source interface: a trigger takes the plate where the device has it at the
-// clock's time and (simulated clock) lets one frame period pass. Frames carry the camera's frame id and the clock's
-// time as timestamp; faults as SimStereoSource's (incomplete frames, a camera that dies).
+// The twin's simulated stereo pair behind the frame-source interface (the one simulated camera source: `capture
+// --camera sim` runs it on the twin's device, `simulate --session` through SimStereoSource on a plate set per
+// capture): a trigger takes the plate where its plate source has it at the clock's time and (simulated clock) lets
+// one frame period pass; each camera's frame is drawn by the TwinImager. Frames carry the camera's frame id and the
+// clock's time as timestamp; the noise of a frame depends on the seed, the trigger and the camera only. Faults can be
+// injected (SimulatedFaults: incomplete frames, a camera that dies).
 struct TwinCamerasOptions {
   double frame_period_s = 1.0 / 15;  // the cameras' frame rate (simulated clock: each trigger advances it)
   uint64_t seed = 1;
   SimulatedFaults faults;
 };
 
+// Where the cameras see the plate at time t.
+using PlateSource = std::function<PlateView(double t_s)>;
+
 class TwinCameras : public SimulatedCameras {
  public:
+  TwinCameras(TwinImager& imager, PlateSource plate, Clock& clock, const TwinCamerasOptions& options = {});
+  // The plate where the twin's device has it (TwinDevice::plate).
   TwinCameras(TwinImager& imager, const TwinDevice& device, Clock& clock, const TwinCamerasOptions& options = {});
   uint64_t trigger() override;
   Frame grab(int camera, uint64_t trigger_id, double timeout_s) override;
 
  private:
   TwinImager& imager_;
-  const TwinDevice& device_;
+  PlateSource plate_;
   Clock& clock_;
   TwinCamerasOptions opt_;
   struct Pending {
@@ -117,6 +127,8 @@ class TwinCameras : public SimulatedCameras {
   uint64_t next_trigger_ = 1;
 };
 
+// splitmix64's finaliser: a well-mixed 64-bit number from any other (the twin's noise seeds are made of it).
+uint64_t mix_seed(uint64_t x);
 // The noise seed of a twin frame (seed, trigger, camera; independent of the order of the calls).
 uint64_t twin_frame_seed(uint64_t seed, uint64_t trigger, int camera);
 

@@ -1,8 +1,10 @@
 // twin/twin_imager.hpp - the twin's plate as each camera of a rig sees it, frame after frame, fast enough for a
 // live session: the plate at rest is rendered exactly (sim_camera.hpp, no noise, cached per pose), a transient offset
 // (a swinging weight, the device being moved) shifts that image by the offset's projection, and every frame gets its
-// own noise (read and shot noise as the renderer draws them) and quantisation. Both simulated camera paths use it: the
-// twin's frame source (twin_device.hpp) and fake GigE cameras serving the twin through Aravis (fake_gige.hpp).
+// own noise (read and shot noise as the renderer draws them) and quantisation. With exact_frames every frame is
+// rendered exactly instead, its noise drawn afresh (slower; the twin's sessions of images). Both simulated camera
+// paths use it: the twin's frame source (TwinCameras, twin_device.hpp) and fake GigE cameras serving the twin through
+// Aravis (fake_gige.hpp).
 #pragma once
 #include <Eigen/Core>
 #include <cstdint>
@@ -31,6 +33,9 @@ struct TwinImagingOptions {
   RenderOptions render;              // imaging at the nominal exposure and 0 dB (bits, seed and noise set per frame)
   double nominal_exposure_s = 0.01;  // the exposure at which render.white_dn8 / contrast_dn8 hold
   int cache_poses = 6;               // exact renders kept per camera
+  // Every frame rendered exactly at the plate's pose plus the offset, with the renderer's own noise from the frame's
+  // seed (no cache, no shifted image); false: the cached render shifted, with the noise fields below.
+  bool exact_frames = false;
 };
 
 class TwinImager {
@@ -56,6 +61,7 @@ class TwinImager {
 
  private:
   struct CameraCache;
+  cv::Mat exact_frame(int camera, const PlateView& view, PixelFormat format, double exposure_s, double gain_db, uint64_t seed) const;
   std::shared_ptr<const cv::Mat> clean(int camera, const vision::Rigid3& device_from_plate);
   vision::StereoRig rig_;
   vision::Target target_;
