@@ -24,7 +24,7 @@ std::vector<VerifyPosition> positions(double scale, uint32_t seed) {
   stiffscope::twin::TwinVerifyOptions o;
   o.centre_m = {0, 0, 0.5};
   std::vector<VerifyPosition> out;
-  for (const Eigen::Vector3d& t : stiffscope::acquisition::verify_wrist_positions(o)) {
+  for (const Eigen::Vector3d& t : stiffscope::twin::verify_wrist_positions(o)) {
     VerifyPosition p;
     p.predicted_m = t + 10e-6 * Eigen::Vector3d(n(g), n(g), n(g));
     p.predicted_cov_m2 = Eigen::Matrix3d::Identity() * 1e-10;
