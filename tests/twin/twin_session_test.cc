@@ -210,6 +210,41 @@ TEST(TwinBench, AnUnreachableNodeOrAMissingReferenceNamesTheCapture) {
       << message(orphan);
 }
 
+// The session's twin and the bench's place the plate in one place: a rig without the device axes or the plate's mount
+// is refused by both in the same sentence, naming the rig file and the field.
+TEST(TwinBench, TheSessionAndTheBenchRefuseAnUnplaceableRigAlike) {
+  const fs::path dir = fresh_dir("bench_rig_refuse");
+  const an::Plan plan = an::load_plan(small_plan(dir).string(), device());
+  std::vector<rec::CaptureState> steps;
+  for (const acq::PlannedCapture& pc : acq::planned_captures(acq::session_plan(plan))) steps.push_back(pc.state);
+  auto refusals = [&](const sv::StereoRig& rig) {
+    std::string scene, bench;
+    try {
+      twin::TwinScene(an::ModelKind::Vjm, device(), device().joint_set("thesis"), an::Effects{}, plan, rig);
+    } catch (const std::invalid_argument& e) {
+      scene = e.what();
+    }
+    try {
+      twin::TwinBench(an::ModelKind::Vjm, device(), device().joint_set("thesis"), an::Effects{}, steps, rig,
+                      sv::hiphad_four_circle_target());
+    } catch (const std::invalid_argument& e) {
+      bench = e.what();
+    }
+    return std::make_pair(scene, bench);
+  };
+  sv::StereoRig no_axes = sv::load_default_sim_rig();
+  no_axes.device.reset();
+  const auto [axes_scene, axes_bench] = refusals(no_axes);
+  EXPECT_EQ(axes_scene, axes_bench);
+  EXPECT_NE(axes_scene.find(no_axes.source + ": "), std::string::npos) << axes_scene;
+  EXPECT_NE(axes_scene.find("'device'"), std::string::npos) << axes_scene;
+  sv::StereoRig no_plate = sv::load_default_sim_rig();
+  no_plate.plate.reset();
+  const auto [plate_scene, plate_bench] = refusals(no_plate);
+  EXPECT_EQ(plate_scene, plate_bench);
+  EXPECT_NE(plate_scene.find("plate.device_from_plate_rotation_vector_rad"), std::string::npos) << plate_scene;
+}
+
 // The small plan on the shipped device and the twin's rig, into dir/session.
 twin::TwinSessionOptions small_session(const fs::path& dir) {
   twin::TwinSessionOptions o;
