@@ -71,8 +71,9 @@ add_subdirectory(vision)       # core
 add_subdirectory(calibration)  # vision
 add_subdirectory(processing)   # recordings, vision, calibration, analysis
 add_subdirectory(acquisition)  # recordings, vision, calibration, analysis, processing
-add_subdirectory(report)       # analysis
+add_subdirectory(report)       # analysis, recordings
 add_subdirectory(compensation) # analysis
+add_subdirectory(pipeline)     # report, compensation, acquisition, processing, calibration, vision, analysis, recordings
 add_subdirectory(apps)         # all
 add_subdirectory(bench)
 

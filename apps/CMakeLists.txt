@@ -5,7 +5,7 @@ file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 list(REMOVE_ITEM SRC ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 add_library(stiffscope_cli OBJECT ${SRC})
 target_include_directories(stiffscope_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(stiffscope_cli PUBLIC stiffscope_report stiffscope_compensation stiffscope_acquisition stiffscope_processing stiffscope_calibration stiffscope_vision
+target_link_libraries(stiffscope_cli PUBLIC stiffscope_pipeline stiffscope_report stiffscope_compensation stiffscope_acquisition stiffscope_processing stiffscope_calibration stiffscope_vision
   stiffscope_analysis stiffscope_recordings CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(stiffscope_cli PRIVATE STIFFSCOPE_SOURCE_DIR="${STIFFSCOPE_SOURCE_DIR}"
   STIFFSCOPE_VERSION="${PROJECT_VERSION}")

@@ -1,18 +1,19 @@
-// stiffscope demo: the main job end to end on the built-in HIPHAD twin (demo_pipeline.hpp): calibrate the simulated
-// rig, calibrate the encoders and find the device axes, capture a session through the lab's capture driver, process
-// it from its images, predict with VJM and SMA, diagnose the gap, write DIR/report.html and print a summary.
+// stiffscope demo: the main job end to end on the built-in HIPHAD twin (pipeline/demo.hpp runs it): calibrate the
+// simulated rig, calibrate the encoders and find the device axes, capture a session through the lab's capture driver,
+// process it from its images, predict with VJM and SMA, diagnose the gap, write DIR/report.html. This file parses the
+// options, calls the pipeline and prints its summary.
 #include <algorithm>
 #include <iostream>
 #include <map>
 #include <memory>
-#include <thread>
 
 #include <unistd.h>
 
 #include "command.hpp"
-#include "demo_pipeline.hpp"
 #include "options.hpp"
 #include "progress.hpp"
+#include "stiffscope/core/parallel.hpp"
+#include "stiffscope/pipeline/demo.hpp"
 
 namespace {
 
@@ -30,17 +31,17 @@ stiffscope::app::Register reg(
     [](CLI::App& app, stiffscope::app::Files& io) {
       namespace a = stiffscope::app;
       auto o = std::make_shared<Args>();
-      a::add_out_dir(app, io, o->out, "output folder (default out)", stiffscope::app::demo_outputs());
+      a::add_out_dir(app, io, o->out, "output folder (default out)", stiffscope::pipeline::demo_outputs());
       app.add_flag("--quick", o->quick, "a reduced plan (config/plans/demo_quick.yaml), fewer calibration views, no cross-validation");
       a::add_seed(app, o->seed);
       a::add_device(app, io, o->device);
       a::add_plan(app, io, o->plan, "measurement plan (default thesis; --quick: demo_quick)");
       a::add_effects(app, io, o->effects, "the twin's hidden effects (default realistic)");
-      a::add_integer(app, "--threads", o->threads, 1, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+      a::add_integer(app, "--threads", o->threads, 1, stiffscope::core::hardware_threads(),
                      "worker threads (default 2, at most the machine's cores)");
       app.footer(a::examples({"stiffscope demo", "stiffscope demo --quick --out out/quick"}));
       return [o] {
-        stiffscope::app::DemoOptions d;
+        stiffscope::pipeline::DemoOptions d;
         d.out = o->out;
         d.device = o->device;
         d.plan = !o->plan.empty() ? o->plan : stiffscope::app::config_path(o->quick ? "plans/demo_quick.yaml" : "plans/thesis.yaml");
@@ -52,7 +53,7 @@ stiffscope::app::Register reg(
         d.threads = o->threads;
         d.calibration_views = o->quick ? 8 : 12;
         std::map<std::string, std::unique_ptr<stiffscope::app::Progress>> bars;
-        const auto res = stiffscope::app::run_demo(d, [&](const std::string& stage, std::size_t done, std::size_t total) {
+        const auto res = stiffscope::pipeline::run_demo(d, [&](const std::string& stage, std::size_t done, std::size_t total) {
           auto& p = bars[stage];
           if (!p) p = std::make_unique<stiffscope::app::Progress>("demo " + stage, "items", std::cerr, ::isatty(2) != 0);
           p->update(done, total);

@@ -61,6 +61,7 @@ target_link_libraries(compensation_c_example PRIVATE stiffscope_compensation)
 set_target_properties(compensation_c_example PROPERTIES LINKER_LANGUAGE CXX C_STANDARD 99 C_STANDARD_REQUIRED ON)
 add_test(NAME compensation.c_interface COMMAND compensation_c_example ${STIFFSCOPE_SOURCE_DIR}/config/hiphad.yaml)
 set_tests_properties(compensation.c_interface PROPERTIES LABELS compensation)
+stiffscope_module_test(pipeline stiffscope_pipeline)
 # CLI tests run the built binary, and the command line in-process (stiffscope_cli) where thousands of runs are needed.
 stiffscope_module_test(apps stiffscope_cli nlohmann_json::nlohmann_json Eigen3::Eigen)
 if(TARGET test_apps)

@@ -96,6 +96,9 @@ std::vector<std::pair<std::string, std::string>> figure_csvs(const Report& r);
 // atomically, after creating the figures folder).
 std::vector<std::pair<std::filesystem::path, std::string>> report_files(const Report& r, const std::filesystem::path& html_path);
 std::filesystem::path figures_folder(const std::filesystem::path& html_path);
+// Writes report_files: creates the figures folder beside `html_path` (only that folder: a missing parent is an error),
+// then every CSV and the HTML, each atomically. Throws std::runtime_error, one sentence naming the path.
+void write_report(const Report& r, const std::filesystem::path& html_path);
 
 // The width in px this renderer allows for a text of n characters at the given font size (a generous sans-serif
 // average, so that sizes computed from it hold in a browser).
