@@ -7,7 +7,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -16,17 +15,16 @@
 #include <memory>
 #include <fstream>
 #include <iostream>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <stdexcept>
-#include <thread>
 
 #include "command.hpp"
 #include "options.hpp"
 #include "progress.hpp"
 #include "stiffscope/analysis/blindtest.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 
 namespace {
@@ -49,7 +47,6 @@ std::string keys_path(const Options& o) {
   if (!o.keys_out.empty()) return o.keys_out;
   return o.json_out.empty() || o.json_out == "-" ? std::string() : o.json_out + ".keys.json";
 }
-int max_threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 // Runs `stiffscope diagnose` on `campaign` in a child process (this executable) and reads its JSON. The child sees
 // the campaign file and the device file only.
@@ -134,31 +131,26 @@ int run(const Options& o, bool quiet) {
     stiffscope::app::make_output_dir(o.work_dir, "--work");
   }
   stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("blindtest", "trials");
-  std::atomic<int> finished{0};
   std::vector<int> mine;  // this shard's trials (every trial unsharded)
   for (int t = 0; t < o.trials; ++t)
     if (o.shard.holds(t)) mine.push_back(t);
-  const int n_mine = static_cast<int>(mine.size());
   std::vector<json> records(mine.size());
   std::vector<std::string> keys(mine.size());
-  std::atomic<int> next{0};
-  std::mutex err_mu;
   std::string err;
-  auto worker = [&] {
-    for (int i; (i = next++) < n_mine;) {
-      const int t = mine[static_cast<size_t>(i)];
-      try {
-        records[i] = run_trial(t, o, sh, work, keys[i]);
-        progress.update(static_cast<size_t>(++finished), static_cast<size_t>(n_mine));
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> l(err_mu);
-        err = "trial " + std::to_string(t) + ": " + e.what();
-      }
-    }
-  };
-  std::vector<std::thread> th;
-  for (int i = 0; i < o.threads; ++i) th.emplace_back(worker);
-  for (auto& x : th) x.join();
+  try {
+    stiffscope::core::parallel_for(
+        mine.size(), o.threads,
+        [&](std::size_t i) {
+          try {
+            records[i] = run_trial(mine[i], o, sh, work, keys[i]);
+          } catch (const std::exception& e) {
+            throw stiffscope::app::RunError("trial " + std::to_string(mine[i]) + ": " + e.what());
+          }
+        },
+        [&](std::size_t done, std::size_t total) { progress.update(done, total); });
+  } catch (const std::exception& e) {
+    err = e.what();
+  }
   progress.finish();
   if (!o.keep && o.work_dir.empty()) std::filesystem::remove_all(work);
   if (o.keep && o.work_dir.empty() && !quiet) std::cout << "per-trial files kept in " << work.string() << "\n";
@@ -225,7 +217,7 @@ stiffscope::app::Register reg(
       a::add_seed(app, o->seed, "seed of the truths and the noise");
       a::add_plan(app, io, o->plan, "measurement plan (default extended)");
       a::add_sigma_mm(app, o->sigma_mm, 0.999, "measurement noise of the simulated campaigns");
-      a::add_integer(app, "--threads", o->threads, 1, max_threads(), "worker threads (default 2)");
+      a::add_integer(app, "--threads", o->threads, 1, stiffscope::core::hardware_threads(), "worker threads (default 2)");
       a::add_device(app, io, o->device);
       a::add_json(app, io, o->json_out, "the summary and per-trial records");
       a::add_output(app, io, "--keys", o->keys_out, "where the truth keys go (default: beside --json FILE as FILE.keys.json)");

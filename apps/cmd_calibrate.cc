@@ -6,11 +6,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <thread>
 
 #include "command.hpp"
 #include "options.hpp"
 #include "progress.hpp"
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/calibration/calibrate_images.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/vision/rig.hpp"
@@ -173,7 +173,7 @@ stiffscope::app::Register reg(
       app.add_flag("--ellipse-centres", a->ellipse_centres, "dots: take the ellipse centre for the dot centre (no projected-circle model)");
       app.add_flag("--fix-k3", a->fix_k3, "keep k3 at 0");
       app.add_flag("--quick", a->quick, "no cross-validation");
-      o::add_integer(app, "--threads", a->threads, 1, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+      o::add_integer(app, "--threads", a->threads, 1, stiffscope::core::hardware_threads(),
                      "threads for detection and Ceres (default 2)");
       app.footer(o::examples(
           {"stiffscope calibrate --target dots:10x8:3.5mm:donut --left '../shared/data/real/dice-calb-sys2/*_0.jpeg' --right "

@@ -18,18 +18,14 @@
 #include <sstream>
 
 #include "stiffscope/analysis/diagnosis.hpp"
+#include "stiffscope/core/text.hpp"
 
 namespace stiffscope::app {
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return core::general(v, 10); }
 
 std::string with_unit(double v, const std::string& unit) { return num(v) + (unit.empty() ? "" : " " + unit); }
 

@@ -28,12 +28,6 @@ std::string esc(const std::string& s) {
   return o;
 }
 
-std::string num(double v, int digits = 4) {
-  if (!std::isfinite(v)) return "";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*g", digits, v);
-  return b;
-}
 
 }  // namespace
 
@@ -92,9 +86,7 @@ std::string svg_open(const std::string& cls, int w, int h) {
 std::string cell_text(double v, const Heatmap& h) {
   if (!std::isfinite(v)) return "n/a";
   if (h.decimals < 0) return shown_number(v, std::min(h.digits, 3));
-  char b[48];
-  std::snprintf(b, sizeof b, "%.*f", h.decimals, v);
-  return b;
+  return core::fixed(v, h.decimals);
 }
 
 std::string svg_heatmap(const Heatmap& h) {
@@ -301,18 +293,18 @@ std::string to_csv(const Item& it) {
     s << "\n";
     for (size_t r = 0; r < h->values.size(); ++r) {
       s << csv_cell(r < h->y_ticks.size() ? h->y_ticks[r] : std::to_string(r));
-      for (double v : h->values[r]) s << "," << num(v, 10);
+      for (double v : h->values[r]) s << "," << core::general(v, 10, "");
       s << "\n";
     }
   } else if (const auto* p = std::get_if<LinePlot>(&it)) {
     s << "series," << csv_cell(p->x_label) << "," << csv_cell(p->y_label) << ",error\n";
     for (const auto& se : p->series)
       for (size_t i = 0; i < se.x.size() && i < se.y.size(); ++i)
-        s << csv_cell(se.name) << "," << num(se.x[i], 10) << "," << num(se.y[i], 10) << ","
-          << (i < se.y_err.size() ? num(se.y_err[i], 10) : "") << "\n";
+        s << csv_cell(se.name) << "," << core::general(se.x[i], 10, "") << "," << core::general(se.y[i], 10, "") << ","
+          << (i < se.y_err.size() ? core::general(se.y_err[i], 10, "") : "") << "\n";
   } else if (const auto* b = std::get_if<BarChart>(&it)) {
     s << "label," << csv_cell(b->value_label) << "\n";
-    for (size_t i = 0; i < b->values.size(); ++i) s << csv_cell(i < b->labels.size() ? b->labels[i] : "") << "," << num(b->values[i], 10) << "\n";
+    for (size_t i = 0; i < b->values.size(); ++i) s << csv_cell(i < b->labels.size() ? b->labels[i] : "") << "," << core::general(b->values[i], 10, "") << "\n";
   } else if (const auto* t = std::get_if<Table>(&it)) {
     for (size_t i = 0; i < t->header.size(); ++i) s << (i ? "," : "") << csv_cell(t->header[i]);
     s << "\n";
