@@ -41,6 +41,11 @@ struct Options {
   std::string shard_text;            // --shard K/N
   Shard shard;                       // 1/1: every trial
   std::vector<std::string> merge;    // --merge FILE...: the shards' outputs to combine
+  void check() const {
+    if (merge.empty()) return;
+    if (json_out.empty() || json_out == "-") throw std::invalid_argument("--merge needs --json FILE (the merged output)");
+    if (!shard_text.empty()) throw std::invalid_argument("--merge and --shard cannot be given together");
+  }
 };
 // The truth keys go to --keys, or beside --json FILE as FILE.keys.json, or nowhere (no file output asked for).
 std::string keys_path(const Options& o) {
@@ -237,7 +242,7 @@ stiffscope::app::Register reg(
             }
             return std::string();
           });
-      auto* m = app.add_option("--merge", o->merge, "combine the JSON outputs of the shards of one trial set into the "
+      app.add_option("--merge", o->merge, "combine the JSON outputs of the shards of one trial set into the "
                                "output one run gives (their FILE.keys.json too, when every shard has one); needs --json")
                     ->type_name("FILE...")
                     ->expected(1, -1);
@@ -247,14 +252,9 @@ stiffscope::app::Register reg(
                              "Shards on one machine with GNU parallel: parallel stiffscope blindtest --trials 10000 --seed 7 "
                              "--shard {}/4 --json shard{}.json ::: 1 2 3 4 (then --merge as above); on a cluster, a Slurm job "
                              "array (README). --keep --work DIR keeps each trial's campaign and diagnosis."));
-      return [o, m, &io] {
-        if (!m->empty()) {
-          if (o->json_out.empty() || o->json_out == "-")
-            throw CLI::ValidationError("--merge needs --json FILE (the merged output)");
-          if (!o->shard_text.empty()) throw CLI::ValidationError("--merge and --shard cannot be given together");
-          return merge(*o, io.stdout_taken());
-        }
-        return run(*o, io.stdout_taken());
+      return [o, &io] {
+        stiffscope::app::check_usage(*o);
+        return o->merge.empty() ? run(*o, io.stdout_taken()) : merge(*o, io.stdout_taken());
       };
     });
 

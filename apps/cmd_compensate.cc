@@ -27,7 +27,18 @@ struct Options {
   bool build_map = false, gravity = false;
   std::optional<std::array<double, 3>> clearance_mm;
   int map_nodes = 25;
+  void check() const;
 };
+
+void Options::check() const {
+  if (build_map == map_out.empty())
+    throw std::invalid_argument("--build-map and --map-out go together: give both to build a map, neither to compensate");
+  if (build_map && (!trajectory.empty() || !map.empty() || !csv.empty() || !calibration.empty()))
+    throw std::invalid_argument("--build-map takes --device, --model, --joints, --gravity, --map-nodes and --json only");
+  if (!build_map && trajectory.empty()) throw std::invalid_argument("--trajectory FILE|- is required (or --build-map --map-out FILE)");
+  if (trajectory == "-" && (!json.empty() || (!csv.empty() && csv != "-")))
+    throw std::invalid_argument("with --trajectory - the rows go to standard output: leave out --json and --csv");
+}
 
 // The trajectory's columns, named by its header: the kind of each part is data, never guessed.
 struct Columns {
@@ -259,14 +270,7 @@ stiffscope::app::Register reg(
           "A live loop: my_controller | stiffscope compensate --device identified.yaml --map hiphad.map --trajectory - "
           "(one corrected line per line in). compensation/README.md has the formats and the C interface."));
       return [o, &io] {
-        if (o->build_map == o->map_out.empty())
-          throw CLI::ValidationError("--build-map and --map-out go together: give both to build a map, neither to compensate");
-        if (o->build_map && (!o->trajectory.empty() || !o->map.empty() || !o->csv.empty() || !o->calibration.empty()))
-          throw CLI::ValidationError("--build-map takes --device, --model, --joints, --gravity, --map-nodes and --json only");
-        if (!o->build_map && o->trajectory.empty())
-          throw CLI::ValidationError("--trajectory FILE|- is required (or --build-map --map-out FILE)");
-        if (o->trajectory == "-" && (!o->json.empty() || (!o->csv.empty() && o->csv != "-")))
-          throw CLI::ValidationError("with --trajectory - the rows go to standard output: leave out --json and --csv");
+        stiffscope::app::check_usage(*o);
         return run(*o, io.stdout_taken());
       };
     });

@@ -16,10 +16,13 @@ namespace cal = stiffscope::calibration;
 struct Options {
   std::string run, calibration, device, rig, rig_out, json;
   double count_step = 1;
+  void check() const {
+    if (!rig_out.empty() && rig.empty()) throw std::invalid_argument("--rig-out: needs --rig (the cameras of the rig file to write)");
+  }
 };
 
 int run(const Options& o, bool quiet) {
-  if (!o.rig_out.empty() && o.rig.empty()) throw CLI::ValidationError("--rig-out", "needs --rig (the cameras of the rig file to write)");
+  stiffscope::app::check_usage(o);
   const cal::EncoderRun r = cal::load_encoder_run(o.run);
   const auto device = stiffscope::app::load_device_option(o.device);
   std::optional<stiffscope::vision::StereoRig> rig;

@@ -26,13 +26,15 @@ struct Options {
   int max_effects = 3;
   bool no_cv = false, no_design = false;
   double whiteness_alpha = 0.01;
+  void check() const {
+    if (measured.empty() == thesis_csv.empty()) throw std::invalid_argument("give either --measured CAMPAIGN.json or --thesis-extremes CSV");
+    if (sigma_mm && !measured.empty())
+      throw std::invalid_argument("--sigma-mm is the assumed sigma of --thesis-extremes values; a campaign carries its own covariances");
+  }
 };
 
 int run(const Options& o, bool quiet) {
-  if (o.measured.empty() == o.thesis_csv.empty())
-    throw CLI::ValidationError("give either --measured CAMPAIGN.json or --thesis-extremes CSV");
-  if (o.sigma_mm && !o.measured.empty())
-    throw CLI::ValidationError("--sigma-mm is the assumed sigma of --thesis-extremes values; a campaign carries its own covariances");
+  stiffscope::app::check_usage(o);
   const DeviceModel m = stiffscope::app::load_device_option(o.device);
   DiagnoseOptions opt;
   opt.library = o.candidates;

@@ -18,11 +18,14 @@ struct Options {
   double holdout_fraction = 0.25, count_step = 1;
   std::uint64_t seed = 1;
   bool keep_rig_axes = false;
+  void check() const {
+    if (!rig_out.empty() && rig.empty()) throw std::invalid_argument("--rig-out: needs --rig (the cameras of the rig file to write)");
+    if (keep_rig_axes && rig.empty()) throw std::invalid_argument("--keep-rig-axes: needs --rig");
+  }
 };
 
 int run(const Options& o, bool quiet) {
-  if (!o.rig_out.empty() && o.rig.empty()) throw CLI::ValidationError("--rig-out", "needs --rig (the cameras of the rig file to write)");
-  if (o.keep_rig_axes && o.rig.empty()) throw CLI::ValidationError("--keep-rig-axes", "needs --rig");
+  stiffscope::app::check_usage(o);
   const cal::EncoderRun r = cal::load_encoder_run(o.run);
   const auto device = stiffscope::app::load_device_option(o.device);
   std::optional<stiffscope::vision::StereoRig> rig;

@@ -36,6 +36,12 @@ struct Args {
   std::string bits_text = "8";
   double motion_x = 0, motion_y = 0, k1 = -0.05;
   std::string rig, node = "220,220,220", rotation = "0,0,0";
+  void check() const {
+    if (min_distance_mm > max_distance_mm) throw std::invalid_argument("--min-distance-mm must not exceed --max-distance-mm");
+    if (contrast > white) throw std::invalid_argument("--contrast-dn must not exceed --white-dn");
+    if (!rig.empty() && (count != 1 || random_poses))
+      throw std::invalid_argument("--rig: renders one pose (--node, --rotation-mrad): --count and --random-poses do not apply");
+  }
 };
 
 // image_000.png, image_000.json, ... in the --out folder
@@ -210,8 +216,7 @@ void render_poses(const Args& a, const stiffscope::vision::Target& t, std::mt199
 
 // Checks what the parse cannot (option pairs, the rig's content) before the output folder is made, then renders.
 int run_render(Args& a, bool print) {
-  if (a.min_distance_mm > a.max_distance_mm) throw CLI::ValidationError("--min-distance-mm must not exceed --max-distance-mm");
-  if (a.contrast > a.white) throw CLI::ValidationError("--contrast-dn must not exceed --white-dn");
+  stiffscope::app::check_usage(a);
   a.bits = std::stoi(a.bits_text);
   stiffscope::vision::Target t;
   try {
@@ -222,8 +227,6 @@ int run_render(Args& a, bool print) {
   std::optional<stiffscope::vision::StereoRig> rig;
   const Eigen::Vector3d node_m = triple(a.node, "--node", "mm") * 1e-3, rot_rad = triple(a.rotation, "--rotation-mrad", "mrad") * 1e-3;
   if (!a.rig.empty()) {
-    if (a.count != 1 || a.random_poses)
-      throw CLI::ValidationError("--rig", "renders one pose (--node, --rotation-mrad): --count and --random-poses do not apply");
     if (rot_rad.norm() > 0.1) throw CLI::ValidationError("--rotation-mrad", "is a small compliant rotation (at most 100 mrad)");
     rig = stiffscope::vision::load_rig(a.rig);
     if (!rig->device || !rig->plate || !rig->plate->device_from_plate_R)

@@ -18,6 +18,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,18 @@
 #include "stiffscope/analysis/stiffness.hpp"
 
 namespace stiffscope::app {
+
+// The option-check convention: an option struct's `void check() const` throws std::invalid_argument, one sentence
+// naming the option at fault, for what the parse cannot see alone (options that go together or exclude each other);
+// check_usage makes that sentence a usage error (exit 2).
+template <class Options>
+void check_usage(const Options& o) {
+  try {
+    o.check();
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError(e.what());
+  }
+}
 
 // ---- numbers ---------------------------------------------------------------------------------------------------
 
