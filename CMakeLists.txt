@@ -73,8 +73,9 @@ add_subdirectory(calibration)  # vision, analysis
 add_subdirectory(processing)   # recordings, vision, calibration, analysis
 add_subdirectory(acquisition)  # recordings, vision, calibration, analysis (the lab's cameras, encoders and capture)
 add_subdirectory(twin)         # acquisition and all above (the simulated bench, cameras and sessions)
-add_subdirectory(report)       # analysis
+add_subdirectory(report)       # analysis, recordings
 add_subdirectory(compensation) # analysis
+add_subdirectory(pipeline)     # report, compensation, twin and all above (the demo's chain)
 add_subdirectory(apps)         # all
 add_subdirectory(bench)
 

@@ -7,7 +7,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -16,17 +15,16 @@
 #include <memory>
 #include <fstream>
 #include <iostream>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <stdexcept>
-#include <thread>
 
 #include "command.hpp"
 #include "options.hpp"
 #include "progress.hpp"
 #include "stiffscope/analysis/blindtest.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 
 namespace {
@@ -43,13 +41,17 @@ struct Options {
   std::string shard_text;            // --shard K/N
   Shard shard;                       // 1/1: every trial
   std::vector<std::string> merge;    // --merge FILE...: the shards' outputs to combine
+  void check() const {
+    if (merge.empty()) return;
+    if (json_out.empty() || json_out == "-") throw std::invalid_argument("--merge needs --json FILE (the merged output)");
+    if (!shard_text.empty()) throw std::invalid_argument("--merge and --shard cannot be given together");
+  }
 };
 // The truth keys go to --keys, or beside --json FILE as FILE.keys.json, or nowhere (no file output asked for).
 std::string keys_path(const Options& o) {
   if (!o.keys_out.empty()) return o.keys_out;
   return o.json_out.empty() || o.json_out == "-" ? std::string() : o.json_out + ".keys.json";
 }
-int max_threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 // Runs `stiffscope diagnose` on `campaign` in a child process (this executable) and reads its JSON. The child sees
 // the campaign file and the device file only.
@@ -134,31 +136,26 @@ int run(const Options& o, bool quiet) {
     stiffscope::app::make_output_dir(o.work_dir, "--work");
   }
   stiffscope::app::Progress progress = stiffscope::app::Progress::on_stderr("blindtest", "trials");
-  std::atomic<int> finished{0};
   std::vector<int> mine;  // this shard's trials (every trial unsharded)
   for (int t = 0; t < o.trials; ++t)
     if (o.shard.holds(t)) mine.push_back(t);
-  const int n_mine = static_cast<int>(mine.size());
   std::vector<json> records(mine.size());
   std::vector<std::string> keys(mine.size());
-  std::atomic<int> next{0};
-  std::mutex err_mu;
   std::string err;
-  auto worker = [&] {
-    for (int i; (i = next++) < n_mine;) {
-      const int t = mine[static_cast<size_t>(i)];
-      try {
-        records[i] = run_trial(t, o, sh, work, keys[i]);
-        progress.update(static_cast<size_t>(++finished), static_cast<size_t>(n_mine));
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> l(err_mu);
-        err = "trial " + std::to_string(t) + ": " + e.what();
-      }
-    }
-  };
-  std::vector<std::thread> th;
-  for (int i = 0; i < o.threads; ++i) th.emplace_back(worker);
-  for (auto& x : th) x.join();
+  try {
+    stiffscope::core::parallel_for(
+        mine.size(), o.threads,
+        [&](std::size_t i) {
+          try {
+            records[i] = run_trial(mine[i], o, sh, work, keys[i]);
+          } catch (const std::exception& e) {
+            throw stiffscope::app::RunError("trial " + std::to_string(mine[i]) + ": " + e.what());
+          }
+        },
+        [&](std::size_t done, std::size_t total) { progress.update(done, total); });
+  } catch (const std::exception& e) {
+    err = e.what();
+  }
   progress.finish();
   if (!o.keep && o.work_dir.empty()) std::filesystem::remove_all(work);
   if (o.keep && o.work_dir.empty() && !quiet) std::cout << "per-trial files kept in " << work.string() << "\n";
@@ -225,7 +222,7 @@ stiffscope::app::Register reg(
       a::add_seed(app, o->seed, "seed of the truths and the noise");
       a::add_plan(app, io, o->plan, "measurement plan (default extended)");
       a::add_sigma_mm(app, o->sigma_mm, 0.999, "measurement noise of the simulated campaigns");
-      a::add_integer(app, "--threads", o->threads, 1, max_threads(), "worker threads (default 2)");
+      a::add_integer(app, "--threads", o->threads, 1, stiffscope::core::hardware_threads(), "worker threads (default 2)");
       a::add_device(app, io, o->device);
       a::add_json(app, io, o->json_out, "the summary and per-trial records");
       a::add_output(app, io, "--keys", o->keys_out, "where the truth keys go (default: beside --json FILE as FILE.keys.json)");
@@ -245,7 +242,7 @@ stiffscope::app::Register reg(
             }
             return std::string();
           });
-      auto* m = app.add_option("--merge", o->merge, "combine the JSON outputs of the shards of one trial set into the "
+      app.add_option("--merge", o->merge, "combine the JSON outputs of the shards of one trial set into the "
                                "output one run gives (their FILE.keys.json too, when every shard has one); needs --json")
                     ->type_name("FILE...")
                     ->expected(1, -1);
@@ -255,14 +252,9 @@ stiffscope::app::Register reg(
                              "Shards on one machine with GNU parallel: parallel stiffscope blindtest --trials 10000 --seed 7 "
                              "--shard {}/4 --json shard{}.json ::: 1 2 3 4 (then --merge as above); on a cluster, a Slurm job "
                              "array (README). --keep --work DIR keeps each trial's campaign and diagnosis."));
-      return [o, m, &io] {
-        if (!m->empty()) {
-          if (o->json_out.empty() || o->json_out == "-")
-            throw CLI::ValidationError("--merge needs --json FILE (the merged output)");
-          if (!o->shard_text.empty()) throw CLI::ValidationError("--merge and --shard cannot be given together");
-          return merge(*o, io.stdout_taken());
-        }
-        return run(*o, io.stdout_taken());
+      return [o, &io] {
+        stiffscope::app::check_usage(*o);
+        return o->merge.empty() ? run(*o, io.stdout_taken()) : merge(*o, io.stdout_taken());
       };
     });
 
