@@ -137,7 +137,7 @@ TEST(DemoPipeline, QuickStepsAgainstTheTwinsTruth) {
               rms_um[0], rms_um[1], rms_um[2], truth_rms_um[0], truth_rms_um[1], truth_rms_um[2]);
   for (int i = 0; i < 3; ++i) {
     EXPECT_LE(rms_um[i], 2.0) << "u" << i + 1;  // issue 13: <= 2 um RMS per axis
-    EXPECT_LT(truth_rms_um[i], 0.5) << "u" << i + 1;  // two computations of the twin's motion (friction, creep aside)
+    EXPECT_LT(truth_rms_um[i], 0.01) << "u" << i + 1;  // two computations of the twin's motion
     EXPECT_NEAR(t.error_rms_um[i], rms_um[i], 0.1 + 0.1 * rms_um[i]) << "u" << i + 1;
   }
   EXPECT_GT(t.normalised_sd, 0.7);
