@@ -339,9 +339,10 @@ void DetectorOptions::check() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
   if (!positive(geometry_tolerance)) fail("geometry_tolerance must be positive");
   if (!positive(diameter_tolerance)) fail("diameter_tolerance must be positive");
-  if (!positive(max_residual_px)) fail("max_residual_px must be a positive number of pixels");
-  if (!(std::isfinite(max_blur_anisotropy) && max_blur_anisotropy >= 1)) fail("max_blur_anisotropy must be at least 1");
-  if (!positive(max_blur_px)) fail("max_blur_px must be a positive number of pixels");
+  // the limits may be infinite (no limit: the processing flags these itself)
+  if (!(max_residual_px > 0)) fail("max_residual_px must be a positive number of pixels");
+  if (!(max_blur_anisotropy >= 1)) fail("max_blur_anisotropy must be at least 1");
+  if (!(max_blur_px > 0)) fail("max_blur_px must be a positive number of pixels");
   if (!(max_clipped_fraction >= 0 && max_clipped_fraction <= 1)) fail("max_clipped_fraction must be in [0, 1]");
   if (!(std::isfinite(stray_blob_min_fraction) && stray_blob_min_fraction >= 0)) fail("stray_blob_min_fraction must be 0 or positive");
   if (max_candidates < 1) fail("max_candidates must be at least 1");
