@@ -1,4 +1,4 @@
-// stiffscope device-axes: the rig-to-device transform from a commanded sweep (issue 9 section 4): the linear fit of
+// stiffscope device-axes: the rig-to-device transform from a commanded sweep: the linear fit of
 // the camera-measured plate positions against the positions an encoder calibration gives; non-orthogonality, residual,
 // and optionally the rig file with the axes in its device block.
 #include <iostream>

@@ -1,6 +1,6 @@
 // acquisition/frame_source.hpp - the cameras of the rig as one interface: configure (exposure, gain, pixel format,
 // averaging), trigger all cameras at once, grab each camera's frame of that trigger. The simulated pair (rendering the
-// plate through the rig's camera models, sim_stereo.hpp) and GigE cameras through Aravis (issue 12) sit behind it;
+// plate through the rig's camera models, sim_stereo.hpp) and GigE cameras through Aravis sit behind it;
 // grab_set() does what every backend shares: pairing by trigger, dropping incomplete sets, averaging.
 #pragma once
 #include <cstdint>

@@ -1,6 +1,6 @@
-// analysis/fe_reality.hpp - a structural reality of HIPHAD built differently from the models under test (issue 20:
-// "a reality of your own"). It shares only the device's geometry (the device file's lengths and the kinematics' node
-// positions and frames) and connectivity (thesis Fig 3.7); the structure is its own:
+// analysis/fe_reality.hpp - a structural reality of HIPHAD built differently from the models under test. It shares
+// only the device's geometry (the device file's lengths and the kinematics' node positions and frames) and
+// connectivity (thesis Fig 3.7); the structure is its own:
 //  - every link is cut into `segments_per_link` Timoshenko beam elements (shear deformation, shear area 5/6 A of a
 //    solid rectangle), where the models under test use one Euler-Bernoulli element (SMA) or the cantilever spring (VJM);
 //  - sections may follow another model: the torsion constant of a solid rectangle (Saint-Venant's series) where the

@@ -75,7 +75,7 @@ struct Effects {
   double noise_sigma_m = 1e-5;
   double noise_sigma_rad = 2e-4;
   double reference_noise_share = 0;
-  // Linear effects of issue 3 section 1 (EFFECTS.md): position-dependent joints, load offset, 6x6 base spring.
+  // Linear effects (EFFECTS.md): position-dependent joints, load offset, 6x6 base spring.
   std::vector<JointSlope> joint_slopes;      // joint compliance exp(q s), s linear in the leg's crank angle
   Vec3 load_offset_m = Vec3::Zero();         // the load acts at W_r + r (base axes): it adds the moment r x F
   Mat6 base_compliance = Mat6::Zero();       // base/fixture spring at base_reference_point(), [m; rad] per [N; N m]

@@ -1,6 +1,6 @@
 // calibration/encoder_fit.hpp - encoder calibration and device axes from a run file (calibration/README.md):
 //  - the thesis's method (3.5, eqs 3.63-3.65) from the run's mid and limit rows;
-//  - the device axes (issue 9 section 4): a weighted linear fit of the camera-measured plate positions against the
+//  - the device axes: a weighted linear fit of the camera-measured plate positions against the
 //    wrist positions an encoder calibration gives, p_rig = q + M (W(c) - (S - E)); the axes' directions, their
 //    non-orthogonality and the rig-to-device transform (polar factor of the directions);
 //  - the least-squares encoder calibration (Ceres): gain, offset and crank length per axis, fitted jointly with the

@@ -1,5 +1,5 @@
 // calibration/verify.hpp - the acceptance test of the measuring system as the lab has set it up, in the spirit of
-// VDI/VDE 2634 part 1 (issue 22, `stiffscope verify`). Two artefacts, both from what the lab has:
+// VDI/VDE 2634 part 1 (`stiffscope verify`). Two artefacts, both from what the lab has:
 //   with the device: the unloaded plate moved by the encoders to positions spread over the measuring volume; each
 //     move's length and direction as the stereo rig measures it (plate_pose.hpp) against the encoders' prediction
 //     (the kinematics, calibration/encoder.hpp, eq 3.1);

@@ -1,4 +1,4 @@
-// compensation/contact_scenario.hpp - the proof on the twin (issue 23): a haptic-contact scenario on poses and forces no
+// compensation/contact_scenario.hpp - the proof on the twin: a haptic-contact scenario on poses and forces no
 // identification saw, the twin's true motion of W_r along it, and the tracking error of W_r that a Compensator leaves.
 // The handle follows random straight paths with a wiggle through the workspace at 1 kHz and meets a stiff virtual wall
 // with a random normal per path (up to about twice the thesis load). Used by tests/compensation/twin_contact_test.cc

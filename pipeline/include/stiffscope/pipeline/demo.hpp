@@ -1,4 +1,4 @@
-// pipeline/demo.hpp - the main job end to end on the built-in HIPHAD twin (issue 13), as a lab would run it, in named
+// pipeline/demo.hpp - the main job end to end on the built-in HIPHAD twin, as a lab would run it, in named
 // steps that run_demo calls in order (each step may also be run on its own, as tests/pipeline does):
 //   1. calibrate_cameras: the stereo rig from rendered dot-target views (calibration::calibrate_image_set);
 //   2. calibrate_encoders_and_axes: an encoder calibration sweep on the twin (calibration::simulate_sweep,

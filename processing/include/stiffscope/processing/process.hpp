@@ -1,4 +1,4 @@
-// processing/process.hpp - a recorded session of stereo images -> the campaign the diagnosis reads (issue 10 section 3):
+// processing/process.hpp - a recorded session of stereo images -> the campaign the diagnosis reads:
 // detect the four circles in every image, fit each capture's plate pose over both cameras
 // (calibration::estimate_plate_pose), subtract the capture's reference pose (calibration::plate_displacement: the
 // translation and rotation at W_r along u1 u2 u3 with their 6x6 covariance from the detector and the calibration), and

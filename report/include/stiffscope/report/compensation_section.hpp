@@ -1,4 +1,4 @@
-// report/compensation_section.hpp - the report's section "Compensation" (issue 23): the tracking error of W_r on the
+// report/compensation_section.hpp - the report's section "Compensation": the tracking error of W_r on the
 // twin's haptic-contact scenario (held-out poses and forces, compensation/contact_scenario.hpp), without compensation
 // and with each device file, per axis, and the error along one path before and after. Plain data in (the caller fills
 // it from compensation::ContactResult), a ReportSection out.

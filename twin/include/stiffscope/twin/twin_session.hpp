@@ -1,4 +1,4 @@
-// twin/twin_session.hpp - sessions of images from the twin (issue 10 section 2): for each capture of a plan the
+// twin/twin_session.hpp - sessions of images from the twin: for each capture of a plan the
 // plate's 6-DoF pose follows from the node, the twin's compliance under the load (analysis::twin_plan_motions: the
 // translation and rotation at W_r with every effect of the effects file) and the rig's truth, placed by the twin's one
 // plate placement (twin_states, twin_bench.hpp); the simulated cameras (SimStereoSource, behind the frame-source
