@@ -1,8 +1,6 @@
-// analysis/candidates.cc - the shipped candidate table (candidates.hpp, analysis/EFFECTS.md "Candidate library").
+// analysis/candidates.cc - the candidate table (candidates.hpp, analysis/EFFECTS.md "Candidate library"): its checks, priors
+// and statements; its entries come from the registry of effects (effect.hpp, analysis/src/effects/).
 #include "stiffscope/analysis/candidates.hpp"
-
-#include <deque>
-#include <mutex>
 
 #include <cmath>
 #include <cstdio>
@@ -114,21 +112,8 @@ std::vector<int> CandidateTable::elements() const {
   return v;
 }
 
-// The table of every registered effect's candidates, in registry order (effect.hpp), rebuilt when the registry
-// changes; tables built before a change stay valid (a model built on one keeps its pointer).
-const CandidateTable& candidate_library() {
-  static std::mutex mu;
-  static std::deque<CandidateTable> built;
-  static int generation = -1;
-  const std::lock_guard<std::mutex> lock(mu);
-  if (generation != effect_registry_generation() || built.empty()) {
-    CandidateTable t;
-    for (const auto& e : effect_registry()) e->add_candidates(t);
-    built.push_back(std::move(t));
-    generation = effect_registry_generation();
-  }
-  return built.back();
-}
+// The registry's table (effect.hpp): every registered effect's candidates, in registry order.
+const CandidateTable& candidate_library() { return registered_candidates(); }
 
 int find_candidate(const std::string& name) { return candidate_library().find(name); }
 

@@ -26,19 +26,6 @@ Mat3 rotvec(const Vec3& v) {
   return Eigen::AngleAxisd(a, v / a).toRotationMatrix();
 }
 
-// The effects of the registry with capture hooks (effect.hpp), rebuilt when the registry changes.
-const std::vector<const EffectType*>& capture_hooks() {
-  thread_local int generation = -1;
-  thread_local std::vector<const EffectType*> hooked;
-  if (generation != effect_registry_generation()) {
-    hooked.clear();
-    for (const auto& t : effect_registry())
-      if (t->has_capture_hooks()) hooked.push_back(t.get());
-    generation = effect_registry_generation();
-  }
-  return hooked;
-}
-
 }  // namespace
 
 Effects effects_from_yaml(const std::string& path, const YAML::Node& r);
@@ -315,7 +302,7 @@ WristMotion twin_wrist_motion_from_compliance(const Mat6& c_wrist, const Effects
     if (e.clearance_m[a] != 0) d[a] += gap(a, fg[a] + f[a]) - gap(a, fg[a]);
   for (size_t i = 0; i < e.joint_gaps.size(); ++i) d += joint_gap_twist(nl->gaps[i], e.joint_gaps[i].half_gap, f);
   CaptureContext cc{node_m, load_n, f, seconds_since_reference, &c_wrist};
-  const auto& hooked = capture_hooks();
+  const auto& hooked = effects_with_capture_hooks();
   for (const EffectType* t : hooked)
     if (t->active(e)) t->add_physical(cc, e, d);
   // The cameras: a scale error stretches lengths (not angles); an axis error turns both parts; drift adds a

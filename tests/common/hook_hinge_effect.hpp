@@ -38,7 +38,11 @@ class HookHinge final : public stiffscope::analysis::EffectType {
     c.drives = "hook_hinge: dx = k F_z";
     c.params = {{"k", "um/N", 1e-6, -kUnbounded, kUnbounded, -100, 100}};
     c.separation = "add u3 loads of both signs";
-    c.apply = [](const double* p, Effects& e) { e.extra["hook_hinge"] = {(e.extra.count("hook_hinge") ? e.extra["hook_hinge"][0] : 0) + p[0] * 1e-6}; };
+    c.apply = [](const double* p, Effects& e) {
+      std::vector<double>& k = e.extra["hook_hinge"];
+      k.resize(1);
+      k[0] += p[0] * 1e-6;
+    };
     c.state = [](const double* p, const double* s, const std::vector<bool>& b, const StatementContext&) {
       return std::vector<DeviceStatement>{{"hook coupling", p[0], s[0], "um/N", std::nan(""), "", b[0]}};
     };

@@ -1,8 +1,7 @@
 // analysis/src/effects/registry.cc - the registry of effects (effect.hpp): the shipped effects, one line each, in the
 // order the candidate table lists their candidates; then the ones a program adds.
 #include <algorithm>
-#include <mutex>
-#include <set>
+#include <deque>
 
 #include "fields.hpp"
 
@@ -16,10 +15,13 @@ void EffectType::add_measured(const CaptureContext&, const Effects&, Vec6&) cons
 
 namespace {
 
+// The effects, and what follows from them: the ones with capture hooks and the candidate table. Both are rebuilt by
+// every change of the registry; tables built before a change stay valid (a model built on one keeps its pointer).
 struct Registry {
   std::vector<std::shared_ptr<const EffectType>> all;
   size_t shipped = 0;
-  int generation = 0;
+  std::vector<const EffectType*> hooked;
+  std::deque<CandidateTable> tables;
   Registry() {
     using namespace effects;
     all = {joint_stiffness_effect(), modulus_effect(),      compliance_scale_effect(), camera_scale_effect(),
@@ -28,6 +30,15 @@ struct Registry {
            load_offset_effect(),     base_rotation_effect(), friction_effect(),        link_stiffness_effect(),
            gravity_preload_effect(), measurement_noise_effect()};
     shipped = all.size();
+    refresh();
+  }
+  void refresh() {
+    hooked.clear();
+    for (const auto& t : all)
+      if (t->has_capture_hooks()) hooked.push_back(t.get());
+    CandidateTable table;
+    for (const auto& t : all) t->add_candidates(table);
+    tables.push_back(std::move(table));
   }
 };
 
@@ -40,22 +51,23 @@ Registry& registry() {
 
 const std::vector<std::shared_ptr<const EffectType>>& effect_registry() { return registry().all; }
 
-int effect_registry_generation() { return registry().generation; }
+const std::vector<const EffectType*>& effects_with_capture_hooks() { return registry().hooked; }
+
+const CandidateTable& registered_candidates() { return registry().tables.back(); }
 
 void register_effect(std::shared_ptr<const EffectType> t) {
   if (!t) throw std::invalid_argument("register_effect: no effect given");
   Registry& r = registry();
   for (const auto& x : r.all) {
     if (x->name() == t->name()) throw std::invalid_argument("register_effect: an effect named '" + t->name() + "' is already registered");
-    for (const std::string& k : t->yaml_keys()) {
-      const auto keys = x->yaml_keys();
+    const auto keys = x->yaml_keys();
+    for (const std::string& k : t->yaml_keys())
       if (std::find(keys.begin(), keys.end(), k) != keys.end())
         throw std::invalid_argument("register_effect: the effects-file field '" + k + "' of '" + t->name() + "' is already read by '" +
                                     x->name() + "'");
-    }
   }
   r.all.push_back(std::move(t));
-  ++r.generation;
+  r.refresh();
 }
 
 void unregister_effect(const std::string& name) {
@@ -63,7 +75,7 @@ void unregister_effect(const std::string& name) {
   for (size_t i = r.shipped; i < r.all.size(); ++i)
     if (r.all[i]->name() == name) {
       r.all.erase(r.all.begin() + static_cast<std::ptrdiff_t>(i));
-      ++r.generation;
+      r.refresh();
       return;
     }
 }

@@ -59,7 +59,8 @@ class EffectType {
 // The registry in order: the shipped effects, then the added ones in the order they were added.
 const std::vector<std::shared_ptr<const EffectType>>& effect_registry();
 // Adds an effect; throws std::invalid_argument if its name or one of its keys is already registered. Not thread-safe
-// against a diagnosis running at the same time: register before use. candidate_library() is rebuilt.
+// against a diagnosis running at the same time: register before use. candidate_library() is rebuilt (tables handed
+// out before stay valid).
 void register_effect(std::shared_ptr<const EffectType> t);
 // Removes an added effect by name (a test's scope); shipped effects cannot be removed.
 void unregister_effect(const std::string& name);
@@ -67,8 +68,10 @@ void unregister_effect(const std::string& name);
 const EffectType* effect_for_key(const std::string& key);
 // Whether a device file can hold every effect e carries (diagnose --device-out).
 bool device_file_can_hold(const Effects& e);
-// Incremented by every change of the registry (candidate_library() rebuilds when it moves).
-int effect_registry_generation();
+// The registered effects that override a capture hook, in registry order.
+const std::vector<const EffectType*>& effects_with_capture_hooks();
+// The candidates of every registered effect, in registry order (candidate_library() returns it).
+const CandidateTable& registered_candidates();
 
 // Registers an effect for the lifetime of the object (a test's effect).
 class ScopedEffect {
