@@ -2,13 +2,12 @@
 // (processing/process.hpp). Never writes into the session.
 #include <filesystem>
 #include <iostream>
-#include <optional>
-#include <thread>
 
 #include "command.hpp"
 #include "options.hpp"
 #include "progress.hpp"
 #include "stiffscope/analysis/campaign.hpp"
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/processing/process.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/vision/target.hpp"
@@ -20,7 +19,7 @@ namespace a = stiffscope::app;
 
 struct Options {
   std::string session, rig, json_out, device, target;
-  std::optional<int> threads;  // --threads when given (default: all cores)
+  int threads = stiffscope::core::hardware_threads();  // --threads (default: all cores)
 };
 
 int run(const Options& o, bool quiet) {
@@ -28,7 +27,7 @@ int run(const Options& o, bool quiet) {
     throw a::RunError("--json " + o.json_out + " is inside the session folder " + o.session +
                       ": a recorded session is never written to, put the campaign elsewhere");
   stiffscope::processing::ProcessOptions p;
-  p.threads = o.threads.value_or(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  p.threads = o.threads;
   try {
     p.check();
   } catch (const std::invalid_argument& e) {
@@ -71,18 +70,15 @@ a::Register reg("process", "Turn a recorded session of stereo images into a camp
                   a::add_input(app, io, "--device", o->device, "device file",
                                "the device file the campaign is checked against (default: the session's copy)");
                   a::add_target(app, io, o->target);
-                  auto threads = std::make_shared<int>(1);
-                  CLI::Option* threads_option =
-                      a::add_integer(app, "--threads", *threads, 1, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
-                                     "captures processed at once (default: all cores; the campaign does not depend on it)");
+                  a::add_integer(app, "--threads", o->threads, 1, stiffscope::core::hardware_threads(),
+                                 "captures processed at once (default: all cores; the campaign does not depend on it)");
                   app.footer(a::examples(
                       {"stiffscope process --session S --json campaign.json",
                        "stiffscope process --session S --rig rig_recalibrated.yaml --json campaign2.json --threads 2"},
                       "A session of the twin: stiffscope simulate --plan thesis --effects realistic --session S --truth-out T; then "
                       "stiffscope diagnose --measured campaign.json. Each capture is detected, its plate pose fitted, its reference's pose subtracted; flagged captures "
                       "(blur, edge_not_elliptic, scale, not_settled, target_not_found) are listed and left out."));
-                  return [o, threads, threads_option, &io] {
-                    if (threads_option->count() > 0) o->threads = *threads;
+                  return [o, &io] {
                     return run(*o, io.stdout_taken());
                   };
                 });

@@ -1,13 +1,13 @@
 // stiffscope simulate: a measured campaign from the twin (nominal model + effects, analysis/EFFECTS.md), or with
 // --session a full session of stereo images of the twin (twin/twin_session.hpp), its truth kept apart.
 #include <iostream>
-#include <thread>
 
 #include "command.hpp"
 #include "options.hpp"
 #include "progress.hpp"
 #include "stiffscope/analysis/hiphad.hpp"
 #include "stiffscope/analysis/twin.hpp"
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/twin/twin_session.hpp"
 #include "stiffscope/vision/rig.hpp"
@@ -21,10 +21,9 @@ struct Options {
   ModelKind model = ModelKind::Vjm;
   std::uint64_t seed = 1;
   std::string session, rig, truth, bits = "8";
-  int threads = 0;
+  int threads = 0;  // --threads; 0 when not given (it goes with --session only)
 };
 
-int max_threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 int run_session(const Options& o, bool quiet) {
   namespace twin = stiffscope::twin;
@@ -36,7 +35,7 @@ int run_session(const Options& o, bool quiet) {
   s.model = o.model;
   s.joints = o.joints;
   s.seed = o.seed;
-  s.threads = o.threads > 0 ? o.threads : max_threads();
+  s.threads = o.threads > 0 ? o.threads : stiffscope::core::hardware_threads();
   s.imaging.bits = std::stoi(o.bits);
   s.session_dir = o.session;
   s.truth_dir = o.truth;
@@ -90,7 +89,7 @@ stiffscope::app::Register reg(
       a::add_input(app, io, "--rig", o->rig, "rig file", "with --session: the rig's truth the images are rendered with (default config/rig_sim.yaml)");
       a::add_output_dir(app, io, "--truth-out", o->truth, "with --session: the folder for the twin's truth (kept out of the session)",
                         [] { return std::vector<std::string>{"truth.json", "campaign.json", "effects.yaml"}; });
-      a::add_integer(app, "--threads", o->threads, 1, max_threads(), "with --session: rendering threads (default: all cores; the images do not depend on it)");
+      a::add_integer(app, "--threads", o->threads, 1, stiffscope::core::hardware_threads(), "with --session: rendering threads (default: all cores; the images do not depend on it)");
       a::add_choice(app, "--bits", o->bits, {"8", "16"}, "with --session: bits per pixel of the images (default 8: Mono8; 16: Mono16)");
       app.footer(a::examples({"stiffscope simulate --plan thesis --effects realistic --seed 4 --json campaign.json",
                               "stiffscope simulate --plan thesis --effects realistic --seed 4 --session S --truth-out S_truth"},

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <memory>
 #include <optional>
-#include <thread>
 
 #include "command.hpp"
 #include "options.hpp"
@@ -13,6 +12,7 @@
 #include "stiffscope/analysis/campaign.hpp"
 #include "stiffscope/analysis/device.hpp"
 #include "stiffscope/calibration/verify.hpp"
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/recordings/atomic_file.hpp"
 #include "stiffscope/recordings/session.hpp"
 #include "stiffscope/recordings/sha256.hpp"
@@ -29,13 +29,12 @@ namespace twin = stiffscope::twin;
 struct Options {
   std::string rig, target, device, camera = "sim", json, report, session;
   std::uint64_t seed = 1;
-  int threads = 0;
+  int threads = stiffscope::core::hardware_threads();  // --threads (default: all cores)
   std::optional<double> half_span_mm, count_step;
   std::optional<double> max_length_error_um, max_scale_error_ppm, max_direction_error_mrad, max_rotation_mrad, max_ray_residual_px,
       max_artefact_error_um;
 };
 
-int max_threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 cal::VerifyLimits limits_of(const Options& o) {
   cal::VerifyLimits l;
@@ -104,7 +103,7 @@ int run(const Options& o) {
   if (!o.session.empty()) stiffscope::recordings::check_verify_target(o.session);  // before the work: a SessionError, exit 1
   twin::TwinVerifyOptions t;
   t.seed = o.seed;
-  t.threads = o.threads > 0 ? o.threads : max_threads();
+  t.threads = o.threads;
   t.render.illumination_gradient = {0.08, -0.05};
   if (o.half_span_mm) t.half_span_m = *o.half_span_mm * 1e-3;
   if (o.count_step) t.count_step = *o.count_step;
@@ -143,7 +142,7 @@ stiffscope::app::Register reg(
       a::add_device(app, io, o->device);
       a::add_choice(app, "--camera", o->camera, {"sim", "aravis"}, "sim (the twin; default) or aravis (not built yet)");
       a::add_seed(app, o->seed, "image noise seed of the twin");
-      a::add_integer(app, "--threads", o->threads, 1, max_threads(), "rendering threads (default: all cores; the result does not depend on it)");
+      a::add_integer(app, "--threads", o->threads, 1, stiffscope::core::hardware_threads(), "rendering threads (default: all cores; the result does not depend on it)");
       a::add_real(app, "--half-span-mm", o->half_span_mm, {0, 100, true, false, "mm"},
                   "half side of the cube of positions about the centre node (default 50 mm)");
       a::add_real(app, "--count-step", o->count_step, {0, 1000, true, false, ""}, "the encoders' resolution, counts (default 1)");

@@ -79,21 +79,17 @@ double TwinDevice::swing_m(double t_s) const {
   return a < opt_.swing_stop_m ? 0 : a;
 }
 
-Eigen::Vector3d TwinDevice::wrist(double t_s) const {
+Eigen::Vector3d TwinDevice::approach(double t_s, const Eigen::Vector3d& from, Eigen::Vector3d TwinState::*to) const {
   std::lock_guard<std::mutex> lock(mu_);
   if (current_ < 0) return start_wrist_m_;
-  const Eigen::Vector3d to = states_[static_cast<size_t>(current_)].wrist_m;
+  const Eigen::Vector3d& target = states_[static_cast<size_t>(current_)].*to;
   const double u = opt_.approach_s > 0 ? std::clamp((t_s - move_start_s_) / opt_.approach_s, 0.0, 1.0) : 1.0;
-  return from_wrist_m_ + (to - from_wrist_m_) * (0.5 - 0.5 * std::cos(M_PI * u));
+  return from + (target - from) * (0.5 - 0.5 * std::cos(M_PI * u));
 }
 
-Eigen::Vector3d TwinDevice::sensed_wrist(double t_s) const {
-  std::lock_guard<std::mutex> lock(mu_);
-  if (current_ < 0) return start_wrist_m_;
-  const Eigen::Vector3d to = states_[static_cast<size_t>(current_)].sensed_wrist_m;
-  const double u = opt_.approach_s > 0 ? std::clamp((t_s - move_start_s_) / opt_.approach_s, 0.0, 1.0) : 1.0;
-  return from_sensed_m_ + (to - from_sensed_m_) * (0.5 - 0.5 * std::cos(M_PI * u));
-}
+Eigen::Vector3d TwinDevice::wrist(double t_s) const { return approach(t_s, from_wrist_m_, &TwinState::wrist_m); }
+
+Eigen::Vector3d TwinDevice::sensed_wrist(double t_s) const { return approach(t_s, from_sensed_m_, &TwinState::sensed_wrist_m); }
 
 PlateView TwinDevice::plate(double t_s) const {
   PlateView v;

@@ -3,10 +3,10 @@
 
 #include <cmath>
 #include <stdexcept>
-#include <thread>
 
 #include "stiffscope/acquisition/encoder_source.hpp"
 #include "stiffscope/analysis/kinematics.hpp"
+#include "stiffscope/core/parallel.hpp"
 #include "stiffscope/vision/detector.hpp"
 
 namespace stiffscope::twin {
@@ -91,12 +91,7 @@ TwinVerifyCaptures twin_verify_captures(const analysis::DeviceModel& device, con
       d.ok = false, d.error = e.what();
     }
   };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < o.threads; ++t)
-    pool.emplace_back([&, t] {
-      for (size_t j = static_cast<size_t>(t); j < n * cams; j += static_cast<size_t>(o.threads)) job(j);
-    });
-  for (auto& t : pool) t.join();
+  core::parallel_for(n * cams, o.threads, job);
   for (size_t k = 0; k < n; ++k)
     for (size_t c = 0; c < cams; ++c)
       if (!out.captures[k].detections[c].ok)

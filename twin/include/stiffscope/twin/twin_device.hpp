@@ -79,6 +79,8 @@ class TwinDevice {
   double swing_m(double t_s) const;     // the swing's envelope at t (0 when at rest)
 
  private:
+  // Where the field `to` of the current state's approach path is at t, from `from` (a raised cosine over approach_s).
+  Eigen::Vector3d approach(double t_s, const Eigen::Vector3d& from, Eigen::Vector3d TwinState::*to) const;
   mutable std::mutex mu_;
   std::vector<TwinState> states_;
   TwinMotionOptions opt_;
