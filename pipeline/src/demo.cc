@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <iomanip>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -227,7 +226,7 @@ std::vector<ModelPrediction> predict_models(const an::DeviceModel& device, const
 namespace {
 
 void csv_values(std::ostringstream& s, std::initializer_list<double> v) {
-  for (double x : v) s << "," << std::setprecision(9) << x;
+  for (double x : v) s << "," << core::general(x, 9);
 }
 
 nlohmann::json um_triple(const Eigen::Vector3d& v_m) { return {v_m.x() * 1e6, v_m.y() * 1e6, v_m.z() * 1e6}; }
